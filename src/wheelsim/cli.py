@@ -1,0 +1,134 @@
+"""The ``wheelsim`` command line. It parses arguments and calls :mod:`wheelsim.scenario`.
+
+Exit codes: 0 success; 1 an expectation of ``--check`` failed; 2 bad input (config, file,
+arguments); 3 the simulation diverged. Errors print as one or two lines; ``--debug`` shows the
+traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from . import __version__
+from .errors import ConfigError, SimulationDiverged, WheelsimError
+
+EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="wheelsim", description="Simulate wheeled mobile robots from YAML scenarios.")
+    parser.add_argument("--version", action="version", version=f"wheelsim {__version__}")
+    parser.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    run = sub.add_parser("run", help="run a scenario and write a run folder")
+    run.add_argument("config", help="scenario YAML file, or the name of a shipped config")
+    run.add_argument("--out", help="run folder to create (default runs/<name>, numbered if taken)")
+    run.add_argument("--seed", type=int, help="override the scenario seed")
+    run.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
+                     help="override a config value (YAML syntax), repeatable")
+    run.add_argument("--check", action="store_true", help="evaluate the expect: block; exit 1 if one fails")
+    run.add_argument("--no-plots", action="store_true", help="skip the figures")
+    run.add_argument("--csv", action="store_true", help="also write the time series as CSV")
+    run.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
+
+    val = sub.add_parser("validate", help="check a scenario file without running it")
+    val.add_argument("config")
+    val.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE")
+    val.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
+
+    lst = sub.add_parser("list", help="shipped configs and registered component names")
+    lst.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
+    return parser
+
+
+def _cmd_run(args) -> int:
+    from .report import check_table, metrics_table
+    from .scenario import check_expectations, default_run_folder, load_scenario, resolve_config_path, run_scenario, write_outcome
+
+    path = resolve_config_path(args.config)
+    overrides = list(args.overrides) + ([f"seed={args.seed}"] if args.seed is not None else [])
+    scenario = load_scenario(path, overrides)
+    out = Path(args.out) if args.out else default_run_folder(scenario.name)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise ConfigError(f"output folder {str(out)!r} exists and is not empty; choose another --out", file="--out")
+    start = time.perf_counter()
+    outcome = run_scenario(scenario)
+    wall = time.perf_counter() - start
+    rows = check_expectations(outcome) if args.check else None
+    folder = write_outcome(outcome, out, plots=not args.no_plots, csv=args.csv, check_rows=rows)
+    runs = len(outcome.run_indices)
+    print(f"{scenario.name}: {len(outcome.results)} case(s) x {runs} run(s) in {wall:.2f} s (seed {outcome.seed})")
+    print(metrics_table(outcome.metrics, scenario.loop.metric_units))
+    if rows is not None:
+        print()
+        print(check_table(rows) if rows else "no expect: block in this config; nothing to check")
+    print(f"\nrun folder: {folder}")
+    if rows and not all(r.passed for r in rows):
+        failed = sum(not r.passed for r in rows)
+        print(f"{failed} expectation(s) failed", file=sys.stderr)
+        return EXIT_CHECK_FAILED
+    return EXIT_OK
+
+
+def _cmd_validate(args) -> int:
+    from .scenario import load_scenario, resolve_config_path
+
+    scenario = load_scenario(resolve_config_path(args.config), args.overrides)
+    cases = ", ".join(scenario.config.cases) if hasattr(scenario.config, "cases") else "-"
+    mc = scenario.config.monte_carlo
+    print(f"{scenario.file}: valid ({scenario.config.loop} loop; cases: {cases}; runs: {mc.runs if mc else 1})")
+    return EXIT_OK
+
+
+def _cmd_list(args) -> int:
+    from .scenario import REGISTRIES, shipped_configs
+
+    configs = shipped_configs()
+    print("configs:")
+    for path in configs:
+        print(f"  {path}")
+    if not configs:
+        print("  (none found: run from the project folder, or give a path)")
+    for kind, reg in REGISTRIES.items():
+        print(f"{kind}:")
+        for entry in reg.entries():
+            print(f"  {entry.name:<22} {entry.summary}")
+    return EXIT_OK
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``wheelsim`` console script; returns the exit code."""
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return EXIT_BAD_INPUT
+    command = {"run": _cmd_run, "validate": _cmd_validate, "list": _cmd_list}[args.command]
+    try:
+        return command(args)
+    except ConfigError as exc:
+        if args.debug:
+            raise
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except SimulationDiverged as exc:
+        if args.debug:
+            raise
+        print(f"error: {exc}\n(check the parameters and gains; sim.divergence_bound sets the bound)", file=sys.stderr)
+        return EXIT_DIVERGED
+    except WheelsimError as exc:
+        if args.debug:
+            raise
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("interrupted; no run folder was written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

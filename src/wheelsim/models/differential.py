@@ -1,0 +1,241 @@
+"""Differential-drive robot: kinematics (seed 001 eqs. 18-19) and motor-driven dynamics.
+
+Kinematics, seed 001 eq. (18), with right/left wheel speeds w_R, w_L, radii r_R, r_L, track d:
+
+    v = (r_R w_R + r_L w_L) / 2,      Omega = (r_R w_R - r_L w_L) / d,
+
+and the pose rates  x' = v cos(theta),  y' = v sin(theta),  theta' = Omega.
+
+Dynamics. The body (mass m, yaw inertia I about the axle centre, centre of mass on the axle) rolls
+without slip, so the wheel speeds follow from (v, Omega): w_R = (v + Omega d/2)/r_R and
+w_L = (v - Omega d/2)/r_L. Each wheel is driven by a DC motor of :mod:`wheelsim.models.motor`
+whose output-shaft torque is tau_i = K_t,i (V_i - K_e,i w_i)/R_a,i - B_i w_i (seed 001 eqs. 1-7).
+Lagrange's equations in the generalised velocities (v, Omega), with the wheel-side inertias J_i,
+
+    [m + J_R/r_R^2 + J_L/r_L^2,        (d/2)(J_R/r_R^2 - J_L/r_L^2)  ] [v'    ]   [ tau_R/r_R + tau_L/r_L       ]
+    [(d/2)(J_R/r_R^2 - J_L/r_L^2),  I + (d^2/4)(J_R/r_R^2 + J_L/r_L^2)] [Omega'] = [ (d/2)(tau_R/r_R - tau_L/r_L) ]
+
+i.e. the motor torque goes through the gear (constants referred to the wheel) and the wheel radius
+to a body force and a body torque. The state is [x, y, theta, v, omega, phi_R, phi_L], the last
+two the wheel angles (read by the Hall encoders on the motor shafts).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import cfunc
+
+from ._params import as_batch, batch_size_of, require
+from .motor import SEED001_LEFT_MOTOR, DCMotorParams
+from .signature import DERIV_SIGNATURE
+
+__all__ = [
+    "DifferentialDriveParams",
+    "DifferentialDrivePlant",
+    "UnicyclePlant",
+    "SEED001_ROBOT",
+    "body_velocity",
+    "wheel_speeds",
+    "point_velocity",
+    "diffdrive_deriv",
+    "unicycle_deriv",
+]
+
+STATE_NAMES = ("x", "y", "theta", "v", "omega", "phi_right", "phi_left")
+STATE_UNITS = ("m", "m", "rad", "m/s", "rad/s", "rad", "rad")
+
+
+@dataclass(frozen=True)
+class DifferentialDriveParams:
+    """Differential-drive robot with two motor-driven wheels.
+
+    Parameters
+    ----------
+    mass
+        Body mass m [kg] (wheels and motors included).
+    yaw_inertia
+        Body moment of inertia I about the vertical axis through the axle centre [kg m^2].
+    wheel_radius_right, wheel_radius_left
+        r_R, r_L [m]; unequal radii model a real robot's mismatch.
+    track
+        Distance d between the wheel contact points [m].
+    motor_right, motor_left
+        The two drive motors (constants at the wheel shaft).
+    source
+        Provenance of the numbers.
+    """
+
+    mass: float | np.ndarray
+    yaw_inertia: float | np.ndarray
+    wheel_radius_right: float | np.ndarray
+    wheel_radius_left: float | np.ndarray
+    track: float | np.ndarray
+    motor_right: DCMotorParams
+    motor_left: DCMotorParams
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        require(np.asarray(self.mass) > 0, "robot mass must be positive")
+        require(np.asarray(self.yaw_inertia) > 0, "robot yaw_inertia must be positive")
+        require(np.asarray(self.wheel_radius_right) > 0, "wheel_radius_right must be positive")
+        require(np.asarray(self.wheel_radius_left) > 0, "wheel_radius_left must be positive")
+        require(np.asarray(self.track) > 0, "robot track must be positive")
+        batch_size_of(
+            [self.mass, self.yaw_inertia, self.wheel_radius_right, self.wheel_radius_left, self.track]
+            + self.motor_right._numeric()
+            + self.motor_left._numeric()
+        )
+
+    @property
+    def batch_size(self) -> int | None:
+        """Number of runs implied by per-run fields, None when every field is a scalar."""
+        return batch_size_of(
+            [self.mass, self.yaw_inertia, self.wheel_radius_right, self.wheel_radius_left, self.track]
+            + self.motor_right._numeric()
+            + self.motor_left._numeric()
+        )
+
+    def vector(self, batch: int) -> np.ndarray:
+        """(B, 17) parameter matrix in the layout :func:`diffdrive_deriv` reads."""
+        body = np.column_stack(
+            [
+                as_batch(self.mass, batch, "mass"),
+                as_batch(self.yaw_inertia, batch, "yaw_inertia"),
+                as_batch(self.wheel_radius_right, batch, "wheel_radius_right"),
+                as_batch(self.wheel_radius_left, batch, "wheel_radius_left"),
+                as_batch(self.track, batch, "track"),
+            ]
+        )
+        return np.hstack([body, self.motor_right.vector(batch), self.motor_left.vector(batch)])
+
+
+#: Seed 001's robot (REFERENCES.md): 18.5 kg, 1:64 gear, wheel radius 0.061 m and track 0.63 m from
+#: the stated top speeds (1.95 m/s, 6.195 rad/s). The yaw inertia is an assumption: a uniform
+#: 0.7 m x 0.6 m slab of 18.5 kg, m (a^2 + b^2) / 12 = 1.31 kg m^2. Both motors are the identified
+#: left motor of Table 1.
+SEED001_ROBOT = DifferentialDriveParams(
+    mass=18.5,
+    yaw_inertia=18.5 * (0.7**2 + 0.6**2) / 12.0,
+    wheel_radius_right=0.061,
+    wheel_radius_left=0.061,
+    track=0.63,
+    motor_right=SEED001_LEFT_MOTOR,
+    motor_left=SEED001_LEFT_MOTOR,
+    source="seed 001 sec. 1.1 and REFERENCES.md; yaw inertia assumed (uniform slab)",
+)
+
+
+def body_velocity(wheel_speed_right, wheel_speed_left, wheel_radius_right, wheel_radius_left, track):
+    """(v, Omega) from the wheel speeds, seed 001 eq. (18)."""
+    v = (wheel_radius_right * wheel_speed_right + wheel_radius_left * wheel_speed_left) / 2.0
+    omega = (wheel_radius_right * wheel_speed_right - wheel_radius_left * wheel_speed_left) / track
+    return v, omega
+
+
+def wheel_speeds(v, omega, wheel_radius_right, wheel_radius_left, track):
+    """(w_R, w_L) that produce (v, Omega): the inverse of seed 001 eq. (18) (Fig. 5, block 3)."""
+    return (v + omega * track / 2.0) / wheel_radius_right, (v - omega * track / 2.0) / wheel_radius_left
+
+
+def point_velocity(theta, v, omega, handle_distance):
+    """Velocity of the point h at distance a ahead of the axle, seed 001 eq. (19)."""
+    c, s = np.cos(theta), np.sin(theta)
+    return c * v - handle_distance * s * omega, s * v + handle_distance * c * omega
+
+
+@cfunc(DERIV_SIGNATURE, cache=True)
+def diffdrive_deriv(t, x, u, p, out):
+    """Right-hand side of the motor-driven differential drive (module docstring), one run.
+
+    x = [x, y, theta, v, omega, phi_R, phi_L], u = [V_R, V_L], p = DifferentialDriveParams.vector().
+    """
+    mass, inertia, r_r, r_l, track = p[0], p[1], p[2], p[3], p[4]
+    theta, v, omega = x[2], x[3], x[4]
+    w_r = (v + 0.5 * track * omega) / r_r
+    w_l = (v - 0.5 * track * omega) / r_l
+    # right motor: p[5:11] = R_a, K_t, K_e, B, J, V_max
+    volts_r = min(max(u[0], -p[10]), p[10])
+    tau_r = p[6] * (volts_r - p[7] * w_r) / p[5] - p[8] * w_r
+    volts_l = min(max(u[1], -p[16]), p[16])
+    tau_l = p[12] * (volts_l - p[13] * w_l) / p[11] - p[14] * w_l
+    jr = p[9] / (r_r * r_r)
+    jl = p[15] / (r_l * r_l)
+    m11 = mass + jr + jl
+    m12 = 0.5 * track * (jr - jl)
+    m22 = inertia + 0.25 * track * track * (jr + jl)
+    f_v = tau_r / r_r + tau_l / r_l
+    f_w = 0.5 * track * (tau_r / r_r - tau_l / r_l)
+    det = m11 * m22 - m12 * m12
+    out[0] = v * np.cos(theta)
+    out[1] = v * np.sin(theta)
+    out[2] = omega
+    out[3] = (m22 * f_v - m12 * f_w) / det
+    out[4] = (m11 * f_w - m12 * f_v) / det
+    out[5] = w_r
+    out[6] = w_l
+
+
+class DifferentialDrivePlant:
+    """The motor-driven differential drive as an engine plant; input: wheel voltages [V_R, V_L].
+
+    Parameters
+    ----------
+    params
+        Robot parameters (fields may be per-run arrays).
+    initial_pose
+        (x, y, theta) at t = 0 [m, m, rad], one for all runs or shape (B, 3); the robot starts at rest.
+    input_signal
+        Bus signal holding the two motor voltages.
+    """
+
+    name = "differential_drive"
+    state_names = STATE_NAMES
+    state_units = STATE_UNITS
+    input_size = 2
+    deriv = diffdrive_deriv
+
+    def __init__(self, params: DifferentialDriveParams, initial_pose=(0.0, 0.0, 0.0), input_signal: str = "voltage"):
+        self.params = params
+        self.initial_pose = np.asarray(initial_pose, dtype=float)
+        self.input_signal = input_signal
+
+    def parameter_matrix(self, batch: int) -> np.ndarray:
+        return self.params.vector(batch)
+
+    def initial_state(self, batch: int) -> np.ndarray:
+        x0 = np.zeros((batch, 7))
+        x0[:, :3] = np.broadcast_to(self.initial_pose, (batch, 3))
+        return x0
+
+
+@cfunc(DERIV_SIGNATURE, cache=True)
+def unicycle_deriv(t, x, u, p, out):
+    """Ideal kinematic robot: the velocity command u = [v, Omega] is followed exactly (eq. 18's pose rates)."""
+    out[0] = u[0] * np.cos(x[2])
+    out[1] = u[0] * np.sin(x[2])
+    out[2] = u[1]
+
+
+class UnicyclePlant:
+    """Kinematic unicycle, state [x, y, theta], input the body velocity command [v, Omega].
+
+    The 'ideal robot' of the controller tests: whatever velocity is asked for is obtained at once.
+    """
+
+    name = "unicycle"
+    state_names = ("x", "y", "theta")
+    state_units = ("m", "m", "rad")
+    input_size = 2
+    deriv = unicycle_deriv
+
+    def __init__(self, initial_pose=(0.0, 0.0, 0.0), input_signal: str = "velocity_command"):
+        self.initial_pose = np.asarray(initial_pose, dtype=float)
+        self.input_signal = input_signal
+
+    def parameter_matrix(self, batch: int) -> np.ndarray:
+        return np.zeros((batch, 1))
+
+    def initial_state(self, batch: int) -> np.ndarray:
+        return np.array(np.broadcast_to(self.initial_pose, (batch, 3)), dtype=float)

@@ -1,0 +1,201 @@
+"""Permanent-magnet DC motor with gearbox, inductance neglected (seed 001 eqs. 1-10).
+
+Electrical (eqs. 1, 5) and torque (eq. 4) relations, with the armature inductance neglected as in
+seed 001 sec. 2.1 (L/R is far below J/B):
+
+    V = R_a i + K_e w,     T_g = K_t i,     J dw/dt + B w = T_g - tau_load      (eqs. 1-7)
+
+so the per-actuator model is the first-order system of eq. (10),
+
+    (J s + B + K_t K_e / R_a) w(s) = (K_t / R_a) V(s) - tau_load(s),
+
+with steady-state speed  w_ss = K_t V / (R_a B + K_t K_e)  and time constant
+T = J / (B + K_t K_e / R_a).
+
+All constants here are referred to the OUTPUT shaft of the gearbox (the wheel): this is how
+seed 001 identified them (speeds of 1-20 rad/s at the wheel). Use :meth:`DCMotorParams.from_motor_shaft`
+to convert datasheet (motor-shaft) constants: K_t and K_e scale with the gear ratio n, B and J with
+n**2. The gear ratio itself is kept for the sensors on the motor shaft (Hall encoder).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+from numba import cfunc
+
+from ._params import as_batch, batch_size_of, require
+from .signature import DERIV_SIGNATURE
+
+__all__ = ["DCMotorParams", "MotorPlant", "SEED001_LEFT_MOTOR", "motor_deriv"]
+
+
+@dataclass(frozen=True)
+class DCMotorParams:
+    """DC motor constants referred to the output shaft.
+
+    Parameters
+    ----------
+    resistance
+        Armature resistance R_a [ohm].
+    torque_constant
+        K_t [N m / A] (output shaft).
+    back_emf_constant
+        K_e [V s / rad] (output shaft).
+    viscous_friction
+        B [N m s / rad] of motor, gearbox and wheel.
+    inertia
+        J [kg m^2] of rotor, gearbox and wheel, at the output shaft.
+    gear_ratio
+        Motor revolutions per output revolution (64 for seed 001's 1:64 gearbox).
+    voltage_limit
+        Largest magnitude of armature voltage the driver can apply [V].
+    source
+        Where the numbers come from.
+    """
+
+    resistance: float | np.ndarray
+    torque_constant: float | np.ndarray
+    back_emf_constant: float | np.ndarray
+    viscous_friction: float | np.ndarray
+    inertia: float | np.ndarray
+    gear_ratio: float = 1.0
+    voltage_limit: float | np.ndarray = np.inf
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        require(np.asarray(self.resistance) > 0, "motor resistance must be positive")
+        require(np.asarray(self.torque_constant) > 0, "motor torque_constant must be positive")
+        require(np.asarray(self.back_emf_constant) >= 0, "motor back_emf_constant must be non-negative")
+        require(np.asarray(self.viscous_friction) >= 0, "motor viscous_friction must be non-negative")
+        require(np.asarray(self.inertia) > 0, "motor inertia must be positive")
+        require(np.asarray(self.gear_ratio) > 0, "motor gear_ratio must be positive")
+        require(np.asarray(self.voltage_limit) > 0, "motor voltage_limit must be positive")
+        batch_size_of(self._numeric())
+
+    def _numeric(self) -> list:
+        return [getattr(self, f.name) for f in fields(self) if f.name != "source"]
+
+    @classmethod
+    def from_motor_shaft(
+        cls,
+        resistance: float,
+        torque_constant: float,
+        back_emf_constant: float,
+        viscous_friction: float,
+        inertia: float,
+        gear_ratio: float,
+        voltage_limit: float = np.inf,
+        source: str = "",
+    ) -> "DCMotorParams":
+        """Build from motor-shaft (datasheet) constants: K_t, K_e times n; B, J times n**2."""
+        n = gear_ratio
+        return cls(
+            resistance=resistance,
+            torque_constant=torque_constant * n,
+            back_emf_constant=back_emf_constant * n,
+            viscous_friction=viscous_friction * n**2,
+            inertia=inertia * n**2,
+            gear_ratio=gear_ratio,
+            voltage_limit=voltage_limit,
+            source=source,
+        )
+
+    @property
+    def damping(self):
+        """Total damping B + K_t K_e / R_a [N m s / rad] of eq. (10)."""
+        return self.viscous_friction + self.torque_constant * self.back_emf_constant / self.resistance
+
+    @property
+    def dc_gain(self):
+        """Steady-state speed per volt, k = K_t / (R_a B + K_t K_e) [(rad/s)/V] (eq. 10, s = 0)."""
+        return self.torque_constant / (self.resistance * self.viscous_friction + self.torque_constant * self.back_emf_constant)
+
+    @property
+    def time_constant(self):
+        """Mechanical time constant T = J / (B + K_t K_e / R_a) [s] (eq. 10)."""
+        return self.inertia / self.damping
+
+    def steady_state_speed(self, voltage):
+        """w_ss = K_t V / (R_a B + K_t K_e) [rad/s] for a constant voltage and no load."""
+        return self.dc_gain * np.asarray(voltage, dtype=float)
+
+    def current(self, voltage, speed):
+        """Armature current i = (V - K_e w) / R_a [A] (eq. 1 with eq. 5)."""
+        return (np.asarray(voltage) - self.back_emf_constant * np.asarray(speed)) / self.resistance
+
+    def vector(self, batch: int) -> np.ndarray:
+        """(B, 6) matrix [R_a, K_t, K_e, B, J, V_max], the layout the compiled kernels read."""
+        names = ("resistance", "torque_constant", "back_emf_constant", "viscous_friction", "inertia", "voltage_limit")
+        return np.column_stack([as_batch(getattr(self, n), batch, n) for n in names])
+
+
+#: Seed 001's left motor with the effective constants that reproduce its Table 1 (REFERENCES.md):
+#: K_t / R_a = 4.634e-3 and K_t K_e / R_a = 1.62e-5 with K_e = 3.49e-3 V s/rad at the wheel;
+#: K_t is the RS-775 datasheet value, R_a follows. B and J are Table 1's averages. The supply,
+#: 10.30 V at 90 % PWM, gives the voltage limit. These constants fix the ratios the table can
+#: identify (k = 1.87 (rad/s)/V, T = 0.62 s); the absolute torque scale is not identified.
+SEED001_LEFT_MOTOR = DCMotorParams(
+    resistance=9.06e-3 / 4.634e-3,
+    torque_constant=9.06e-3,
+    back_emf_constant=3.49e-3,
+    viscous_friction=2.46275e-3,
+    inertia=1.54223e-3,
+    gear_ratio=64.0,
+    voltage_limit=10.30 / 0.9,
+    source="seed 001 Table 1 (averages) with the effective constants of REFERENCES.md",
+)
+
+
+@cfunc(DERIV_SIGNATURE, cache=True)
+def motor_deriv(t, x, u, p, out):
+    """One motor, state [w, phi] (output shaft speed and angle), input [V], params see MotorPlant.
+
+    J dw/dt = K_t (V - K_e w) / R_a - B w - tau_load   (seed 001 eqs. 1-7, 10)
+    """
+    resistance, kt, ke, visc, inertia, vmax, load = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
+    volts = min(max(u[0], -vmax), vmax)
+    current = (volts - ke * x[0]) / resistance
+    out[0] = (kt * current - visc * x[0] - load) / inertia
+    out[1] = x[0]
+
+
+class MotorPlant:
+    """A single motor as an engine plant (bench tests, identification): state [speed, angle].
+
+    Parameters
+    ----------
+    params
+        The motor; fields may be per-run arrays.
+    load_torque
+        Constant load at the output shaft [N m], scalar or per run.
+    initial_speed
+        Output shaft speed at t = 0 [rad/s].
+    input_signal
+        Bus signal holding the voltage, shape (1,).
+    """
+
+    name = "dc_motor"
+    state_names = ("speed", "angle")
+    state_units = ("rad/s", "rad")
+    input_size = 1
+    deriv = motor_deriv
+
+    def __init__(
+        self,
+        params: DCMotorParams,
+        load_torque: float | np.ndarray = 0.0,
+        initial_speed: float | np.ndarray = 0.0,
+        input_signal: str = "voltage",
+    ) -> None:
+        self.params = params
+        self.load_torque = load_torque
+        self.initial_speed = initial_speed
+        self.input_signal = input_signal
+
+    def parameter_matrix(self, batch: int) -> np.ndarray:
+        return np.column_stack([self.params.vector(batch), as_batch(self.load_torque, batch, "load_torque")])
+
+    def initial_state(self, batch: int) -> np.ndarray:
+        return np.column_stack([as_batch(self.initial_speed, batch, "initial_speed"), np.zeros(batch)])

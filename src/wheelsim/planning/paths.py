@@ -1,0 +1,140 @@
+"""Reference paths with analytic position and velocity.
+
+Each path maps time t [s] (scalar or array) to the reference position p_d(t) and its velocity
+p_d'(t), both of shape ``t.shape + (2,)``, for the trajectory controllers (seed 001 eq. 20 needs
+x_d', y_d').
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["Path", "Line", "Circle", "FigureEight"]
+
+
+class Path:
+    """Interface: ``position(t)`` and ``velocity(t)``, each ``t.shape + (2,)``."""
+
+    def position(self, t) -> np.ndarray:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def velocity(self, t) -> np.ndarray:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class Line(Path):
+    """Straight segment from ``start`` to ``end`` at cruise ``speed``, trapezoidal speed profile.
+
+    With ``acceleration = inf`` the speed steps to ``speed`` at t = 0 and back to zero at the end.
+    Otherwise it ramps at +-``acceleration``; a segment too short to reach ``speed`` gets a
+    triangular profile with peak sqrt(acceleration * length).
+    """
+
+    start: tuple[float, float] = (0.0, 0.0)
+    end: tuple[float, float] = (2.0, 0.0)
+    speed: float = 0.1
+    acceleration: float = np.inf
+
+    def __post_init__(self) -> None:
+        if not self.speed > 0:
+            raise ValueError("line speed must be positive")
+        if not self.acceleration > 0:
+            raise ValueError("line acceleration must be positive")
+        if self.length == 0:
+            raise ValueError("line start and end must differ")
+
+    @property
+    def length(self) -> float:
+        return float(np.hypot(self.end[0] - self.start[0], self.end[1] - self.start[1]))
+
+    @property
+    def direction(self) -> np.ndarray:
+        return (np.asarray(self.end, float) - np.asarray(self.start, float)) / self.length
+
+    def _profile(self, t):
+        """Arc length s(t) and speed s'(t) of the trapezoid."""
+        t = np.asarray(t, dtype=float)
+        L, a = self.length, self.acceleration
+        if np.isinf(a):
+            t_end = L / self.speed
+            s = np.clip(self.speed * t, 0.0, L)
+            ds = np.where((t >= 0) & (t < t_end), self.speed, 0.0)
+            return s, ds
+        v = min(self.speed, np.sqrt(a * L))
+        t_ramp = v / a
+        t_cruise = (L - v * t_ramp) / v
+        t1, t2, t3 = t_ramp, t_ramp + t_cruise, 2 * t_ramp + t_cruise
+        tc = np.clip(t, 0.0, t3)
+        s = np.where(
+            tc < t1,
+            0.5 * a * tc**2,
+            np.where(tc < t2, 0.5 * a * t1**2 + v * (tc - t1), L - 0.5 * a * (t3 - tc) ** 2),
+        )
+        ds = np.where(tc < t1, a * tc, np.where(tc < t2, v, a * (t3 - tc)))
+        ds = np.where((t > 0) & (t < t3), ds, 0.0)
+        return s, ds
+
+    def position(self, t) -> np.ndarray:
+        s, _ = self._profile(t)
+        return np.asarray(self.start, float) + s[..., None] * self.direction
+
+    def velocity(self, t) -> np.ndarray:
+        _, ds = self._profile(t)
+        return ds[..., None] * self.direction
+
+
+@dataclass(frozen=True)
+class Circle(Path):
+    """Circle of ``radius`` about ``center`` at constant ``speed`` [m/s] (negative: clockwise).
+
+    p_d(t) = c + R [cos(phi0 + w t), sin(phi0 + w t)],  w = speed / R.
+    """
+
+    center: tuple[float, float] = (0.0, 0.0)
+    radius: float = 0.5
+    speed: float = 0.1
+    phase: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not self.radius > 0:
+            raise ValueError("circle radius must be positive")
+
+    def _angle(self, t):
+        return self.phase + self.speed / self.radius * np.asarray(t, dtype=float)
+
+    def position(self, t) -> np.ndarray:
+        ang = self._angle(t)
+        return np.asarray(self.center, float) + self.radius * np.stack([np.cos(ang), np.sin(ang)], -1)
+
+    def velocity(self, t) -> np.ndarray:
+        ang = self._angle(t)
+        w = self.speed / self.radius
+        return self.radius * w * np.stack([-np.sin(ang), np.cos(ang)], -1)
+
+
+@dataclass(frozen=True)
+class FigureEight(Path):
+    """Lemniscate of Gerono: p_d(t) = c + [A sin(w t), (A/2) sin(2 w t)], w = 2 pi / period."""
+
+    center: tuple[float, float] = (0.0, 0.0)
+    amplitude: float = 1.0
+    period: float = 60.0
+
+    def __post_init__(self) -> None:
+        if not self.amplitude > 0 or not self.period > 0:
+            raise ValueError("figure-eight amplitude and period must be positive")
+
+    def position(self, t) -> np.ndarray:
+        w = 2 * np.pi / self.period
+        t = np.asarray(t, dtype=float)
+        A = self.amplitude
+        return np.asarray(self.center, float) + np.stack([A * np.sin(w * t), 0.5 * A * np.sin(2 * w * t)], -1)
+
+    def velocity(self, t) -> np.ndarray:
+        w = 2 * np.pi / self.period
+        t = np.asarray(t, dtype=float)
+        A = self.amplitude
+        return np.stack([A * w * np.cos(w * t), A * w * np.cos(2 * w * t)], -1)

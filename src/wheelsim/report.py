@@ -1,0 +1,56 @@
+"""Plain-text tables: metrics of a run, and paper vs ours for ``--check``."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+__all__ = ["table", "metrics_table", "check_table"]
+
+
+def _fmt(value: float) -> str:
+    if value is None or not np.isfinite(value):
+        return str(value)
+    return f"{value:.6g}"
+
+
+def table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """A fixed-width text table with a rule under the header (also valid Markdown)."""
+    widths = [max(len(str(h)), *(len(str(r[i])) for r in rows)) if rows else len(str(h)) for i, h in enumerate(header)]
+
+    def line(cells):
+        return "| " + " | ".join(str(c).ljust(w) for c, w in zip(cells, widths)) + " |"
+
+    rule = "|" + "|".join("-" * (w + 2) for w in widths) + "|"
+    return "\n".join([line(header), rule] + [line(r) for r in rows])
+
+
+def metrics_table(metrics: Mapping[str, np.ndarray], units: Mapping[str, str]) -> str:
+    """One row per metric: the value for a single run, mean/std/min/max over a batch."""
+    batch = len(next(iter(metrics.values()))) if metrics else 0
+    rows = []
+    for name, values in metrics.items():
+        unit = units.get(name.split(".", 1)[-1], "")
+        values = np.asarray(values, dtype=float)
+        if batch == 1:
+            rows.append([name, _fmt(values[0]), unit])
+        else:
+            rows.append([name, _fmt(values.mean()), _fmt(values.std()), _fmt(values.min()), _fmt(values.max()), unit])
+    header = ["metric", "value", "unit"] if batch == 1 else ["metric", "mean", "std", "min", "max", "unit"]
+    return table(header, rows)
+
+
+def check_table(rows) -> str:
+    """paper | ours | error | verdict for each evaluated expectation."""
+    out = []
+    for r in rows:
+        e = r.expectation
+        if e.compare == "within":
+            tol = max(e.tolerance or 0.0, (e.rel_tolerance or 0.0) * abs(e.value))
+            want = f"{_fmt(e.value)} ± {_fmt(tol)}"
+        else:
+            want = ("≤ " if e.compare == "at_most" else "≥ ") + _fmt(e.value)
+        rel = f" ({100 * r.error / e.value:+.2f} %)" if e.value else ""
+        out.append([e.metric, want, _fmt(r.ours), _fmt(r.error) + rel, "ok" if r.passed else "FAIL", e.source])
+    return table(["metric", "paper / required", "ours", "error", "check", "source"], out)

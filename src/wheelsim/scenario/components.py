@@ -1,0 +1,264 @@
+"""Registered components: the YAML names of robots, sensors, controllers and paths.
+
+Each ``*Config`` model is the schema of one component's keys; the decorated function builds the
+library object from it. Robot models fill every parameter left out from their ``preset``, so the
+resolved config written to a run folder shows the numbers actually simulated.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+from pydantic import Field, model_validator
+
+from ..control.kinematic import MartinsTanhController
+from ..control.pi import direct_synthesis
+from ..models.differential import SEED001_ROBOT, DifferentialDriveParams, DifferentialDrivePlant, UnicyclePlant
+from ..models.motor import DCMotorParams
+from ..planning.paths import Circle, FigureEight, Line
+from ..sensors.encoder import HallEncoder
+from .registry import registry
+from .schema import Strict
+
+__all__ = [
+    "MotorConfig",
+    "DifferentialDriveConfig",
+    "UnicycleConfig",
+    "HallEncoderConfig",
+    "PIConfig",
+    "MartinsTanhConfig",
+    "LineConfig",
+    "CircleConfig",
+    "FigureEightConfig",
+    "ROBOT_PRESETS",
+    "pi_gains",
+]
+
+ROBOTS = registry("robot")
+SENSORS = registry("sensor")
+SPEED_CONTROLLERS = registry("speed_controller")
+TRAJECTORY_CONTROLLERS = registry("trajectory_controller")
+PATHS = registry("path")
+
+#: Named parameter sets a robot section may start from.
+ROBOT_PRESETS: dict[str, DifferentialDriveParams] = {"seed001": SEED001_ROBOT}
+
+_MOTOR_FIELDS = ("resistance", "torque_constant", "back_emf_constant", "viscous_friction", "inertia", "gear_ratio", "voltage_limit")
+
+
+# ---------------------------------------------------------------------------------------- robots
+class MotorConfig(Strict):
+    """A DC motor, constants at the wheel shaft (see :mod:`wheelsim.models.motor`)."""
+
+    resistance: float | None = Field(None, gt=0, description="armature resistance R_a [ohm]")
+    torque_constant: float | None = Field(None, gt=0, description="K_t at the wheel [N m/A]")
+    back_emf_constant: float | None = Field(None, ge=0, description="K_e at the wheel [V s/rad]")
+    viscous_friction: float | None = Field(None, ge=0, description="B [N m s/rad]")
+    inertia: float | None = Field(None, gt=0, description="J at the wheel [kg m^2]")
+    gear_ratio: float | None = Field(None, gt=0, description="motor revolutions per wheel revolution")
+    voltage_limit: float | None = Field(None, gt=0, description="supply voltage limit [V]")
+
+    def filled_from(self, base: DCMotorParams) -> "MotorConfig":
+        values = {f: getattr(self, f) if getattr(self, f) is not None else float(getattr(base, f)) for f in _MOTOR_FIELDS}
+        return MotorConfig(**values)
+
+    def params(self, source: str) -> DCMotorParams:
+        return DCMotorParams(**{f: getattr(self, f) for f in _MOTOR_FIELDS}, source=source)
+
+
+class DifferentialDriveConfig(Strict):
+    """Motor-driven differential drive; keys left out come from ``preset``."""
+
+    preset: Literal["seed001"] = "seed001"
+    mass: float | None = Field(None, gt=0, description="body mass [kg]")
+    yaw_inertia: float | None = Field(None, gt=0, description="yaw inertia about the axle centre [kg m^2]")
+    wheel_radius_right: float | None = Field(None, gt=0, description="[m]")
+    wheel_radius_left: float | None = Field(None, gt=0, description="[m]")
+    track: float | None = Field(None, gt=0, description="wheel separation d [m]")
+    motor_right: MotorConfig = Field(default_factory=MotorConfig)
+    motor_left: MotorConfig = Field(default_factory=MotorConfig)
+    initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @model_validator(mode="after")
+    def _fill_from_preset(self):
+        base = ROBOT_PRESETS[self.preset]
+        for name in ("mass", "yaw_inertia", "wheel_radius_right", "wheel_radius_left", "track"):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, float(getattr(base, name)))
+        object.__setattr__(self, "motor_right", self.motor_right.filled_from(base.motor_right))
+        object.__setattr__(self, "motor_left", self.motor_left.filled_from(base.motor_left))
+        return self
+
+    def params(self) -> DifferentialDriveParams:
+        return DifferentialDriveParams(
+            mass=self.mass,
+            yaw_inertia=self.yaw_inertia,
+            wheel_radius_right=self.wheel_radius_right,
+            wheel_radius_left=self.wheel_radius_left,
+            track=self.track,
+            motor_right=self.motor_right.params(f"preset {self.preset}, right motor"),
+            motor_left=self.motor_left.params(f"preset {self.preset}, left motor"),
+            source=f"config, preset {self.preset}",
+        )
+
+    @property
+    def nominal_wheel_radius(self) -> float:
+        """The radius the robot's firmware assumes: the mean of the two."""
+        return 0.5 * (float(self.wheel_radius_right) + float(self.wheel_radius_left))
+
+
+@ROBOTS.register("differential_drive", DifferentialDriveConfig)
+def build_differential_drive(cfg: DifferentialDriveConfig) -> DifferentialDrivePlant:
+    """Two DC motors driving a differential-drive body (seed 001)."""
+    return DifferentialDrivePlant(cfg.params(), initial_pose=cfg.initial_pose)
+
+
+class UnicycleConfig(Strict):
+    """Ideal kinematic robot: velocity commands are followed exactly."""
+
+    initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@ROBOTS.register("unicycle", UnicycleConfig)
+def build_unicycle(cfg: UnicycleConfig) -> UnicyclePlant:
+    """Kinematic unicycle (no dynamics), for testing trajectory controllers."""
+    return UnicyclePlant(initial_pose=cfg.initial_pose)
+
+
+# ---------------------------------------------------------------------------------------- sensors
+class HallEncoderConfig(Strict):
+    period: float = Field(0.05, gt=0, description="sample period = counting window [s]")
+    pulses_per_rev: int = Field(6, ge=1, description="pulses per MOTOR revolution")
+    latency: float = Field(0.0, ge=0, description="[s]")
+
+
+@SENSORS.register("hall", HallEncoderConfig)
+def build_hall(cfg: HallEncoderConfig, gear_ratio) -> HallEncoder:
+    """Hall-pulse wheel encoders on the motor shafts, speed from pulses counted per sample."""
+    return HallEncoder(period=cfg.period, gear_ratio=gear_ratio, pulses_per_rev=cfg.pulses_per_rev, latency=cfg.latency)
+
+
+# ---------------------------------------------------------------------------------------- speed control
+class PIConfig(Strict):
+    """Discrete PI per wheel; gains by direct synthesis (seed 001 eqs. 14-16) or given."""
+
+    period: float = Field(0.05, gt=0, description="sample period [s]")
+    tuning: Literal["direct_synthesis", "manual"] = "direct_synthesis"
+    closed_loop_time_constant: float = Field(1.0, gt=0, description="T_c of direct synthesis [s]")
+    tuning_plant: Literal["loaded", "suspended"] = Field(
+        "loaded",
+        description="first-order plant the synthesis uses: the wheel with its share of the robot's mass "
+        "(loaded) or the suspended motor of seed 001's bench test",
+    )
+    kp: float | None = Field(None, gt=0, description="K_p [V/(rad/s)] for tuning: manual")
+    ti: float | None = Field(None, gt=0, description="T_I [s] for tuning: manual")
+    anti_windup: bool = True
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.tuning == "manual" and (self.kp is None or self.ti is None):
+            raise ValueError("tuning: manual needs kp and ti")
+        if self.tuning == "direct_synthesis" and (self.kp is not None or self.ti is not None):
+            raise ValueError("kp and ti are computed by direct synthesis; set tuning: manual to give them")
+        return self
+
+
+def pi_gains(cfg: PIConfig, robot: DifferentialDriveConfig) -> tuple[float, float, float, float]:
+    """(K_p, T_I, k, T) for the nominal robot: the plant gain k and time constant T used.
+
+    Loaded plant (straight-line motion): one wheel carries half the body mass, so its inertia is
+    J + m r^2 / 2 while the damping B + K_t K_e / R_a and the gain are the motor's (eq. 10).
+    """
+    motor = robot.motor_right.params("nominal")
+    k = float(motor.dc_gain)
+    inertia = float(motor.inertia)
+    if cfg.tuning_plant == "loaded":
+        inertia += float(robot.mass) * robot.nominal_wheel_radius**2 / 2.0
+    T = inertia / float(motor.damping)
+    if cfg.tuning == "manual":
+        return float(cfg.kp), float(cfg.ti), k, T
+    kp, ti = direct_synthesis(k, T, cfg.closed_loop_time_constant)
+    return kp, ti, k, T
+
+
+@SPEED_CONTROLLERS.register("pi", PIConfig)
+def build_pi(cfg: PIConfig, robot: DifferentialDriveConfig):
+    """Discrete PI per wheel with anti-windup (seed 001 eqs. 11-13, corrected)."""
+    from ..control.pi import PIController
+
+    kp, ti, _, _ = pi_gains(cfg, robot)
+    limit = [robot.motor_right.voltage_limit, robot.motor_left.voltage_limit]
+    return PIController(kp, ti, cfg.period, limit=limit, anti_windup=cfg.anti_windup)
+
+
+# ---------------------------------------------------------------------------------------- trajectory control
+class MartinsTanhConfig(Strict):
+    """Seed 001 eq. (20)."""
+
+    period: float = Field(0.05, gt=0, description="sample period [s]")
+    handle_distance: float = Field(0.1, description="a: distance of the controlled point ahead of the axle [m]")
+    gains: tuple[float, float] = Field((1.0, 1.0), description="(k_x, k_y) [1/s]")
+    saturation: tuple[float, float] = Field((0.1, 0.1), description="(l_x, l_y) [m/s]")
+    pose_source: Literal["odometry", "truth"] = Field(
+        "odometry", description="pose the controller sees: the robot's odometry (as in seed 001) or the true pose"
+    )
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.handle_distance == 0:
+            raise ValueError("handle_distance must be non-zero (eq. 19 is singular at a = 0)")
+        if min(self.gains) <= 0 or min(self.saturation) <= 0:
+            raise ValueError("gains and saturation must be positive")
+        return self
+
+
+@TRAJECTORY_CONTROLLERS.register("martins_tanh", MartinsTanhConfig)
+def build_martins(cfg: MartinsTanhConfig, path) -> MartinsTanhController:
+    """Martins et al. tanh-saturated kinematic controller of the point h (seed 001 eq. 20)."""
+    return MartinsTanhController(path, cfg.handle_distance, cfg.gains, cfg.saturation, cfg.period)
+
+
+# ---------------------------------------------------------------------------------------- paths
+class LineConfig(Strict):
+    start: tuple[float, float] = (0.0, 0.0)
+    end: tuple[float, float] = (2.0, 0.0)
+    speed: float = Field(0.1, gt=0, description="cruise speed [m/s]")
+    acceleration: float = Field(math.inf, gt=0, description="ramp acceleration [m/s^2]; inf = speed step")
+
+    @model_validator(mode="after")
+    def _check(self):
+        if tuple(self.start) == tuple(self.end):
+            raise ValueError("line start and end must differ")
+        return self
+
+
+@PATHS.register("line", LineConfig)
+def build_line(cfg: LineConfig) -> Line:
+    """Straight segment with a trapezoidal speed profile."""
+    return Line(tuple(cfg.start), tuple(cfg.end), cfg.speed, cfg.acceleration)
+
+
+class CircleConfig(Strict):
+    center: tuple[float, float] = (0.0, 0.0)
+    radius: float = Field(0.5, gt=0, description="[m]")
+    speed: float = Field(0.1, description="tangential speed [m/s]; negative = clockwise")
+    phase: float = Field(0.0, description="angle of the start point about the centre [rad]")
+
+
+@PATHS.register("circle", CircleConfig)
+def build_circle(cfg: CircleConfig) -> Circle:
+    """Circle at constant speed."""
+    return Circle(tuple(cfg.center), cfg.radius, cfg.speed, cfg.phase)
+
+
+class FigureEightConfig(Strict):
+    center: tuple[float, float] = (0.0, 0.0)
+    amplitude: float = Field(1.0, gt=0, description="half-width A [m]")
+    period: float = Field(60.0, gt=0, description="time for one figure eight [s]")
+
+
+@PATHS.register("figure_eight", FigureEightConfig)
+def build_figure_eight(cfg: FigureEightConfig) -> FigureEight:
+    """Lemniscate of Gerono."""
+    return FigureEight(tuple(cfg.center), cfg.amplitude, cfg.period)

@@ -1,0 +1,124 @@
+"""Atomic run folders (DESIGN.md principle 8).
+
+Everything is written into a hidden temporary folder beside the target, which is renamed into
+place only when complete: an interrupted or failed run leaves no half-written folder.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..errors import ConfigError
+from ..sim import Result
+
+__all__ = ["default_run_folder", "write_run_folder", "save_results", "load_results"]
+
+
+def default_run_folder(name: str, root: str | Path = "runs") -> Path:
+    """``runs/<name>``, or ``runs/<name>-2``, ``-3``, ... if taken: nothing is overwritten."""
+    root = Path(root)
+    candidate = root / name
+    n = 2
+    while candidate.exists():
+        candidate = root / f"{name}-{n}"
+        n += 1
+    return candidate
+
+
+def save_results(path: Path, results: Mapping[str, Result]) -> Path:
+    """All cases in one ``.npz``, each case's arrays under ``<case>/``."""
+    arrays = {}
+    for case, res in results.items():
+        arrays.update(res.to_arrays(prefix=f"{case}/"))
+    with open(path, "wb") as fh:
+        np.savez_compressed(fh, **arrays)
+    return path
+
+
+def load_results(path: str | Path) -> dict[str, Result]:
+    """Read the cases written by :func:`save_results`."""
+    with np.load(Path(path), allow_pickle=False) as data:
+        cases = sorted({k.split("/", 1)[0] for k in data.files}, key=lambda c: data.files.index(f"{c}/time"))
+        return {case: Result.from_arrays(data, prefix=f"{case}/") for case in cases}
+
+
+def write_run_folder(folder: str | Path, writers) -> Path:
+    """Create ``folder`` atomically; ``writers(tmp)`` fills the temporary folder.
+
+    The folder must not exist yet (or be empty): a previous run is never overwritten.
+    """
+    folder = Path(folder)
+    if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
+        raise ConfigError(f"output folder {str(folder)!r} exists and is not empty; choose another --out", file="--out")
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", suffix=".tmp", dir=folder.parent))
+    try:
+        writers(tmp)
+        if folder.exists():
+            folder.rmdir()
+        os.replace(tmp, folder)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return folder
+
+
+def write_yaml(path: Path, data) -> None:
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+
+
+def write_json(path: Path, data) -> None:
+    path.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n")
+
+
+def write_outcome(outcome, folder: str | Path, plots: bool = True, csv: bool = False, check_rows=None) -> Path:
+    """The run folder of one scenario run: resolved config, metrics, time series, figures, report."""
+    from ..report import check_table, metrics_table
+    from .runner import metric_statistics
+
+    scenario = outcome.scenario
+    units = scenario.loop.metric_units
+
+    def fill(tmp: Path) -> None:
+        resolved = scenario.resolved()
+        resolved["seed"] = outcome.seed
+        write_yaml(tmp / "config.yaml", resolved)
+        metrics = {
+            name: (float(v[0]) if len(v) == 1 else {**metric_statistics(v), "runs": [float(x) for x in v]})
+            for name, v in outcome.metrics.items()
+        }
+        doc = {"scenario": scenario.name, "seed": outcome.seed, "runs": len(outcome.run_indices), "metrics": metrics,
+               "units": {k: units.get(k.split(".", 1)[-1], "") for k in outcome.metrics}}
+        if check_rows is not None:
+            doc["checks"] = [
+                {"metric": r.expectation.metric, "expected": r.expectation.value, "ours": r.ours, "passed": r.passed,
+                 "source": r.expectation.source}
+                for r in check_rows
+            ]
+        write_json(tmp / "metrics.json", doc)
+        save_results(tmp / "timeseries.npz", outcome.results)
+        if csv:
+            for case, res in outcome.results.items():
+                res.to_csv(tmp / f"timeseries_{case}.csv")
+        figures = []
+        if plots:
+            (tmp / "figures").mkdir()
+            for case, res in outcome.results.items():
+                figures += scenario.loop.figures(res, case, tmp / "figures")
+        report = [f"# {scenario.name}", "", scenario.config.description.strip(), "", "## Metrics", "",
+                  metrics_table(outcome.metrics, units), ""]
+        if check_rows:
+            report += ["## Paper vs ours", "", check_table(check_rows), ""]
+        if figures:
+            report += ["## Figures", ""] + [f"![{f.stem}](figures/{f.name})" for f in figures] + [""]
+        (tmp / "report.md").write_text("\n".join(report))
+
+    return write_run_folder(folder, fill)

@@ -1,0 +1,238 @@
+"""Load a scenario file, run it (Monte Carlo as one batch), check its expectations.
+
+    scenario = load_scenario("configs/seed001_trajectory_tracking.yaml", overrides=["seed=3"])
+    outcome = run_scenario(scenario)            # every case, every Monte Carlo run
+    outcome.metrics["line.rmse_position_error"] # (B,) array
+    single = run_scenario(scenario, run_indices=[5])  # run 5 alone: bitwise equal to row 5
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError, ModelError
+from ..sim import Result, run_generators
+from . import components  # noqa: F401  (registers the components)
+from . import tracking  # noqa: F401  (registers the tracking loop)
+from .registry import did_you_mean, registry
+from .schema import CommonConfig, Expectation, Perturbation, validate_section
+from .yamlio import LineMap, apply_override, load_yaml, parse_override
+
+__all__ = ["Scenario", "Outcome", "CheckRow", "load_scenario", "scenario_from_dict", "run_scenario", "check_expectations", "metric_statistics"]
+
+
+@dataclass
+class Scenario:
+    """A validated scenario: the typed config, its components, and where it came from."""
+
+    config: CommonConfig
+    components: dict[tuple, Any]
+    loop: Any
+    file: str | None
+    raw: dict[str, Any]
+    lines: LineMap = field(default_factory=LineMap)
+
+    @property
+    def name(self) -> str:
+        return self.config.name
+
+    def resolved(self) -> dict[str, Any]:
+        """The config as simulated: every default filled, presets expanded, overrides applied."""
+        out = self.config.model_dump(mode="json")
+        for path, comp in self.components.items():
+            node = out
+            for part in path[:-1]:
+                node = node[part]
+            node[path[-1]] = {"type": node[path[-1]]["type"], **comp.model_dump(mode="json")}
+        return out
+
+
+@dataclass
+class Outcome:
+    """Results and per-run metrics of every case of a scenario run."""
+
+    scenario: Scenario
+    results: dict[str, Result]
+    metrics: dict[str, np.ndarray]
+    run_indices: list[int]
+    seed: int
+
+
+@dataclass
+class CheckRow:
+    """One evaluated expectation: paper (or required) value, ours, and whether it holds."""
+
+    expectation: Expectation
+    ours: float
+    passed: bool
+
+    @property
+    def error(self) -> float:
+        return self.ours - self.expectation.value
+
+
+def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scenario:
+    """Read, override (``key.path=value`` strings) and validate a scenario file."""
+    data, lines = load_yaml(path)
+    for text in overrides or []:
+        parts, value = parse_override(text)
+        apply_override(data, parts, value)
+    return scenario_from_dict(data, file=str(path), lines=lines)
+
+
+def scenario_from_dict(data: dict[str, Any], file: str | None = None, lines: LineMap | None = None) -> Scenario:
+    """Validate a config held in a dict (what :func:`load_scenario` does after reading YAML)."""
+    lines = lines or LineMap()
+    data = copy.deepcopy(data)
+    if "loop" not in data:
+        raise ConfigError(f"required key is missing; one of: {', '.join(registry('loop').names())}", file=file, key_path=("loop",), line=1)
+    loop_entry = registry("loop").get(data["loop"], file=file, key_path=("loop",), line=lines.line(("loop",)))
+    cfg = validate_section(loop_entry.params, data, file=file, lines=lines)
+    loop = loop_entry.build()
+    comps: dict[tuple, Any] = {}
+    for path, (kind, spec) in loop.component_specs(cfg).items():
+        entry = registry(kind).get(spec.type, file=file, key_path=path + ("type",), line=lines.line(path + ("type",)))
+        comps[path] = validate_section(entry.params, spec.model_extra or {}, path=path, file=file, lines=lines)
+    for path, message in loop.check(cfg, comps):
+        raise ConfigError(message, file=file, key_path=path, line=lines.line(path))
+    scenario = Scenario(cfg, comps, loop, file, data, lines)
+    if cfg.monte_carlo is not None:
+        for key in cfg.monte_carlo.perturb:
+            _perturbed_leaf(scenario, key)  # validate the key paths now
+    return scenario
+
+
+# ---------------------------------------------------------------------------------------- Monte Carlo
+def _perturbed_leaf(scenario: Scenario, key: str) -> tuple[tuple, tuple[str, ...], float]:
+    """(component path, field path, nominal value) of ``monte_carlo.perturb`` key, or ConfigError."""
+    where = ("monte_carlo", "perturb", key)
+    err = dict(file=scenario.file, key_path=where, line=scenario.lines.line(where))
+    parts = tuple(key.split("."))
+    section = parts[:1]
+    if section[0] not in scenario.loop.perturbable:
+        raise ConfigError(f"only parameters of {', '.join(scenario.loop.perturbable)} can be perturbed, not {key!r}", **err)
+    node: Any = scenario.components[section]
+    for part in parts[1:]:
+        fields = getattr(type(node), "model_fields", {})
+        if part not in fields:
+            raise ConfigError(f"{key!r} names no parameter{did_you_mean(part, fields)}; here: {', '.join(fields)}", **err)
+        node = getattr(node, part)
+    if isinstance(node, bool) or not isinstance(node, (int, float)):
+        raise ConfigError(f"{key!r} is not a number and cannot be perturbed", **err)
+    return section, parts[1:], float(node)
+
+
+def _draw(p: Perturbation, nominal: float, rngs: list[np.random.Generator]) -> np.ndarray:
+    """One draw per run from that run's own generator."""
+    if p.dist == "normal":
+        centre = 0.0 if p.relative else (nominal if p.mean is None else p.mean)
+        values = np.array([centre + p.std * g.standard_normal() for g in rngs])
+    else:
+        values = np.array([g.uniform(p.low, p.high) for g in rngs])
+    return nominal * (1.0 + values) if p.relative else values
+
+
+def _set_leaf(model: Any, fields: tuple[str, ...], value: Any) -> Any:
+    """A copy of ``model`` with the nested field replaced (no re-validation: value may be an array)."""
+    copy_ = model.model_copy()
+    if len(fields) == 1:
+        object.__setattr__(copy_, fields[0], value)
+    else:
+        object.__setattr__(copy_, fields[0], _set_leaf(getattr(model, fields[0]), fields[1:], value))
+    return copy_
+
+
+def perturbed_robot(scenario: Scenario, run_indices: list[int]) -> Any:
+    """The robot section with every perturbed parameter as a per-run array."""
+    robot = scenario.components[("robot",)]
+    mc = scenario.config.monte_carlo
+    if mc is None or not mc.perturb:
+        return robot
+    seed = scenario.config.seed if mc.seed is None else mc.seed
+    for key, pert in mc.perturb.items():
+        _, fields, nominal = _perturbed_leaf(scenario, key)
+        values = _draw(pert, nominal, run_generators(seed, run_indices, f"monte_carlo/{key}"))
+        robot = _set_leaf(robot, fields, values)
+    _check_positive(robot, scenario)
+    return robot
+
+
+def _check_positive(robot: Any, scenario: Scenario) -> None:
+    """A perturbation must not produce a non-physical robot (negative mass, ...)."""
+    if not hasattr(robot, "params"):
+        return
+    try:
+        robot.params()
+    except ModelError as exc:
+        raise ConfigError(f"a perturbed run is not physical: {exc}", file=scenario.file, key_path=("monte_carlo", "perturb")) from None
+
+
+# ---------------------------------------------------------------------------------------- running
+def run_scenario(scenario: Scenario, run_indices: list[int] | None = None, seed: int | None = None) -> Outcome:
+    """Simulate every case; a Monte Carlo block runs as ONE batch of all its runs.
+
+    Parameters
+    ----------
+    run_indices
+        Which Monte Carlo runs to simulate (default all, or ``[0]`` without Monte Carlo).
+    seed
+        Overrides the scenario seed of the random streams.
+    """
+    cfg = scenario.config
+    n_runs = cfg.monte_carlo.runs if cfg.monte_carlo is not None else 1
+    if run_indices is None:
+        run_indices = list(range(n_runs))
+    run_indices = [int(r) for r in run_indices]
+    if any(r < 0 or r >= n_runs for r in run_indices):
+        raise ValueError(f"run indices must lie in 0..{n_runs - 1}")
+    seed = cfg.seed if seed is None else int(seed)
+    robot = perturbed_robot(scenario, run_indices)
+    results, metrics = {}, {}
+    for case in cfg.cases:
+        result = scenario.loop.simulate(cfg, scenario.components, robot, case, len(run_indices), run_indices, seed)
+        result.meta["case"] = case
+        results[case] = result
+        for name, values in scenario.loop.metrics(result).items():
+            metrics[f"{case}.{name}"] = np.asarray(values, dtype=float)
+    return Outcome(scenario, results, metrics, run_indices, seed)
+
+
+def metric_statistics(values: np.ndarray) -> dict[str, float]:
+    """mean, std (population), min and max of one metric over the runs."""
+    return {
+        "mean": float(np.mean(values)),
+        "std": float(np.std(values)),
+        "min": float(np.min(values)),
+        "max": float(np.max(values)),
+    }
+
+
+def check_expectations(outcome: Outcome) -> list[CheckRow]:
+    """Evaluate the scenario's ``expect:`` block against the outcome's metrics."""
+    rows = []
+    scenario = outcome.scenario
+    for i, exp in enumerate(scenario.config.expect):
+        if exp.metric not in outcome.metrics:
+            where = ("expect", i, "metric")
+
+            raise ConfigError(
+                f"no metric {exp.metric!r}{did_you_mean(exp.metric, outcome.metrics)}; metrics: {', '.join(outcome.metrics)}",
+                file=scenario.file,
+                key_path=where,
+                line=scenario.lines.line(where),
+            )
+        ours = metric_statistics(outcome.metrics[exp.metric])[exp.statistic]
+        if exp.compare == "at_most":
+            passed = ours <= exp.value
+        elif exp.compare == "at_least":
+            passed = ours >= exp.value
+        else:
+            tol = max(exp.tolerance or 0.0, (exp.rel_tolerance or 0.0) * abs(exp.value))
+            passed = abs(ours - exp.value) <= tol
+        rows.append(CheckRow(exp, ours, bool(passed)))
+    return rows

@@ -1,0 +1,180 @@
+"""The YAML schema: pydantic models of the sections every scenario shares.
+
+Loop-specific sections (robot, sensors, controllers, cases) are declared by the loop's own model
+in :mod:`wheelsim.scenario.components`; this module holds what is common and the one function that
+turns pydantic's errors into :class:`~wheelsim.errors.ConfigError` with file, key path and line.
+"""
+
+from __future__ import annotations
+
+import typing
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from ..errors import ConfigError
+from .registry import did_you_mean
+from .yamlio import LineMap
+
+__all__ = [
+    "Strict",
+    "SimSettings",
+    "Perturbation",
+    "MonteCarlo",
+    "Expectation",
+    "CommonConfig",
+    "validate_section",
+]
+
+
+class Strict(BaseModel):
+    """Base of every schema model: unknown keys are errors, values are not coerced from strings."""
+
+    model_config = ConfigDict(extra="forbid", strict=False, frozen=False)
+
+
+class SimSettings(Strict):
+    """``sim:``: plant step, horizon, integrator, recording and divergence bound."""
+
+    dt: float = Field(0.001, gt=0, description="plant integration step [s]")
+    duration: float = Field(10.0, gt=0, description="simulated time [s]; a case may override it")
+    integrator: Literal["rk4", "euler"] = "rk4"
+    record_period: float | None = Field(None, gt=0, description="sample period of the saved series [s]; default dt")
+    divergence_bound: float | dict[str, float] = Field(
+        1.0e6, description="largest |state| before the run counts as diverged: one number or per state name"
+    )
+
+
+class Perturbation(Strict):
+    """One perturbed parameter of a Monte Carlo batch.
+
+    ``normal``: mean (default: the nominal value) and std; ``uniform``: low and high. With
+    ``relative: true`` the numbers are fractions of the nominal value: normal gives
+    nominal * (1 + N(0, std)), uniform nominal * (1 + U(low, high)).
+    """
+
+    dist: Literal["normal", "uniform"]
+    std: float | None = Field(None, ge=0)
+    mean: float | None = None
+    low: float | None = None
+    high: float | None = None
+    relative: bool = False
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.dist == "normal":
+            if self.std is None:
+                raise ValueError("a normal perturbation needs std")
+            if self.low is not None or self.high is not None:
+                raise ValueError("a normal perturbation takes mean and std, not low/high")
+        else:
+            if self.low is None or self.high is None:
+                raise ValueError("a uniform perturbation needs low and high")
+            if not self.low <= self.high:
+                raise ValueError("uniform perturbation needs low <= high")
+            if self.std is not None or self.mean is not None:
+                raise ValueError("a uniform perturbation takes low and high, not mean/std")
+        if self.relative and self.mean is not None:
+            raise ValueError("a relative normal perturbation is centred on the nominal value; drop mean")
+        return self
+
+
+class MonteCarlo(Strict):
+    """``monte_carlo:``: N perturbed runs simulated as ONE batch."""
+
+    runs: int = Field(..., ge=1, le=1_000_000)
+    seed: int | None = Field(None, ge=0, description="seed of the perturbation draws; default the scenario seed")
+    perturb: dict[str, Perturbation] = Field(default_factory=dict)
+
+
+class Expectation(Strict):
+    """One line of ``expect:``: a metric, the published or required value, and why."""
+
+    metric: str
+    value: float
+    tolerance: float | None = Field(None, ge=0, description="absolute tolerance")
+    rel_tolerance: float | None = Field(None, ge=0, description="tolerance as a fraction of |value|")
+    compare: Literal["within", "at_most", "at_least"] = "within"
+    statistic: Literal["mean", "std", "min", "max"] = "mean"
+    source: str = ""
+    note: str = ""
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.compare == "within" and self.tolerance is None and self.rel_tolerance is None:
+            raise ValueError("compare: within needs tolerance or rel_tolerance")
+        return self
+
+
+class CommonConfig(Strict):
+    """Keys every scenario file has, whatever its loop."""
+
+    name: str = Field(..., min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
+    description: str = ""
+    loop: str
+    seed: int = Field(0, ge=0)
+    sim: SimSettings = Field(default_factory=SimSettings)
+    monte_carlo: MonteCarlo | None = None
+    expect: list[Expectation] = Field(default_factory=list)
+    notes: str = ""
+
+
+def _message(err: dict[str, Any], model: type[BaseModel]) -> str:
+    kind = err.get("type", "")
+    if kind == "extra_forbidden":
+        key = err["loc"][-1] if err["loc"] else "?"
+        parent = _model_at(model, err["loc"][:-1])
+        hint = did_you_mean(key, parent.model_fields) if parent is not None else ""
+        allowed = f"; allowed here: {', '.join(parent.model_fields)}" if parent is not None else ""
+        return f"unknown key {key!r}{hint}{allowed}"
+    if kind == "missing":
+        return "required key is missing"
+    msg = err.get("msg", "invalid value")
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    if "input" in err and kind not in ("model_type",):
+        return f"{msg} (got {err['input']!r})"
+    return msg
+
+
+def _first_model(annotation: Any) -> type[BaseModel] | None:
+    """The first pydantic model class inside a type annotation (``X | None``, ``list[X]``, ...)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in typing.get_args(annotation):
+        found = _first_model(arg)
+        if found is not None:
+            return found
+    return None
+
+
+def _model_at(model: type[BaseModel], loc) -> type[BaseModel] | None:
+    """The model class reached by following the field names of ``loc`` from ``model``.
+
+    List indices and dict keys are stepped over: they index the container whose item model the
+    previous field's annotation already gave.
+    """
+    current: type[BaseModel] | None = model
+    for part in loc:
+        if current is None:
+            return None
+        if isinstance(part, str) and part in current.model_fields:
+            current = _first_model(current.model_fields[part].annotation)
+    return current
+
+
+def validate_section(model: type[BaseModel], data: Any, *, path=(), file: str | None = None, lines: LineMap | None = None):
+    """Validate ``data`` against ``model``; on failure raise ConfigError for the first problem.
+
+    ``path`` is where ``data`` stands in the file, so the key path and line are those of the file.
+    """
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        errors = exc.errors()
+        first = errors[0]
+        loc = tuple(path) + tuple(p for p in first["loc"] if not (isinstance(p, str) and p.startswith("function-")))
+        loc = tuple(p for p in loc if p not in ("list[...]",))
+        more = f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})" if len(errors) > 1 else ""
+        line = lines.line(loc) if lines else None
+        raise ConfigError(_message(first, model) + more, file=file, key_path=loc, line=line) from None
