@@ -33,15 +33,15 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--check", action="store_true", help="evaluate the expect: block; exit 1 if one fails")
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
     run.add_argument("--csv", action="store_true", help="also write the time series as CSV")
-    run.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
+    run.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
 
     val = sub.add_parser("validate", help="check a scenario file without running it")
     val.add_argument("config")
     val.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE")
-    val.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
+    val.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
 
     lst = sub.add_parser("list", help="shipped configs and registered component names")
-    lst.add_argument("--debug", action="store_true", help=argparse.SUPPRESS)
+    lst.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     return parser
 
 

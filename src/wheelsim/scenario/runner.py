@@ -79,10 +79,19 @@ class CheckRow:
 def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scenario:
     """Read, override (``key.path=value`` strings) and validate a scenario file."""
     data, lines = load_yaml(path)
+    applied = []
     for text in overrides or []:
         parts, value = parse_override(text)
         apply_override(data, parts, value)
-    return scenario_from_dict(data, file=str(path), lines=lines)
+        applied.append((parts, text))
+    try:
+        return scenario_from_dict(data, file=str(path), lines=lines)
+    except ConfigError as err:
+        # an error under an overridden key comes from the command line, not from the file
+        for parts, text in reversed(applied):
+            if tuple(err.key_path[: len(parts)]) == parts:
+                raise ConfigError(err.message, file=f"{path} (--set {text})", key_path=err.key_path) from None
+        raise
 
 
 def scenario_from_dict(data: dict[str, Any], file: str | None = None, lines: LineMap | None = None) -> Scenario:

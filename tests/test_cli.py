@@ -1,0 +1,102 @@
+"""The command line: what it prints, the run folder it writes, and its exit codes."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from wheelsim import __version__
+from wheelsim.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+FLAGSHIP = ROOT / "configs" / "seed001_trajectory_tracking.yaml"
+SHORT = ["--set", "cases.line.duration=2.0", "--set", "cases.circle.duration=2.0"]
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["--version"])
+    assert info.value.code == 0
+    assert __version__ in capsys.readouterr().out
+
+
+def test_run_writes_folder_and_prints_metrics(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(["run", str(FLAGSHIP), "--out", str(out), *SHORT, "--seed", "4"])
+    printed = capsys.readouterr().out
+    assert code == 0
+    assert "line.rmse_position_error" in printed and "circle.control_effort" in printed
+    assert {"config.yaml", "metrics.json", "timeseries.npz", "report.md"} <= {p.name for p in out.iterdir()}
+    assert len(list((out / "figures").glob("*.png"))) >= 3
+    resolved = yaml.safe_load((out / "config.yaml").read_text())
+    assert resolved["seed"] == 4 and resolved["cases"]["line"]["duration"] == 2.0
+
+
+def test_check_passes_and_fails_with_exit_codes(tmp_path, capsys):
+    ok = main(["run", str(FLAGSHIP), "--out", str(tmp_path / "a"), "--check", "--no-plots"])
+    assert ok == 0
+    assert "paper / required" in capsys.readouterr().out
+    # an impossible requirement: the displacement after 2 s cannot be within 0 of the reference
+    failing = main(["run", str(FLAGSHIP), "--out", str(tmp_path / "b"), "--check", "--no-plots",
+                    "--set", "expect=[{metric: line.max_position_error, value: 0.0, compare: at_most}]", *SHORT])
+    assert failing == 1
+    checks = json.loads((tmp_path / "b" / "metrics.json").read_text())["checks"]
+    assert checks[0]["passed"] is False
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["run", str(FLAGSHIP), "--set", "robot.mass=-2"], ["robot.mass", "greater than 0"]),
+        (["run", str(FLAGSHIP), "--set", "robot.mas=2"], ["robot.mas", "did you mean 'mass'"]),
+        (["run", str(FLAGSHIP), "--set", "robot.type=tank"], ["robot.type", "unknown robot"]),
+        (["run", "no_such_config.yaml"], ["no_such_config.yaml", "no such file"]),
+        (["validate", str(FLAGSHIP), "--set", "sim.integrator=rk5"], ["sim.integrator"]),
+    ],
+)
+def test_bad_input_exits_2_with_one_readable_error(tmp_path, capsys, args, words):
+    code = main(args + ["--out", str(tmp_path / "x")] if args[0] == "run" else args)
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.startswith("error: ") and len(err.strip().splitlines()) <= 2
+    assert "Traceback" not in err
+    for w in words:
+        assert w in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_diverging_run_exits_3_and_names_the_variable(tmp_path, capsys):
+    code = main(["run", str(FLAGSHIP), "--out", str(tmp_path / "x"), *SHORT, "--set", "sim.divergence_bound={v: 0.001}"])
+    err = capsys.readouterr().err
+    assert code == 3
+    assert "'v'" in err and "run 0" in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_occupied_out_folder_is_refused(tmp_path, capsys):
+    (tmp_path / "x").mkdir()
+    (tmp_path / "x" / "f").write_text("keep")
+    assert main(["run", str(FLAGSHIP), "--out", str(tmp_path / "x"), *SHORT]) == 2
+    assert (tmp_path / "x" / "f").read_text() == "keep"
+
+
+def test_validate_and_list(capsys):
+    assert main(["validate", str(FLAGSHIP)]) == 0
+    assert "valid" in capsys.readouterr().out
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for name in ("seed001_trajectory_tracking.yaml", "differential_drive", "unicycle", "hall", "pi", "martins_tanh", "line", "circle", "figure_eight", "tracking"):
+        assert name in out
+
+
+def test_console_script_and_debug_traceback(tmp_path):
+    cmd = [sys.executable, "-m", "wheelsim.cli", "--debug", "validate", str(FLAGSHIP), "--set", "robot.mass=-1"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode != 0 and "Traceback" in proc.stderr
+    proc = subprocess.run([sys.executable, "-m", "wheelsim.cli", "validate", str(FLAGSHIP), "--set", "robot.mass=-1"], capture_output=True, text=True)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
