@@ -105,14 +105,21 @@ class MartinsTanhController:
 
     def command(self, t: float, pose: np.ndarray) -> np.ndarray:
         """[v_ref, Omega_ref] (B, 2) for pose estimates (B, 3) at time t."""
-        h_ref = np.ascontiguousarray(self.path.position(t), dtype=float)
-        h_dot = np.ascontiguousarray(self.path.velocity(t), dtype=float)
-        martins_tanh(np.ascontiguousarray(pose, dtype=float), h_ref, h_dot, self._a, self._kx, self._ky, self._lx, self._ly, self._out)
+        return self._command(pose, *self.path.sample(t))
+
+    def _command(self, pose: np.ndarray, h_ref: np.ndarray, h_dot: np.ndarray) -> np.ndarray:
+        martins_tanh(
+            np.ascontiguousarray(pose, dtype=float),
+            np.ascontiguousarray(h_ref, dtype=float),
+            np.ascontiguousarray(h_dot, dtype=float),
+            self._a, self._kx, self._ky, self._lx, self._ly, self._out,
+        )
         return self._out.copy()
 
     def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        cmd = self.command(t, bus[self.pose])
-        return {self.output: cmd, "handle_reference": np.broadcast_to(self.path.position(t), cmd.shape).copy()}
+        h_ref, h_dot = self.path.sample(t)
+        cmd = self._command(bus[self.pose], h_ref, h_dot)
+        return {self.output: cmd, "handle_reference": np.broadcast_to(h_ref, cmd.shape).copy()}
 
 
 class WheelSpeedReference:

@@ -23,6 +23,10 @@ class Path:
     def velocity(self, t) -> np.ndarray:  # pragma: no cover - interface
         raise NotImplementedError
 
+    def sample(self, t) -> tuple[np.ndarray, np.ndarray]:
+        """(position, velocity) at t; paths override it to share the work of the two."""
+        return self.position(t), self.velocity(t)
+
 
 @dataclass(frozen=True)
 class Line(Path):
@@ -84,6 +88,10 @@ class Line(Path):
     def velocity(self, t) -> np.ndarray:
         _, ds = self._profile(t)
         return ds[..., None] * self.direction
+
+    def sample(self, t) -> tuple[np.ndarray, np.ndarray]:
+        s, ds = self._profile(t)
+        return np.asarray(self.start, float) + s[..., None] * self.direction, ds[..., None] * self.direction
 
 
 @dataclass(frozen=True)

@@ -214,9 +214,9 @@ class MartinsTanhConfig(Strict):
 
 
 @TRAJECTORY_CONTROLLERS.register("martins_tanh", MartinsTanhConfig)
-def build_martins(cfg: MartinsTanhConfig, path) -> MartinsTanhController:
+def build_martins(cfg: MartinsTanhConfig, path, output: str = "velocity_command") -> MartinsTanhController:
     """Martins et al. tanh-saturated kinematic controller of the point h (seed 001 eq. 20)."""
-    return MartinsTanhController(path, cfg.handle_distance, cfg.gains, cfg.saturation, cfg.period)
+    return MartinsTanhController(path, cfg.handle_distance, cfg.gains, cfg.saturation, cfg.period, output=output)
 
 
 # ---------------------------------------------------------------------------------------- paths

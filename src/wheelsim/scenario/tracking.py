@@ -95,8 +95,9 @@ class TrackingLoop:
         nominal = comps[("robot",)]
         traj_cfg = comps[("trajectory_controller",)]
         path = registry("path").get(cfg.cases[case].reference.type).build(comps[("cases", case, "reference")])
-        traj = registry("trajectory_controller").get(cfg.trajectory_controller.type).build(traj_cfg, path)
+        traj_entry = registry("trajectory_controller").get(cfg.trajectory_controller.type)
         if isinstance(nominal, DifferentialDriveConfig):
+            traj = traj_entry.build(traj_cfg, path)
             enc_cfg = comps[("encoder",)]
             encoder = registry("sensor").get(cfg.encoder.type).build(
                 enc_cfg, [nominal.motor_right.gear_ratio, nominal.motor_left.gear_ratio]
@@ -110,9 +111,8 @@ class TrackingLoop:
                 pose = PoseSensor(traj_cfg.period)
             wheels = WheelSpeedReference(r_nom, float(nominal.track), traj_cfg.period)
             blocks = [encoder, pose, traj, wheels, pi]
-        else:
-            traj.output = plant.input_signal
-            traj.outputs = {plant.input_signal: traj.outputs.pop("velocity_command"), **traj.outputs}
+        else:  # kinematic robot: the velocity command is the plant input
+            traj = traj_entry.build(traj_cfg, path, output=plant.input_signal)
             blocks = [PoseSensor(traj_cfg.period), traj]
         duration = cfg.cases[case].duration or cfg.sim.duration
         sim = Simulator(

@@ -217,7 +217,7 @@ class Simulator:
                     bus.update(out)
             t = k * dt
             for block, period, latency in zip(self.blocks, self.periods, self.latencies):
-                if k % period == 0 and k < n_steps:
+                if k % period == 0:
                     out = self._checked(block, block.update(t, x, bus), batch)
                     if latency:
                         pending.append((k + latency, out))
@@ -241,9 +241,8 @@ class Simulator:
             k = k_next
 
         signals = {"state": state_rec, **bus_rec}
-        units = {"state": "", **{n: s.unit for n, s in self.specs.items()}}
+        units = {"state": ", ".join(plant.state_units), **{n: s.unit for n, s in self.specs.items()}}
         labels = {"state": tuple(plant.state_names), **{n: s.labels for n, s in self.specs.items() if s.labels}}
-        state_units = dict(zip(plant.state_names, plant.state_units))
         meta = {
             "dt": dt,
             "duration": n_steps * dt,
@@ -251,7 +250,6 @@ class Simulator:
             "record_period": every * dt,
             "seed": int(seed),
             "run_indices": [int(r) for r in run_indices],
-            "state_units": state_units,
             "plant": plant.name,
             "blocks": {b.name: {"period": b.period, "latency": getattr(b, "latency", 0.0)} for b in self.blocks},
         }

@@ -60,6 +60,21 @@ class Result:
         known = ", ".join(sorted(self.signals))
         raise KeyError(f"no signal {name!r}; the result has: {known}")
 
+    def unit(self, name: str) -> str:
+        """Unit of a signal or of one component (``"state.v"`` -> ``"m/s"``).
+
+        A vector signal whose components differ in unit stores them comma-separated, one per label.
+        """
+        if name in self.signals:
+            return self.units.get(name, "")
+        base, _, component = name.rpartition(".")
+        unit = self.units.get(base, "")
+        parts = [u.strip() for u in unit.split(",")]
+        labels = self.labels.get(base, ())
+        if len(parts) == len(labels) > 1 and component in labels:
+            return parts[labels.index(component)]
+        return unit
+
     def __contains__(self, name: object) -> bool:
         try:
             self[name]  # type: ignore[index]
@@ -132,7 +147,7 @@ class Result:
             else:
                 labels = self.labels.get(name) or tuple(str(i) for i in range(data.shape[2]))
                 for i, label in enumerate(labels):
-                    cols.append((f"{name}.{label}", unit, data[:, :, i]))
+                    cols.append((f"{name}.{label}", self.unit(f"{name}.{label}"), data[:, :, i]))
         return cols
 
     def to_csv(self, path: str | Path) -> Path:
@@ -179,7 +194,6 @@ class Result:
             fig = axes[0].figure
         for ax, name in zip(axes, names):
             data = self[name]
-            base = name if name in self.signals else name.rpartition(".")[0]
             labels = self.labels.get(name) if data.ndim == 3 else None
             for b in runs:
                 series = data[b]
@@ -189,7 +203,7 @@ class Result:
                     for i in range(series.shape[1]):
                         lab = labels[i] if labels else str(i)
                         ax.plot(self.time, series[:, i], label=lab if len(runs) == 1 else f"{lab} run {b}")
-            unit = self.units.get(base, "")
+            unit = self.unit(name)
             ax.set_ylabel(f"{name} [{unit}]" if unit else name)
             ax.grid(True, alpha=0.3)
             ax.legend(loc="best", fontsize="small")
