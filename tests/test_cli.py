@@ -70,10 +70,10 @@ def test_bad_input_exits_2_with_one_readable_error(tmp_path, capsys, args, words
     assert not (tmp_path / "x").exists()
 
 
-def test_diverging_run_exits_3_and_names_the_variable(tmp_path, capsys):
+def test_diverging_run_exits_2_and_names_the_variable(tmp_path, capsys):
     code = main(["run", str(FLAGSHIP), "--out", str(tmp_path / "x"), *SHORT, "--set", "sim.divergence_bound={v: 0.001}"])
     err = capsys.readouterr().err
-    assert code == 3
+    assert code == 2
     assert "'v'" in err and "run 0" in err
     assert not (tmp_path / "x").exists()
 

@@ -1,8 +1,8 @@
 """The ``wheelsim`` command line. It parses arguments and calls :mod:`wheelsim.scenario`.
 
-Exit codes: 0 success; 1 an expectation of ``--check`` failed; 2 bad input (config, file,
-arguments); 3 the simulation diverged. Errors print as one or two lines; ``--debug`` shows the
-traceback.
+Exit codes: 0 success; 1 an expectation of ``--check`` failed; 2 bad input: a config, file or
+argument error, or a configured system that diverged (DESIGN.md principle 7). Errors print as one
+or two lines; ``--debug`` shows the traceback.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from pathlib import Path
 from . import __version__
 from .errors import ConfigError, SimulationDiverged, WheelsimError
 
-EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
+EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -119,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.debug:
             raise
         print(f"error: {exc}\n(check the parameters and gains; sim.divergence_bound sets the bound)", file=sys.stderr)
-        return EXIT_DIVERGED
+        return EXIT_BAD_INPUT
     except WheelsimError as exc:
         if args.debug:
             raise
