@@ -178,10 +178,10 @@ def test_monte_carlo_is_one_batch_equal_to_single_runs():
 
 
 def test_monte_carlo_draws_follow_their_distribution():
-    from wheelsim.scenario.runner import perturbed_robot
+    from wheelsim.scenario.runner import perturbed_components
 
     scenario = scenario_from_dict(mc_config(4000))
-    robot = perturbed_robot(scenario, list(range(4000)))
+    robot = perturbed_components(scenario, list(range(4000)))[("robot",)]
     mass = np.asarray(robot.mass)
     assert mass.mean() == pytest.approx(18.5, rel=0.01)
     assert mass.std() == pytest.approx(1.85, rel=0.05)

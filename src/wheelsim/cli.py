@@ -63,6 +63,9 @@ def _cmd_run(args) -> int:
     runs = len(outcome.run_indices)
     print(f"{scenario.name}: {len(outcome.results)} case(s) x {runs} run(s) in {wall:.2f} s (seed {outcome.seed})")
     print(metrics_table(outcome.metrics, scenario.loop.metric_units))
+    for extra in scenario.loop.tables(outcome):
+        print()
+        print(extra)
     if rows is not None:
         print()
         print(check_table(rows) if rows else "no expect: block in this config; nothing to check")

@@ -111,10 +111,11 @@ def write_outcome(outcome, folder: str | Path, plots: bool = True, csv: bool = F
         figures = []
         if plots:
             (tmp / "figures").mkdir()
-            for case, res in outcome.results.items():
-                figures += scenario.loop.figures(res, case, tmp / "figures")
+            figures = scenario.loop.figures(outcome, tmp / "figures")
         report = [f"# {scenario.name}", "", scenario.config.description.strip(), "", "## Metrics", "",
                   metrics_table(outcome.metrics, units), ""]
+        for extra in scenario.loop.tables(outcome):
+            report += [extra, ""]
         if check_rows:
             report += ["## Paper vs ours", "", check_table(check_rows), ""]
         if figures:

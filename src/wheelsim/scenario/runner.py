@@ -11,7 +11,7 @@ from __future__ import annotations
 import copy
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -23,7 +23,46 @@ from .registry import did_you_mean, registry
 from .schema import CommonConfig, Expectation, Perturbation, validate_section
 from .yamlio import LineMap, apply_override, load_yaml, parse_override
 
-__all__ = ["Scenario", "Outcome", "CheckRow", "load_scenario", "scenario_from_dict", "run_scenario", "check_expectations", "metric_statistics"]
+__all__ = [
+    "Scenario",
+    "Outcome",
+    "CheckRow",
+    "Loop",
+    "load_scenario",
+    "scenario_from_dict",
+    "run_scenario",
+    "perturbed_components",
+    "check_expectations",
+    "metric_statistics",
+]
+
+
+class Loop(Protocol):
+    """What a registered loop (``loop:`` in the YAML) provides to the runner.
+
+    A loop is the wiring of one kind of scenario: the seed 001 tracking loop, or an experiment of
+    :mod:`wheelsim.experiments` (motor identification, signal filtering, ...).
+    """
+
+    #: unit of each metric name (without the case prefix)
+    metric_units: dict[str, str]
+    #: top-level sections whose numeric keys ``monte_carlo.perturb`` may name
+    perturbable: tuple[str, ...]
+
+    def component_specs(self, cfg: Any) -> dict[tuple, tuple[str, Any]]:
+        """Key path -> (registry kind, ComponentSpec) of each registry-typed section."""
+
+    def check(self, cfg: Any, comps: dict[tuple, Any]) -> list[tuple[tuple, str]]:
+        """Cross-section problems as (key path, message)."""
+
+    def run(self, scenario: "Scenario", comps: dict[tuple, Any], run_indices: list[int], seed: int):
+        """Simulate; return ({case: Result}, {metric name: (B,) values})."""
+
+    def figures(self, outcome: "Outcome", folder: Path) -> list[Path]:
+        """Write the figures of an outcome into ``folder``; return their paths."""
+
+    def tables(self, outcome: "Outcome") -> list[str]:
+        """Extra text tables (the paper's layout) printed by the CLI and put in report.md."""
 
 
 @dataclass
@@ -156,34 +195,38 @@ def _set_leaf(model: Any, fields: tuple[str, ...], value: Any) -> Any:
     return copy_
 
 
-def perturbed_robot(scenario: Scenario, run_indices: list[int]) -> Any:
-    """The robot section with every perturbed parameter as a per-run array."""
-    robot = scenario.components[("robot",)]
+def perturbed_components(scenario: Scenario, run_indices: list[int]) -> dict[tuple, Any]:
+    """The components with every ``monte_carlo.perturb`` parameter as a per-run (B,) array.
+
+    Each run draws from its own stream, so run i gets the same values in any batch.
+    """
+    comps = dict(scenario.components)
     mc = scenario.config.monte_carlo
     if mc is None or not mc.perturb:
-        return robot
+        return comps
     seed = scenario.config.seed if mc.seed is None else mc.seed
     for key, pert in mc.perturb.items():
-        _, fields, nominal = _perturbed_leaf(scenario, key)
+        section, fields, nominal = _perturbed_leaf(scenario, key)
         values = _draw(pert, nominal, run_generators(seed, run_indices, f"monte_carlo/{key}"))
-        robot = _set_leaf(robot, fields, values)
-    _check_positive(robot, scenario)
-    return robot
+        comps[section] = _set_leaf(comps[section], fields, values)
+    for section in {_perturbed_leaf(scenario, key)[0] for key in mc.perturb}:
+        _check_physical(comps[section], scenario)
+    return comps
 
 
-def _check_positive(robot: Any, scenario: Scenario) -> None:
-    """A perturbation must not produce a non-physical robot (negative mass, ...)."""
-    if not hasattr(robot, "params"):
+def _check_physical(component: Any, scenario: Scenario) -> None:
+    """A perturbation must not produce a non-physical model (negative mass, ...)."""
+    if not hasattr(component, "params"):
         return
     try:
-        robot.params()
+        component.params()
     except ModelError as exc:
         raise ConfigError(f"a perturbed run is not physical: {exc}", file=scenario.file, key_path=("monte_carlo", "perturb")) from None
 
 
 # ---------------------------------------------------------------------------------------- running
 def run_scenario(scenario: Scenario, run_indices: list[int] | None = None, seed: int | None = None) -> Outcome:
-    """Simulate every case; a Monte Carlo block runs as ONE batch of all its runs.
+    """Run the scenario's loop; a Monte Carlo block runs as ONE batch of all its runs.
 
     Parameters
     ----------
@@ -200,14 +243,9 @@ def run_scenario(scenario: Scenario, run_indices: list[int] | None = None, seed:
     if any(r < 0 or r >= n_runs for r in run_indices):
         raise ValueError(f"run indices must lie in 0..{n_runs - 1}")
     seed = cfg.seed if seed is None else int(seed)
-    robot = perturbed_robot(scenario, run_indices)
-    results, metrics = {}, {}
-    for case in cfg.cases:
-        result = scenario.loop.simulate(cfg, scenario.components, robot, case, len(run_indices), run_indices, seed)
-        result.meta["case"] = case
-        results[case] = result
-        for name, values in scenario.loop.metrics(result).items():
-            metrics[f"{case}.{name}"] = np.asarray(values, dtype=float)
+    comps = perturbed_components(scenario, run_indices)
+    results, metrics = scenario.loop.run(scenario, comps, run_indices, seed)
+    metrics = {name: np.asarray(values, dtype=float).reshape(-1) for name, values in metrics.items()}
     return Outcome(scenario, results, metrics, run_indices, seed)
 
 

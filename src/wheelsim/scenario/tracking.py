@@ -88,6 +88,20 @@ class TrackingLoop:
         return problems
 
     # ------------------------------------------------------------------ simulation
+    def run(self, scenario, comps: dict[tuple, Any], run_indices: list[int], seed: int):
+        """Every case as one batch; ``comps`` carries the perturbed robot, controllers see the nominal one."""
+        results, metrics = {}, {}
+        for case in scenario.config.cases:
+            result = self.simulate(scenario.config, scenario.components, comps[("robot",)], case, len(run_indices), run_indices, seed)
+            result.meta["case"] = case
+            results[case] = result
+            for name, values in self.metrics(result).items():
+                metrics[f"{case}.{name}"] = values
+        return results, metrics
+
+    def tables(self, outcome) -> list[str]:
+        return []
+
     def simulate(self, cfg: TrackingConfig, comps: dict[tuple, Any], robot: Any, case: str, batch: int, run_indices, seed: int) -> Result:
         """Build the blocks for one case and run the batch; ``robot`` may carry per-run arrays."""
         robot_entry = registry("robot").get(cfg.robot.type)
@@ -154,7 +168,11 @@ class TrackingLoop:
         out["control_effort"] = m.control_effort(command, float(result.meta["record_period"]))
         return out
 
-    def figures(self, result: Result, case: str, folder: Path) -> list[Path]:
+    def figures(self, outcome, folder: Path) -> list[Path]:
+        """Figures of every case."""
+        return [f for case, result in outcome.results.items() for f in self.case_figures(result, case, folder)]
+
+    def case_figures(self, result: Result, case: str, folder: Path) -> list[Path]:
         """xy path, position errors, wheel speeds and motor voltages of one case (run 0 first)."""
         t = result.time
         pos, ref = result["handle_position"], result["handle_reference_exact"]
