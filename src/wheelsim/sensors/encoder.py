@@ -24,18 +24,21 @@ __all__ = ["HallEncoder"]
 
 
 class HallEncoder:
-    """Two-wheel Hall encoder block: reads the wheel angles from the plant state.
+    """Hall encoder block on one or more shafts: reads their angles from the plant state.
 
     Parameters
     ----------
     period
         Sample period T_s [s] (also the counting window).
     gear_ratio
-        Motor revolutions per wheel revolution, per wheel: scalar or (right, left).
+        Motor revolutions per output revolution: scalar, or one per channel.
     pulses_per_rev
         Pulses per motor revolution (6 on seed 001's robot).
     angle_states
-        Indices of (phi_right, phi_left) in the plant state.
+        Indices of the output-shaft angles in the plant state, one per channel; default
+        (phi_right, phi_left) of the differential drive. ``(1,)`` reads a :class:`MotorPlant`.
+    labels
+        Channel names; default ("right", "left") for two channels, else "0", "1", ...
     latency
         Delay before the measurement reaches the bus [s].
     name, output
@@ -49,10 +52,11 @@ class HallEncoder:
         period: float,
         gear_ratio: float | Sequence[float] = 64.0,
         pulses_per_rev: int = 6,
-        angle_states: tuple[int, int] = (5, 6),
+        angle_states: tuple[int, ...] = (5, 6),
         latency: float = 0.0,
         name: str = "encoder",
         output: str = "wheel_speed_measured",
+        labels: tuple[str, ...] | None = None,
     ) -> None:
         if pulses_per_rev < 1:
             raise ValueError("pulses_per_rev must be a positive integer")
@@ -60,12 +64,17 @@ class HallEncoder:
         self.period = float(period)
         self.latency = float(latency)
         self.pulses_per_rev = int(pulses_per_rev)
-        self.gear_ratio = np.broadcast_to(np.asarray(gear_ratio, dtype=float), (2,)).copy()
-        self.angle_states = tuple(angle_states)
+        self.angle_states = tuple(int(i) for i in angle_states)
+        n = len(self.angle_states)
+        if labels is None:
+            labels = ("right", "left") if n == 2 else tuple(str(i) for i in range(n))
+        if len(labels) != n:
+            raise ValueError("one label per encoder channel")
+        self.gear_ratio = np.broadcast_to(np.asarray(gear_ratio, dtype=float), (n,)).copy()
         self.output = output
         self.outputs = {
-            output: SignalSpec((2,), "rad/s", ("right", "left")),
-            f"{output}_counts": SignalSpec((2,), "pulses", ("right", "left")),
+            output: SignalSpec((n,), "rad/s", tuple(labels)),
+            f"{output}_counts": SignalSpec((n,), "pulses", tuple(labels)),
         }
         self._last = None
 
@@ -84,7 +93,8 @@ class HallEncoder:
 
     def reset(self, batch: int, rngs) -> dict[str, np.ndarray]:
         self._last = None
-        return {self.output: np.zeros((batch, 2)), f"{self.output}_counts": np.zeros((batch, 2))}
+        n = len(self.angle_states)
+        return {self.output: np.zeros((batch, n)), f"{self.output}_counts": np.zeros((batch, n))}
 
     def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         n = self.counts(state[:, list(self.angle_states)])

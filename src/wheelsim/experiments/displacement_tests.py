@@ -1,0 +1,1 @@
+"""Placeholder: being written (seed 001 experiment displacement_tests)."""

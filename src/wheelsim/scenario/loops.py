@@ -1,0 +1,18 @@
+"""Registers the experiment loops of :mod:`wheelsim.experiments` under their YAML names."""
+
+from __future__ import annotations
+
+from ..experiments import displacement_tests, motor_identification, signal_filtering, speed_loop_tuning
+from .registry import registry
+
+EXPERIMENTS = {
+    "motor_identification": motor_identification,
+    "speed_loop_tuning": speed_loop_tuning,
+    "signal_filtering": signal_filtering,
+    "displacement_tests": displacement_tests,
+}
+
+for _name, _module in EXPERIMENTS.items():
+    # TEMPORARY while the experiments are being written: modules without a Loop are skipped.
+    if hasattr(_module, "Loop"):
+        registry("loop").register(_name, _module.Config)(_module.Loop)
