@@ -128,6 +128,8 @@ def _message(err: dict[str, Any], model: type[BaseModel]) -> str:
         allowed = f"; allowed here: {', '.join(parent.model_fields)}" if parent is not None else ""
         return f"unknown key {key!r}{hint}{allowed}"
     if kind == "missing":
+        if err["loc"] and isinstance(err["loc"][-1], int):
+            return f"too few entries: item {err['loc'][-1]} is missing"
         return "required key is missing"
     msg = err.get("msg", "invalid value")
     if msg.startswith("Value error, "):
@@ -163,6 +165,28 @@ def _model_at(model: type[BaseModel], loc) -> type[BaseModel] | None:
     return current
 
 
+def _data_path(data: Any, loc, kind: str) -> tuple:
+    """The part of a pydantic error location that names keys of the input.
+
+    Pydantic puts union members and validator tags in ``loc`` (``('divergence_bound', 'float')``);
+    only the keys and indices that exist in the data (plus a missing or unknown last key) are
+    the user's key path.
+    """
+    out = []
+    node = data
+    for i, part in enumerate(loc):
+        last = i == len(loc) - 1
+        if isinstance(node, dict) and part in node:
+            out.append(part)
+            node = node[part]
+        elif isinstance(node, (list, tuple)) and isinstance(part, int) and 0 <= part < len(node):
+            out.append(part)
+            node = node[part]
+        elif last and kind in ("missing", "extra_forbidden"):
+            out.append(part)
+    return tuple(out)
+
+
 def validate_section(model: type[BaseModel], data: Any, *, path=(), file: str | None = None, lines: LineMap | None = None):
     """Validate ``data`` against ``model``; on failure raise ConfigError for the first problem.
 
@@ -173,8 +197,7 @@ def validate_section(model: type[BaseModel], data: Any, *, path=(), file: str | 
     except ValidationError as exc:
         errors = exc.errors()
         first = errors[0]
-        loc = tuple(path) + tuple(p for p in first["loc"] if not (isinstance(p, str) and p.startswith("function-")))
-        loc = tuple(p for p in loc if p not in ("list[...]",))
+        loc = tuple(path) + _data_path(data, first["loc"], first.get("type", ""))
         more = f" (and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''})" if len(errors) > 1 else ""
         line = lines.line(loc) if lines else None
         raise ConfigError(_message(first, model) + more, file=file, key_path=loc, line=line) from None
