@@ -59,6 +59,8 @@ def test_shipped_configs_validate():
         (BASE.replace("type: line", "type: lien"), "cases.line.reference.type", 8, ["unknown path", "did you mean 'line'"]),
         (BASE + "sim: {dt: 0.001, integrater: rk4}\n", "sim.integrater", 9, ["unknown key", "did you mean 'integrator'"]),
         (BASE + "sim: {dt: -1}\n", "sim.dt", 9, ["greater than 0"]),
+        (BASE + "sim: {divergence_bound: abc}\n", "sim.divergence_bound", 9, ["valid number"]),
+        (BASE.replace("speed: 0.1", "speed: 0.1, start: [1]"), "cases.line.reference.start[1]", 8, ["too few entries"]),
         (BASE.replace("loop: tracking", "loop: trackin"), "loop", 2, ["unknown loop", "did you mean 'tracking'"]),
         (BASE + "monte_carlo: {runs: 4, perturb: {robot.mas: {dist: normal, std: 0.1}}}\n", "monte_carlo.perturb.robot.mas", 9, ["names no parameter", "did you mean 'mass'"]),
         (BASE + "monte_carlo: {runs: 4, perturb: {robot.mass: {dist: normal}}}\n", "monte_carlo.perturb.robot.mass", 9, ["needs std"]),
