@@ -1,1 +1,822 @@
-"""Placeholder: being written (seed 001 experiment motor_identification)."""
+"""Seed 001 motor identification (secs. 2.1, 3.2, 3.3; Tables 1 and 2), simulated on the bench.
+
+Three parts, one scenario (``loop: motor_identification``):
+
+1. **Bench.** The suspended, unloaded motor (:class:`~wheelsim.models.motor.BenchMotorPlant`) is
+   driven open loop at PWM levels from 10 % to 90 % (seed 001 sec. 3.2), all levels as ONE batch.
+   Each level's voltage comes from the H-bridge's PWM -> voltage curve
+   (:func:`pwm_to_voltage`, through the voltages the seed measured), is held until the speed is
+   steady, then removed: the armature opens and the motor coasts (eq. 7). The speed is what the
+   Hall-pulse encoder reports (6 pulses per motor revolution, 1:64 gear), with Gaussian noise.
+   :func:`wheelsim.models.motor_identification.identify_motor` then finds B of every level by
+   eq. (6), t_m of every run-down and J = t_m B by eq. (9), and their averages, which must be the
+   model's true B and J.
+2. **Table 1.** B from the seed's own voltages and sensor speeds by eq. (6) with one set of
+   effective constants (a consistency check, see the config notes); the sensor-vs-tachometer
+   percentage column; J from run-downs simulated with the time constants t_m = J / B the table
+   implies, identified back with the same routine.
+3. **Table 2.** The motor with the AVERAGE B and J simulated at the measured voltages, as the
+   seed's validation does (sec. 3.3).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, fields, replace
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from ..models.motor import SEED001_LEFT_MOTOR, BenchMotorPlant, DCMotorParams, MotorPlant
+from ..models.motor_identification import (
+    RUN_DOWN_METHODS,
+    MotorIdentification,
+    identify_motor,
+    viscous_friction_from_steady_state,
+)
+from ..report import table
+from ..scenario.components import MotorConfig
+from ..scenario.schema import CommonConfig, SimSettings, Strict
+from ..sensors.encoder import HallEncoder
+from ..sim import Result, SignalSpec, Simulator
+
+__all__ = [
+    "Table1Row",
+    "Table2Row",
+    "SEED001_TABLE1",
+    "SEED001_TABLE1_AVERAGES",
+    "SEED001_TABLE2",
+    "pwm_to_voltage",
+    "sensor_error_pct",
+    "BenchCommand",
+    "simulate_bench",
+    "bench_records",
+    "steady_speeds",
+    "identify_records",
+    "bench_batch",
+    "MotorSection",
+    "DriverSection",
+    "BenchSection",
+    "EncoderSection",
+    "IdentificationSection",
+    "Config",
+    "Loop",
+]
+
+
+# ---------------------------------------------------------------------------------------- the paper's data
+@dataclass(frozen=True)
+class Table1Row:
+    """One row of seed 001 Table 1 (left motor), in SI units (the table prints B, J in milli-units)."""
+
+    pwm: int
+    pwm_pct: float
+    voltage: float  # multimeter [V]
+    sensor_speed: float  # mean Hall-sensor speed [rad/s]
+    tachometer_speed: float  # [rad/s]
+    sensor_error_pct: float  # printed in parentheses [%]
+    viscous_friction: float  # B [N m s/rad]
+    inertia: float  # J [kg m^2] (the table's unit "(N m/rad/s) s")
+
+
+@dataclass(frozen=True)
+class Table2Row:
+    """One row of seed 001 Table 2 (left motor)."""
+
+    pwm: int
+    pwm_pct: float
+    voltage: float  # measured [V]
+    measured_speed: float  # average measured speed [rad/s]
+    simulated_speed: float  # the paper's Simulink result [rad/s]
+    printed_error_pct: float  # in parentheses [%]
+
+
+#: Seed 001 Table 1 as printed.
+SEED001_TABLE1: tuple[Table1Row, ...] = (
+    Table1Row(25, 10, 0.810, 1.0965, 0.8897, -23.24, 3.4070e-3, 0.2380e-3),
+    Table1Row(75, 30, 4.845, 8.8625, 8.9599, 1.08, 2.5172e-3, 1.1050e-3),
+    Table1Row(150, 60, 8.430, 15.9928, 16.5583, 3.40, 2.4264e-3, 1.6990e-3),
+    Table1Row(225, 90, 10.300, 19.2081, 19.9076, 3.51, 2.4687e-3, 1.9000e-3),
+)
+#: Table 1's "average of values" (B, J): over ALL the PWM levels measured, not the four rows shown.
+SEED001_TABLE1_AVERAGES = (2.46275e-3, 1.54223e-3)
+#: Seed 001 Table 2 as printed (row 3's -2.97 % is a typo: its own numbers give 0.30 %).
+SEED001_TABLE2: tuple[Table2Row, ...] = (
+    Table2Row(25, 10, 0.81, 1.0960, 1.525, 39.14),
+    Table2Row(75, 30, 4.84, 8.8625, 9.116, -2.86),
+    Table2Row(100, 40, 6.45, 12.1040, 12.140, -2.97),
+    Table2Row(200, 80, 9.80, 18.2140, 18.450, -1.29),
+)
+
+
+def sensor_error_pct(sensor_speed, tachometer_speed):
+    """Seed 001 Table 1's percentage in parentheses: 100 (w_tacho - w_sensor) / w_tacho.
+
+    This is the sign convention that reproduces the printed column (-23.24 % where the sensor reads
+    HIGH at PWM 25); the usual "error of the sensor", (w_sensor - w_tacho) / w_tacho, is its negative.
+    """
+    tacho = np.asarray(tachometer_speed, dtype=float)
+    return 100.0 * (tacho - np.asarray(sensor_speed, dtype=float)) / tacho
+
+
+def pwm_to_voltage(pwm, pwm_points: Sequence[float], voltage_points: Sequence[float], interpolation: str = "pchip"):
+    """Armature voltage of the H-bridge at a PWM duty value, interpolated through measured points.
+
+    The seed's multimeter readings (Table 1: 0.810, 4.845, 8.430, 10.300 V at PWM 25, 75, 150, 225;
+    Table 2 adds 6.45 V at 100 and 9.80 V at 200) show the bridge is far from linear in the duty.
+    ``interpolation`` is ``"pchip"`` (shape-preserving cubic, monotone between monotone data;
+    Fritsch & Carlson 1980, via :class:`scipy.interpolate.PchipInterpolator`) or ``"linear"``.
+    PWM values outside the measured range raise ValueError (no extrapolation).
+    """
+    x = np.asarray(pwm_points, dtype=float)
+    y = np.asarray(voltage_points, dtype=float)
+    order = np.argsort(x)
+    x, y = x[order], y[order]
+    pwm = np.asarray(pwm, dtype=float)
+    if np.any(pwm < x[0] - 1e-9) or np.any(pwm > x[-1] + 1e-9):
+        raise ValueError(f"PWM values must lie within the measured range [{x[0]:g}, {x[-1]:g}]")
+    if interpolation == "linear":
+        return np.interp(pwm, x, y)
+    if interpolation == "pchip":
+        from scipy.interpolate import PchipInterpolator
+
+        return PchipInterpolator(x, y)(pwm)
+    raise ValueError(f"interpolation must be 'pchip' or 'linear', got {interpolation!r}")
+
+
+# ---------------------------------------------------------------------------------------- simulation
+class BenchCommand:
+    """The bench's motor driver as an engine block: a voltage step, then the voltage removed.
+
+    Writes ``[voltage, connected]`` for :class:`~wheelsim.models.motor.BenchMotorPlant`: from
+    ``step_time`` to ``removal_time`` the run's own ``voltage`` with the armature connected; before
+    and after, 0 V with the armature open (``armature_open=True``, the coasting of seed 001 eq. 7)
+    or shorted through the bridge (``armature_open=False``).
+
+    Parameters
+    ----------
+    voltage
+        Step voltage of every run, shape (B,) [V].
+    step_time, removal_time
+        When the voltage is applied and removed [s]; whole multiples of ``period``.
+    period
+        Block period [s].
+    """
+
+    inputs: tuple[str, ...] = ()
+
+    def __init__(
+        self,
+        voltage,
+        step_time: float,
+        removal_time: float,
+        period: float,
+        armature_open: bool = True,
+        name: str = "bench_driver",
+        output: str = "bench_command",
+    ) -> None:
+        self.voltage = np.asarray(voltage, dtype=float).reshape(-1)
+        self.period = float(period)
+        self.latency = 0.0
+        self.name = name
+        self.output = output
+        self.armature_open = bool(armature_open)
+        self.ticks = []
+        for what, value in (("step_time", step_time), ("removal_time", removal_time)):
+            n = round(value / self.period)
+            if abs(n * self.period - value) > 1e-9 * max(1.0, value):
+                raise ValueError(f"{what} = {value!r} s is not a whole multiple of the driver period {period!r} s")
+            self.ticks.append(n)
+        if not self.ticks[0] < self.ticks[1]:
+            raise ValueError("the voltage must be removed after it is applied")
+        self.outputs = {output: SignalSpec((2,), "V, 1", ("voltage", "connected"))}
+
+    def _command(self, tick: int) -> np.ndarray:
+        on = self.ticks[0] <= tick < self.ticks[1]
+        out = np.zeros((self.voltage.size, 2))
+        if on:
+            out[:, 0] = self.voltage
+        out[:, 1] = 1.0 if (on or not self.armature_open) else 0.0
+        return out
+
+    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
+        if batch != self.voltage.size:
+            raise ValueError(f"the driver has {self.voltage.size} voltages for a batch of {batch}")
+        return {self.output: self._command(-1)}
+
+    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        return {self.output: self._command(round(t / self.period))}
+
+
+def simulate_bench(
+    motor: DCMotorParams,
+    voltage,
+    hold: float,
+    run_down: float,
+    encoder_period: float,
+    pulses_per_rev: int = 6,
+    speed_noise_std: float = 0.0,
+    armature_open: bool = True,
+    dt: float = 1e-3,
+    record_period: float | None = None,
+    seed: int = 0,
+    run_indices: Sequence[int] | None = None,
+    encoder_name: str = "encoder",
+    integrator: str = "rk4",
+) -> Result:
+    """Simulate the seed 001 bench test (sec. 3.2): step at t = 0, held ``hold`` s, then ``run_down`` s.
+
+    One batch row per voltage; ``motor`` fields may be per-row arrays (Table 1's rows). The Hall
+    encoder (``speed_measured``, seed 001 sec. 1.1) reads the output shaft through the gear; the
+    driver runs at the encoder period, so the step and removal fall on encoder ticks.
+
+    Returns
+    -------
+    Result with ``state`` (speed, angle), ``bench_command`` (voltage, connected) and
+    ``speed_measured`` (the encoder's speed, channel ``motor``).
+    """
+    voltage = np.asarray(voltage, dtype=float).reshape(-1)
+    plant = BenchMotorPlant(motor)
+    driver = BenchCommand(voltage, 0.0, hold, encoder_period, armature_open=armature_open)
+    encoder = HallEncoder(
+        encoder_period,
+        gear_ratio=float(np.asarray(motor.gear_ratio)),
+        pulses_per_rev=pulses_per_rev,
+        angle_states=(1,),
+        name=encoder_name,
+        output="speed_measured",
+        labels=("motor",),
+        speed_noise_std=speed_noise_std,
+    )
+    sim = Simulator(
+        plant, [driver, encoder], dt=dt, duration=hold + run_down, integrator=integrator,
+        record_period=record_period if record_period is not None else encoder_period,
+    )
+    return sim.run(batch=voltage.size, seed=seed, run_indices=run_indices)
+
+
+def bench_records(result: Result, encoder_period: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(time, voltage, speed) as the robot would log them: the samples at the encoder ticks.
+
+    ``time`` is (T,), ``voltage`` and ``speed`` (B, T) (commanded voltage, encoder speed).
+    """
+    every = round(encoder_period / float(result.meta["record_period"]))
+    if every < 1 or abs(every * float(result.meta["record_period"]) - encoder_period) > 1e-9:
+        raise ValueError("the encoder period must be a whole multiple of the record period")
+    sl = slice(0, None, every)
+    return result.time[sl], result["bench_command.voltage"][:, sl], result["speed_measured.motor"][:, sl]
+
+
+def steady_speeds(motor: DCMotorParams, voltage, duration: float, dt: float = 1e-3) -> np.ndarray:
+    """Speed of the connected motor ``duration`` s after a voltage step from rest, one per voltage.
+
+    The open-loop simulation of seed 001 sec. 3.3 (Table 2); for ``duration`` >> T it is the
+    steady state K_t V / (R_a B + K_t K_e) of eq. (10).
+    """
+    voltage = np.asarray(voltage, dtype=float).reshape(-1)
+
+    class _Hold:
+        name, period, latency, inputs = "voltage_source", duration, 0.0, ()
+        outputs = {"voltage": SignalSpec((1,), "V", ("motor",))}
+
+        def reset(self, batch, rngs=None):
+            return {"voltage": voltage[:, None].copy()}
+
+        def update(self, t, state, bus):
+            return {"voltage": voltage[:, None].copy()}
+
+    sim = Simulator(MotorPlant(motor), [_Hold()], dt=dt, duration=duration, record_period=duration)
+    return sim.run(batch=voltage.size)["state.speed"][:, -1]
+
+
+def identify_records(
+    result: Result,
+    motor: DCMotorParams,
+    encoder_period: float,
+    steady_window: float,
+    run_down_method: str = "fit",
+    armature_open: bool = True,
+    smoothing: int = 5,
+) -> MotorIdentification:
+    """Run :func:`~wheelsim.models.motor_identification.identify_motor` on a :func:`simulate_bench` result.
+
+    Only what the robot would log is used (:func:`bench_records`); the motor's K_t, K_e and R_a
+    are taken as known (seed 001 sec. 2.1: from the datasheet). ``"crossing"`` subtracts half the
+    counting window as the delay of the encoder's samples.
+    """
+    t, v, w = bench_records(result, encoder_period)
+    return identify_motor(
+        t, v, w, float(motor.torque_constant), float(motor.back_emf_constant), float(motor.resistance),
+        steady_window=steady_window, run_down_method=run_down_method, armature_open=armature_open,
+        smoothing=smoothing, sample_delay=0.5 * encoder_period,
+    )
+
+
+# ---------------------------------------------------------------------------------------- schema
+class MotorSection(MotorConfig):
+    """The bench motor (constants at the wheel shaft); keys left out come from ``preset``."""
+
+    preset: Literal["seed001_left"] = Field("seed001_left", description="seed 001's left motor (REFERENCES.md constants)")
+
+    @model_validator(mode="after")
+    def _fill(self):
+        for name, value in self.filled_from(SEED001_LEFT_MOTOR).model_dump().items():
+            object.__setattr__(self, name, value)
+        return self
+
+    def motor(self) -> DCMotorParams:
+        return self.params(f"config, preset {self.preset}")
+
+
+class DriverSection(Strict):
+    """The H-bridge: measured PWM -> armature voltage points, interpolated between."""
+
+    pwm_points: list[float] = Field([25, 75, 100, 150, 200, 225], min_length=2, description="PWM duty values (0-255)")
+    voltage_points: list[float] = Field(
+        [0.810, 4.845, 6.45, 8.430, 9.80, 10.300], min_length=2, description="multimeter voltage at each PWM point [V]"
+    )
+    interpolation: Literal["pchip", "linear"] = "pchip"
+    pwm_full_scale: float = Field(255.0, gt=0, description="PWM value of 100 % duty")
+
+    @model_validator(mode="after")
+    def _check(self):
+        if len(self.pwm_points) != len(self.voltage_points):
+            raise ValueError("pwm_points and voltage_points need the same length")
+        if len(set(self.pwm_points)) != len(self.pwm_points):
+            raise ValueError("pwm_points must be distinct")
+        return self
+
+    def voltage(self, pwm) -> np.ndarray:
+        return pwm_to_voltage(pwm, self.pwm_points, self.voltage_points, self.interpolation)
+
+
+class BenchSection(Strict):
+    """The open-loop step sequence of seed 001 sec. 3.2, one batch row per PWM level."""
+
+    pwm_start: float = Field(25, gt=0, description="first PWM level (10 % of 255)")
+    pwm_stop: float = Field(225, gt=0, description="last PWM level (90 %)")
+    pwm_step: float = Field(5, gt=0, description="PWM spacing (5/255 = 1.96 %, the seed's 'about 2 %')")
+    hold: float = Field(8.0, gt=0, description="time the voltage is held [s]; several T for a steady state")
+    run_down: float = Field(4.0, gt=0, description="time after the voltage is removed [s]")
+    armature_open: bool = Field(True, description="the run-down coasts with the armature open (eq. 7)")
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.pwm_stop < self.pwm_start:
+            raise ValueError("pwm_stop must not be below pwm_start")
+        return self
+
+    def levels(self) -> np.ndarray:
+        n = int(np.floor((self.pwm_stop - self.pwm_start) / self.pwm_step + 1e-9)) + 1
+        return self.pwm_start + self.pwm_step * np.arange(n)
+
+
+class EncoderSection(Strict):
+    """The Hall-pulse encoder that measures the bench speed."""
+
+    period: float = Field(0.01, gt=0, description="sample period = counting window [s]")
+    pulses_per_rev: int = Field(6, ge=1, description="pulses per MOTOR revolution (seed 001 sec. 1.1)")
+    speed_noise_std: float = Field(0.2, ge=0, description="Gaussian noise on the reported speed [rad/s]")
+
+
+class IdentificationSection(Strict):
+    """Settings of :func:`~wheelsim.models.motor_identification.identify_motor`."""
+
+    steady_window: float = Field(3.0, gt=0, description="averaging window at the end of each step [s]")
+    run_down_method: Literal[RUN_DOWN_METHODS] = "fit"  # type: ignore[valid-type]
+    smoothing: int = Field(5, ge=1, description="moving-average width of the 'crossing' method [samples]")
+
+
+class Table1Section(Strict):
+    """The run-down round trip of Table 1's J column."""
+
+    hold: float = Field(8.0, gt=0, description="step length before the run-down [s]")
+    run_down: float = Field(4.0, gt=0, description="run-down length [s]")
+
+
+class Config(CommonConfig):
+    """Schema of a ``loop: motor_identification`` scenario (seed 001 Tables 1 and 2)."""
+
+    motor: MotorSection = Field(default_factory=MotorSection)
+    driver: DriverSection = Field(default_factory=DriverSection)
+    bench: BenchSection = Field(default_factory=BenchSection)
+    encoder: EncoderSection = Field(default_factory=EncoderSection)
+    identification: IdentificationSection = Field(default_factory=IdentificationSection)
+    table1: Table1Section = Field(default_factory=Table1Section)
+    table2_duration: float = Field(10.0, gt=0, description="open-loop simulation time of Table 2 [s]")
+
+    @model_validator(mode="after")
+    def _bench_duration(self):
+        """sim.duration is the bench's hold + run-down: filled in, or checked when given."""
+        total = self.bench.hold + self.bench.run_down
+        if "duration" in self.sim.model_fields_set and abs(self.sim.duration - total) > 1e-9:
+            raise ValueError(f"sim.duration must be bench.hold + bench.run_down = {total:g} s (or left out)")
+        object.__setattr__(self.sim, "duration", total)
+        return self
+
+
+# ---------------------------------------------------------------------------------------- the loop
+def bench_batch(
+    motor: DCMotorParams,
+    voltage,
+    hold: float,
+    run_down: float,
+    encoder: EncoderSection,
+    armature_open: bool,
+    sim: SimSettings,
+    run_indices: Sequence[int],
+    seed: int,
+    encoder_name: str = "bench_encoder",
+) -> Result:
+    """:func:`simulate_bench` for every voltage of every scenario run, as one batch.
+
+    Rows are run-major (run 0's voltages first); row i of run r draws its encoder noise from the
+    stream of engine run index r * len(voltage) + i, so a run gives the same record in any batch.
+    """
+    voltage = np.asarray(voltage, dtype=float).reshape(-1)
+    return simulate_bench(
+        motor, np.tile(voltage, len(run_indices)), hold, run_down, encoder.period, encoder.pulses_per_rev,
+        encoder.speed_noise_std, armature_open, dt=sim.dt, record_period=sim.record_period,
+        seed=seed, run_indices=_rows(run_indices, voltage.size), encoder_name=encoder_name, integrator=sim.integrator,
+    )
+
+
+def _rows(run_indices: Sequence[int], per_run: int) -> list[int]:
+    """Engine run indices of ``per_run`` batch rows for each scenario run (run r -> r*n .. r*n+n-1)."""
+    return [int(r) * per_run + i for r in run_indices for i in range(per_run)]
+
+
+def _tag(pwm: float) -> str:
+    return f"pwm{int(round(pwm))}"
+
+
+class Loop:
+    """Seed 001 motor identification: bench steps and run-downs, Tables 1 and 2.
+
+    Results: ``bench`` (every PWM level of every run, rows run-major), ``table1_run_down`` (the four
+    rows of Table 1), ``table2`` (the open-loop validation). Metrics, one value per run:
+
+    - ``identification.B_mean``, ``.J_mean``: means over the levels of B (eq. 6) and J (eq. 9)
+      identified from the bench records; ``.B_true``, ``.J_true``: the simulated motor's;
+      ``.B_recovery_error_pct`` = 100 (B_mean / B_true - 1), likewise J; ``.B_worst_level_error_pct``:
+      the largest |error| of a single level [%]; ``.dc_gain``, ``.time_constant``: k and T of eq. (10)
+      from the identified means; ``.levels``: number of PWM levels.
+    - ``table1.B.pwmN``: eq. (6) on Table 1's voltage and sensor speed; ``table1.sensor_error_pct.pwmN``:
+      :func:`sensor_error_pct` of its sensor and tachometer columns; ``table1.J.pwmN`` and
+      ``table1.run_down_time.pwmN``: J and t_m identified from the run-down simulated with that row's
+      B and J = t_m B, t_m = J/B of the table; ``table1.run_down_pulses.pwmN``: w t_m times the pulses
+      per radian, the Hall pulses a whole run-down from that row's speed gives.
+    - ``table2.speed.pwmN``: speed of the average-B, average-J motor ``table2_duration`` after a step to
+      Table 2's voltage; ``table2.speed_error_pct.pwmN`` = 100 (ours - measured) / measured;
+      ``table2.paper_error_pct.pwmN``: the same from the paper's own simulated column;
+      ``table2.dc_gain``: our k; ``table2.paper_dc_gain``: mean of the paper's simulated speed / V;
+      ``table2.paper_torque_over_resistance``: the K_t/R_a that gain implies with eq. (10);
+      ``table2.gain_without_back_emf``: (K_t/R_a)/B, the gain if K_t K_e/R_a is left out.
+    """
+
+    perturbable: tuple[str, ...] = ()
+    metric_units = {
+        "B_mean": "N m s/rad",
+        "J_mean": "kg m^2",
+        "B_true": "N m s/rad",
+        "J_true": "kg m^2",
+        "B_recovery_error_pct": "%",
+        "J_recovery_error_pct": "%",
+        "B_worst_level_error_pct": "%",
+        "J_worst_level_error_pct": "%",
+        "dc_gain": "(rad/s)/V",
+        "time_constant": "s",
+        "levels": "",
+        **{f"B.{_tag(r.pwm)}": "N m s/rad" for r in SEED001_TABLE1},
+        **{f"J.{_tag(r.pwm)}": "kg m^2" for r in SEED001_TABLE1},
+        **{f"run_down_time.{_tag(r.pwm)}": "s" for r in SEED001_TABLE1},
+        **{f"sensor_error_pct.{_tag(r.pwm)}": "%" for r in SEED001_TABLE1},
+        **{f"run_down_pulses.{_tag(r.pwm)}": "pulses" for r in SEED001_TABLE1},
+        **{f"speed.{_tag(r.pwm)}": "rad/s" for r in SEED001_TABLE2},
+        **{f"speed_error_pct.{_tag(r.pwm)}": "%" for r in SEED001_TABLE2},
+        **{f"paper_error_pct.{_tag(r.pwm)}": "%" for r in SEED001_TABLE2},
+        "paper_dc_gain": "(rad/s)/V",
+        "paper_torque_over_resistance": "N m/(A ohm)",
+        "gain_without_back_emf": "(rad/s)/V",
+    }
+
+    def component_specs(self, cfg: Config) -> dict:
+        return {}
+
+    def check(self, cfg: Config, comps: dict) -> list[tuple[tuple, str]]:
+        problems = []
+        levels = cfg.bench.levels()
+        lo, hi = min(cfg.driver.pwm_points), max(cfg.driver.pwm_points)
+        if levels[0] < lo or levels[-1] > hi:
+            problems.append((("bench", "pwm_start"), f"the PWM levels must lie within the driver's measured points [{lo:g}, {hi:g}]"))
+        period = cfg.encoder.period
+        for key, value in (("hold", cfg.bench.hold), ("run_down", cfg.bench.run_down)):
+            if abs(round(value / period) * period - value) > 1e-9:
+                problems.append((("bench", key), f"must be a whole multiple of encoder.period = {period} s"))
+        rec = cfg.sim.record_period if cfg.sim.record_period is not None else cfg.sim.dt
+        if abs(round(period / rec) * rec - period) > 1e-9:
+            problems.append((("sim", "record_period"), f"must divide encoder.period = {period} s (the records are read at its ticks)"))
+        if cfg.identification.steady_window >= cfg.bench.hold:
+            problems.append((("identification", "steady_window"), "must be shorter than bench.hold"))
+        return problems
+
+    # ------------------------------------------------------------------ simulation
+    def _bench(self, cfg: Config, motor: DCMotorParams, voltage, hold, run_down, run_indices, seed, name) -> Result:
+        return bench_batch(motor, voltage, hold, run_down, cfg.encoder, cfg.bench.armature_open, cfg.sim, run_indices, seed, name)
+
+    def identify(self, cfg: Config, result: Result) -> MotorIdentification:
+        """Run :func:`identify_records` on a bench result (every row one record)."""
+        ident = cfg.identification
+        return identify_records(
+            result, cfg.motor.motor(), cfg.encoder.period, ident.steady_window, ident.run_down_method,
+            cfg.bench.armature_open, ident.smoothing,
+        )
+
+    @staticmethod
+    def table1_motor(base: DCMotorParams) -> tuple[np.ndarray, np.ndarray, DCMotorParams]:
+        """(B by eq. 6 from Table 1's columns, implied t_m = J/B, per-row motor) for the round trip."""
+        V = np.array([r.voltage for r in SEED001_TABLE1])
+        w = np.array([r.sensor_speed for r in SEED001_TABLE1])
+        B = viscous_friction_from_steady_state(V, w, float(base.torque_constant), float(base.back_emf_constant), float(base.resistance))
+        t_m = np.array([r.inertia / r.viscous_friction for r in SEED001_TABLE1])
+        return B, t_m, replace(base, viscous_friction=B, inertia=t_m * B, source="seed 001 Table 1 rows")
+
+    def run(self, scenario, comps, run_indices: list[int], seed: int):
+        cfg: Config = scenario.config
+        n_runs = len(run_indices)
+        motor = cfg.motor.motor()
+        levels = cfg.bench.levels()
+        volts = cfg.driver.voltage(levels)
+        results: dict[str, Result] = {}
+        metrics: dict[str, np.ndarray] = {}
+
+        # 1. the bench: every level of every run in one batch
+        bench = self._bench(cfg, motor, volts, cfg.bench.hold, cfg.bench.run_down, run_indices, seed, "bench_encoder")
+        bench.meta.update(pwm_levels=[float(p) for p in levels], voltages=[float(v) for v in volts], runs=n_runs)
+        results["bench"] = bench
+        ident = self.identify(cfg, bench)
+        L = len(levels)
+        B_id = ident.viscous_friction.reshape(n_runs, L)
+        J_id = ident.inertia.reshape(n_runs, L)
+        B_true, J_true = float(motor.viscous_friction), float(motor.inertia)
+        B_mean, J_mean = B_id.mean(axis=1), np.nanmean(J_id, axis=1)
+        metrics["identification.B_mean"] = B_mean
+        metrics["identification.J_mean"] = J_mean
+        metrics["identification.B_true"] = np.full(n_runs, B_true)
+        metrics["identification.J_true"] = np.full(n_runs, J_true)
+        metrics["identification.B_recovery_error_pct"] = 100 * (B_mean / B_true - 1)
+        metrics["identification.J_recovery_error_pct"] = 100 * (J_mean / J_true - 1)
+        metrics["identification.B_worst_level_error_pct"] = 100 * np.max(np.abs(B_id / B_true - 1), axis=1)
+        metrics["identification.J_worst_level_error_pct"] = 100 * np.max(np.abs(J_id / J_true - 1), axis=1)
+        damping = B_mean + float(motor.torque_constant * motor.back_emf_constant / motor.resistance)
+        metrics["identification.dc_gain"] = float(motor.torque_constant / motor.resistance) / damping
+        metrics["identification.time_constant"] = J_mean / damping
+        metrics["identification.levels"] = np.full(n_runs, float(L))
+
+        # 2. Table 1: eq. (6) on the printed columns, and the run-down round trip
+        B1, t_m1, motor1 = self.table1_motor(motor)
+        for row, B in zip(SEED001_TABLE1, B1):
+            tag = _tag(row.pwm)
+            metrics[f"table1.B.{tag}"] = np.full(n_runs, B)
+            metrics[f"table1.sensor_error_pct.{tag}"] = np.full(n_runs, float(sensor_error_pct(row.sensor_speed, row.tachometer_speed)))
+        v1 = np.array([r.voltage for r in SEED001_TABLE1])
+        tiled = _tile_motor(motor1, n_runs)
+        rd = self._bench(cfg, tiled, v1, cfg.table1.hold, cfg.table1.run_down, run_indices, seed, "table1_encoder")
+        rd.meta.update(pwm_levels=[r.pwm for r in SEED001_TABLE1], implied_run_down_time=[float(x) for x in t_m1])
+        results["table1_run_down"] = rd
+        id1 = self.identify(cfg, rd)
+        J1 = id1.inertia.reshape(n_runs, len(SEED001_TABLE1))
+        tm1 = id1.run_down_time.reshape(n_runs, len(SEED001_TABLE1))
+        pulses_per_rad = cfg.encoder.pulses_per_rev * float(motor.gear_ratio) / (2 * np.pi)
+        for i, row in enumerate(SEED001_TABLE1):
+            tag = _tag(row.pwm)
+            metrics[f"table1.J.{tag}"] = J1[:, i]
+            metrics[f"table1.run_down_time.{tag}"] = tm1[:, i]
+            metrics[f"table1.run_down_pulses.{tag}"] = np.full(n_runs, row.sensor_speed * t_m1[i] * pulses_per_rad)
+
+        # 3. Table 2: the average-B, average-J motor at the measured voltages
+        v2 = np.array([r.voltage for r in SEED001_TABLE2])
+        w2 = steady_speeds(motor, v2, cfg.table2_duration, dt=cfg.sim.dt)
+        results["table2"] = _table2_result(v2, w2)
+        for row, w in zip(SEED001_TABLE2, w2):
+            tag = _tag(row.pwm)
+            metrics[f"table2.speed.{tag}"] = np.full(n_runs, w)
+            metrics[f"table2.speed_error_pct.{tag}"] = np.full(n_runs, 100 * (w - row.measured_speed) / row.measured_speed)
+            metrics[f"table2.paper_error_pct.{tag}"] = np.full(
+                n_runs, 100 * (row.simulated_speed - row.measured_speed) / row.measured_speed
+            )
+        metrics["table2.dc_gain"] = np.full(n_runs, float(motor.dc_gain))
+        k_paper = float(np.mean([r.simulated_speed / r.voltage for r in SEED001_TABLE2]))
+        metrics["table2.paper_dc_gain"] = np.full(n_runs, k_paper)
+        metrics["table2.paper_torque_over_resistance"] = np.full(n_runs, k_paper * float(motor.damping))
+        # hypothesis: the paper's Simulink model left the back-EMF damping K_t K_e / R_a out of eq. (10)
+        metrics["table2.gain_without_back_emf"] = np.full(n_runs, float(motor.torque_constant / motor.resistance / motor.viscous_friction))
+        return results, metrics
+
+    # ------------------------------------------------------------------ report
+    def tables(self, outcome) -> list[str]:
+        """Seed 001 Tables 1 and 2 in the paper's layout, paper | ours | error."""
+        m = {k: float(v[0]) for k, v in outcome.metrics.items()}
+        rows = []
+        for r in SEED001_TABLE1:
+            tag = _tag(r.pwm)
+            B, J = m[f"table1.B.{tag}"], m[f"table1.J.{tag}"]
+            err = m[f"table1.sensor_error_pct.{tag}"]
+            rows.append([
+                r.pwm, f"{r.pwm_pct:g}", f"{r.voltage:.3f}", f"{r.sensor_speed:.4f}", f"{r.tachometer_speed:.4f}",
+                f"{r.sensor_error_pct:+.2f}", f"{err:+.3f}",
+                f"{1e3 * r.viscous_friction:.4f}", f"{1e3 * B:.4f}", f"{100 * (B / r.viscous_friction - 1):+.3f}",
+                f"{1e3 * r.inertia:.4f}", f"{1e3 * J:.4f}", f"{100 * (J / r.inertia - 1):+.2f}",
+            ])
+        rows.append([
+            "avg", "", "", "", "", "", "",
+            f"{1e3 * SEED001_TABLE1_AVERAGES[0]:.5f}", f"{1e3 * m['identification.B_mean']:.5f}",
+            f"{100 * (m['identification.B_mean'] / SEED001_TABLE1_AVERAGES[0] - 1):+.3f}",
+            f"{1e3 * SEED001_TABLE1_AVERAGES[1]:.5f}", f"{1e3 * m['identification.J_mean']:.5f}",
+            f"{100 * (m['identification.J_mean'] / SEED001_TABLE1_AVERAGES[1] - 1):+.2f}",
+        ])
+        t1 = table(
+            ["PWM", "%PWM", "V [V]", "sensor w [rad/s]", "tacho w [rad/s]", "(%) paper", "(%) ours",
+             "B paper [mN m s]", "B ours", "B err %", "J paper [g m^2]", "J ours", "J err %"],
+            rows,
+        )
+        t1 = (
+            "Table 1 (seed 001, left motor): B by eq. (6) from the table's own V and sensor speed with one set of\n"
+            "effective constants; (%) = 100 (tacho - sensor) / tacho, the seed's sign; J identified from run-downs\n"
+            "simulated with the table's implied t_m = J/B; 'avg': paper average over all its levels vs the mean\n"
+            "identified on the simulated bench (whose true B, J are those averages).\n" + t1
+        )
+        rows2 = []
+        for r in SEED001_TABLE2:
+            tag = _tag(r.pwm)
+            w = m[f"table2.speed.{tag}"]
+            rows2.append([
+                r.pwm, f"{r.pwm_pct:g}", f"{r.voltage:.2f}", f"{r.measured_speed:.4f}",
+                f"{r.simulated_speed:.3f}", f"{w:.3f}", f"{100 * (w / r.simulated_speed - 1):+.2f}",
+                f"{r.printed_error_pct:+.2f}", f"{m[f'table2.paper_error_pct.{tag}']:+.2f}", f"{m[f'table2.speed_error_pct.{tag}']:+.2f}",
+            ])
+        t2 = table(
+            ["PWM", "%PWM", "V [V]", "measured w", "simulated w paper", "ours", "ours vs paper %",
+             "(%) printed", "(%) paper recomputed", "(%) ours"],
+            rows2,
+        )
+        t2 = (
+            "Table 2 (seed 001): open-loop speed of the average-B, average-J motor; (%) = 100 (sim - measured) / measured.\n"
+            f"Steady gain: paper {m['table2.paper_dc_gain']:.4f} (rad/s)/V, ours k = K_t/(R_a B + K_t K_e) = {m['table2.dc_gain']:.4f}.\n"
+            + t2
+        )
+        ident = table(
+            ["quantity", "model (true)", "identified (run 0)", "error %"],
+            [
+                ["B [N m s/rad]", f"{m['identification.B_true']:.5e}", f"{m['identification.B_mean']:.5e}", f"{m['identification.B_recovery_error_pct']:+.3f}"],
+                ["J [kg m^2]", f"{m['identification.J_true']:.5e}", f"{m['identification.J_mean']:.5e}", f"{m['identification.J_recovery_error_pct']:+.3f}"],
+            ],
+        )
+        ident = f"Bench identification over {int(m['identification.levels'])} PWM levels (means of eqs. 6 and 9):\n" + ident
+        return [t1, t2, ident]
+
+    def figures(self, outcome, folder: Path) -> list[Path]:
+        """Raw records, run-downs with the e^-1 crossing, B and J per level against Table 1."""
+        return _figures(self, outcome, Path(folder))
+
+
+def _tile_motor(motor: DCMotorParams, n: int) -> DCMotorParams:
+    """A per-row motor repeated for ``n`` runs (row-major: run 0's rows first)."""
+    changes = {}
+    for f in fields(motor):
+        value = getattr(motor, f.name)
+        if f.name != "source" and np.ndim(value) == 1:
+            changes[f.name] = np.tile(value, n)
+    return replace(motor, **changes)
+
+
+def _table2_result(voltage: np.ndarray, speed: np.ndarray) -> Result:
+    return Result(
+        time=np.zeros(1),
+        signals={"voltage": voltage[:, None], "speed": speed[:, None]},
+        units={"voltage": "V", "speed": "rad/s"},
+        meta={"pwm": [r.pwm for r in SEED001_TABLE2]},
+    )
+
+
+# ---------------------------------------------------------------------------------------- figures
+def _run_down_panel(ax, t, w, ident: MotorIdentification, i: int, label: str, color) -> None:
+    """Normalised encoder run-down of step ``i``, its exponential and the e^-1 crossing."""
+    t0, w_ss, t_m = ident.run_down_start[i], ident.steady_speed[i], ident.run_down_time[i]
+    sel = (t >= t0 - 0.2) & (t <= ident.run_down_end[i])
+    ax.step(t[sel] - t0, w[sel] / w_ss, where="post", color=color, lw=0.6, alpha=0.35, label=f"{label}: encoder")
+    if np.isfinite(t_m):
+        tt = np.linspace(0, t[sel][-1] - t0, 400)
+        ax.plot(tt, np.exp(-tt / t_m), color=color, lw=2.0, label=f"{label}: exp(-t/t_m), t_m = {t_m:.3f} s")
+        ax.plot([t_m], [np.exp(-1)], "o", color=color, ms=7, mfc="white", mew=2)
+
+
+def _figures(loop: Loop, outcome, folder: Path) -> list[Path]:
+    import matplotlib.pyplot as plt
+
+    from .. import plotting
+
+    cfg: Config = outcome.scenario.config
+    files = []
+    bench = outcome.results["bench"]
+    levels = np.asarray(bench.meta["pwm_levels"])
+    L = levels.size
+    t_true = bench.time
+    w_true = bench["state.speed"][:L]
+    t, v, w = bench_records(bench.select(range(L)), cfg.encoder.period)
+    ident = loop.identify(cfg, bench.select(range(L)))
+
+    # 1. raw records: every level's true speed; two levels' encoder speed against the true one
+    fig, axes = plt.subplots(2, 1, figsize=(10, 7))
+    cmap = plt.get_cmap("viridis")
+    for i in range(0, L, max(1, L // 10)):
+        axes[0].plot(t_true, w_true[i], color=cmap(i / max(L - 1, 1)), lw=1.0, label=f"PWM {levels[i]:g} ({v[i].max():.2f} V)")
+    axes[0].axvline(cfg.bench.hold, color="k", ls=":", lw=0.8)
+    axes[0].set_ylabel("true wheel speed [rad/s]")
+    axes[0].set_title(f"bench: {L} PWM levels in one batch; voltage removed at {cfg.bench.hold:g} s (armature open)")
+    axes[0].legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    for i, color in ((0, "tab:red"), (L // 2, "tab:blue")):
+        axes[1].step(t, w[i], where="post", color=color, lw=0.8, alpha=0.8, label=f"PWM {levels[i]:g}: Hall encoder + noise")
+        axes[1].plot(t_true, w_true[i], color="k", lw=1.0, ls="--")
+    axes[1].plot([], [], "k--", label="true speed")
+    axes[1].set_ylabel("wheel speed [rad/s]")
+    axes[1].set_xlabel("time [s]")
+    q = 2 * np.pi / (cfg.encoder.pulses_per_rev * float(cfg.motor.gear_ratio) * cfg.encoder.period)
+    axes[1].set_title(f"encoder: {cfg.encoder.period * 1e3:g} ms window, quantum {q:.3f} rad/s, noise std {cfg.encoder.speed_noise_std:g} rad/s")
+    axes[1].legend(fontsize="x-small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    files.append(plotting.save(fig, folder / "bench_records.png"))
+
+    # 2. run-downs with the e^-1 crossing
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for i, color in zip((0, L // 4, L // 2, L - 1), ("tab:red", "tab:orange", "tab:blue", "tab:green")):
+        _run_down_panel(ax, t, w[i], ident, i, f"PWM {levels[i]:g}", color)
+    ax.axhline(np.exp(-1), color="k", ls=":", lw=0.8, label="e^-1")
+    ax.set_xlim(-0.2, min(cfg.bench.run_down, 3.0))
+    ax.set_xlabel("time after the voltage is removed [s]")
+    ax.set_ylabel("speed / steady speed")
+    ax.set_title(f"run-downs ({ident.method} method), t_m at the circles; J = t_m B (eq. 9)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="x-small")
+    fig.tight_layout()
+    files.append(plotting.save(fig, folder / "bench_run_downs.png"))
+
+    # 3. B and J per level against Table 1
+    motor = cfg.motor.motor()
+    fig, axes = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
+    tab_pwm = [r.pwm for r in SEED001_TABLE1]
+    axes[0].plot(levels, 1e3 * ident.viscous_friction, "o-", ms=3, label="identified on the simulated bench (eq. 6)")
+    axes[0].axhline(1e3 * float(motor.viscous_friction), color="k", ls="--", lw=1, label="model B (Table 1 average)")
+    axes[0].plot(tab_pwm, [1e3 * r.viscous_friction for r in SEED001_TABLE1], "s", color="tab:red", label="seed 001 Table 1")
+    axes[0].set_ylabel("B [mN m s/rad]")
+    axes[1].plot(levels, 1e3 * ident.inertia, "o-", ms=3, label="identified on the simulated bench (eq. 9)")
+    axes[1].axhline(1e3 * float(motor.inertia), color="k", ls="--", lw=1, label="model J (Table 1 average)")
+    axes[1].plot(tab_pwm, [1e3 * r.inertia for r in SEED001_TABLE1], "s", color="tab:red", label="seed 001 Table 1")
+    axes[1].set_ylabel("J [g m^2]")
+    axes[1].set_xlabel("PWM")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize="small")
+    axes[0].set_title("B and J per PWM level: simulated bench vs seed 001 Table 1")
+    fig.tight_layout()
+    files.append(plotting.save(fig, folder / "coefficients_per_level.png"))
+
+    # 4. Table 1's run-downs simulated with the implied t_m
+    rd = outcome.results["table1_run_down"]
+    n = len(SEED001_TABLE1)
+    t1, v1, w1 = bench_records(rd.select(range(n)), cfg.encoder.period)
+    id1 = loop.identify(cfg, rd.select(range(n)))
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    implied = rd.meta["implied_run_down_time"]
+    for i, (row, color) in enumerate(zip(SEED001_TABLE1, ("tab:red", "tab:orange", "tab:blue", "tab:green"))):
+        _run_down_panel(ax, t1, w1[i], id1, i, f"PWM {row.pwm} (implied {implied[i]:.2f} s)", color)
+    ax.axhline(np.exp(-1), color="k", ls=":", lw=0.8)
+    ax.set_xlim(-0.2, min(cfg.table1.run_down, 3.0))
+    ax.set_xlabel("time after the voltage is removed [s]")
+    ax.set_ylabel("speed / steady speed")
+    ax.set_title("Table 1 rows: run-downs simulated with t_m = J/B of the table, identified back")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="x-small")
+    fig.tight_layout()
+    files.append(plotting.save(fig, folder / "table1_run_downs.png"))
+
+    # 5. the H-bridge's PWM -> voltage curve
+    fig, ax = plt.subplots(figsize=(6, 4))
+    grid = np.linspace(min(cfg.driver.pwm_points), max(cfg.driver.pwm_points), 200)
+    ax.plot(grid, cfg.driver.voltage(grid), "-", label=f"{cfg.driver.interpolation} interpolation")
+    ax.plot(cfg.driver.pwm_points, cfg.driver.voltage_points, "s", color="tab:red", label="seed 001 multimeter (Tables 1-2)")
+    ax.plot(levels, bench.meta["voltages"], ".", ms=4, color="k", label="bench levels")
+    vmax = float(cfg.motor.voltage_limit)
+    ax.plot([0, cfg.driver.pwm_full_scale], [0, vmax], "k:", lw=0.8, label=f"linear 0-{vmax:.2f} V")
+    ax.set_xlabel("PWM")
+    ax.set_ylabel("armature voltage [V]")
+    ax.set_title("H-bridge: voltage per PWM level")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small")
+    fig.tight_layout()
+    files.append(plotting.save(fig, folder / "pwm_voltage.png"))
+    return files

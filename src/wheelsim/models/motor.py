@@ -28,7 +28,7 @@ from numba import cfunc
 from ._params import as_batch, batch_size_of, require
 from .signature import DERIV_SIGNATURE
 
-__all__ = ["DCMotorParams", "MotorPlant", "SEED001_LEFT_MOTOR", "motor_deriv"]
+__all__ = ["DCMotorParams", "MotorPlant", "BenchMotorPlant", "SEED001_LEFT_MOTOR", "motor_deriv", "bench_motor_deriv"]
 
 
 @dataclass(frozen=True)
@@ -199,3 +199,45 @@ class MotorPlant:
 
     def initial_state(self, batch: int) -> np.ndarray:
         return np.column_stack([as_batch(self.initial_speed, batch, "initial_speed"), np.zeros(batch)])
+
+
+@cfunc(DERIV_SIGNATURE, cache=True)
+def bench_motor_deriv(t, x, u, p, out):
+    """One motor on the bench, input [V, connected]; with connected = 0 the armature is open.
+
+    connected != 0:  J dw/dt = K_t (V - K_e w) / R_a - B w - tau_load   (as :func:`motor_deriv`)
+    connected == 0:  i = 0, so J dw/dt = -B w - tau_load                (seed 001 eq. 7)
+    """
+    resistance, kt, ke, visc, inertia, vmax, load = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
+    current = 0.0
+    if u[1] != 0.0:
+        volts = min(max(u[0], -vmax), vmax)
+        current = (volts - ke * x[0]) / resistance
+    out[0] = (kt * current - visc * x[0] - load) / inertia
+    out[1] = x[0]
+
+
+class BenchMotorPlant(MotorPlant):
+    """A motor on the identification bench, whose driver can also OPEN the armature circuit.
+
+    Seed 001's run-down test (sec. 2.1, eq. 7) removes the voltage and lets the motor coast with
+    no current, J dw/dt + B w = 0. Applying V = 0 through a conducting H-bridge would instead
+    short the armature and add the electrical braking K_t K_e / R_a to B. The input signal has two
+    components, ``[voltage, connected]``: ``connected`` = 1 drives the motor with ``voltage`` (as
+    :class:`MotorPlant`), 0 leaves the armature open (current zero, the voltage ignored).
+
+    Parameters are those of :class:`MotorPlant`; ``input_signal`` defaults to ``"bench_command"``.
+    """
+
+    name = "bench_motor"
+    input_size = 2
+    deriv = bench_motor_deriv
+
+    def __init__(
+        self,
+        params: DCMotorParams,
+        load_torque: float | np.ndarray = 0.0,
+        initial_speed: float | np.ndarray = 0.0,
+        input_signal: str = "bench_command",
+    ) -> None:
+        super().__init__(params, load_torque=load_torque, initial_speed=initial_speed, input_signal=input_signal)

@@ -10,6 +10,11 @@ counts the pulses since the last sample and reports the wheel speed
 so the measurement is quantised to 2 pi / (pulses_per_rev * gear_ratio * T_s). A single Hall
 sensor cannot tell direction; the count is signed here, as if the firmware signs it by the
 commanded direction.
+
+Optionally the reported speed carries additive white Gaussian noise of standard deviation
+``speed_noise_std`` [rad/s] (seed 001 sec. 3.4: the PWM of the H-bridges makes the measured signals
+noisy), drawn from each run's own generator; the pulse count itself stays exact. With the default
+``speed_noise_std = 0`` nothing is drawn and the output is the plain pulse count above.
 """
 
 from __future__ import annotations
@@ -43,6 +48,9 @@ class HallEncoder:
         Delay before the measurement reaches the bus [s].
     name, output
         Block name and the bus signal it writes.
+    speed_noise_std
+        Standard deviation of the Gaussian noise added to the reported speed [rad/s]; 0 (default)
+        for none.
     """
 
     inputs = ("state",)
@@ -57,9 +65,14 @@ class HallEncoder:
         name: str = "encoder",
         output: str = "wheel_speed_measured",
         labels: tuple[str, ...] | None = None,
+        speed_noise_std: float = 0.0,
     ) -> None:
         if pulses_per_rev < 1:
             raise ValueError("pulses_per_rev must be a positive integer")
+        if not (np.isfinite(speed_noise_std) and speed_noise_std >= 0):
+            raise ValueError("speed_noise_std must be a finite non-negative number")
+        self.speed_noise_std = float(speed_noise_std)
+        self._rngs = None
         self.name = name
         self.period = float(period)
         self.latency = float(latency)
@@ -93,6 +106,11 @@ class HallEncoder:
 
     def reset(self, batch: int, rngs) -> dict[str, np.ndarray]:
         self._last = None
+        self._rngs = None
+        if self.speed_noise_std > 0:
+            if rngs is None or len(rngs) != batch:
+                raise ValueError("a noisy HallEncoder needs one random generator per run")
+            self._rngs = list(rngs)
         n = len(self.angle_states)
         return {self.output: np.zeros((batch, n)), f"{self.output}_counts": np.zeros((batch, n))}
 
@@ -102,4 +120,7 @@ class HallEncoder:
             self._last = n
         speed = (n - self._last) * self.resolution
         self._last = n
+        if self._rngs is not None:  # one draw per channel from each run's own stream
+            noise = np.stack([g.standard_normal(n.shape[1]) for g in self._rngs])
+            speed = speed + self.speed_noise_std * noise
         return {self.output: speed, f"{self.output}_counts": n}
