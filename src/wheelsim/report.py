@@ -6,7 +6,14 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["table", "metrics_table", "check_table"]
+__all__ = ["table", "metric_unit", "metrics_table", "check_table"]
+
+
+def metric_unit(name: str, units: Mapping[str, str]) -> str:
+    """Unit of a metric: its full name first, then the name without its case prefix."""
+    if name in units:
+        return units[name]
+    return units.get(name.split(".", 1)[-1], "")
 
 
 def _fmt(value: float) -> str:
@@ -31,7 +38,7 @@ def metrics_table(metrics: Mapping[str, np.ndarray], units: Mapping[str, str]) -
     batch = len(next(iter(metrics.values()))) if metrics else 0
     rows = []
     for name, values in metrics.items():
-        unit = units.get(name.split(".", 1)[-1], "")
+        unit = metric_unit(name, units)
         values = np.asarray(values, dtype=float)
         if batch == 1:
             rows.append([name, _fmt(values[0]), unit])

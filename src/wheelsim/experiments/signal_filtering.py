@@ -1,1 +1,589 @@
-"""Placeholder: being written (seed 001 experiment signal_filtering)."""
+"""Scalar Kalman filter vs first-order filter on noisy motor current and speed (seed 001 sec. 3.4).
+
+Seed 001 (sec. 2.7, 3.4, Figs. 6-7) filters the motor current (ACS712-30A, corrupted by PWM
+interference) and the Hall-sensor wheel speed of its left motor, suspended and driven open loop
+at PWM 225 (10.30 V, Table 1), with a scalar Kalman filter (sigma_Q^2 = 0.05 for current,
+P0 = 100, sigma_R^2 = the largest steady-state variance measured) and compares it with a
+first-order filter of time constant 0.0674 s: on current the Kalman filter is better, on speed both
+are good, the first-order one "with a small amplitude offset".
+
+The experiment, in simulation:
+
+1. **Design tests.** ``design.tests`` records of the same experiment, with their own noise streams
+   (component names ``design/...``), play the seed's "tests": sigma_R^2 of each signal is the
+   largest sample variance of its raw record in the steady-state window
+   t >= ``analysis.steady_state_start``; a sigma_Q^2 given as ``max_likelihood`` is the grid point
+   maximising the innovations' log-likelihood summed over the tests
+   (:func:`fit_process_variance`). The design does not depend on which evaluation runs are
+   simulated, so run i of a Monte Carlo batch equals run i alone.
+2. **Evaluation runs.** The motor (:data:`~wheelsim.models.motor.SEED001_LEFT_MOTOR`, no load)
+   starts at rest with the voltage applied at t = 0; every T_s the microcontroller samples the
+   current sensor (:class:`~wheelsim.sensors.current.CurrentSensor`) and the Hall encoder (plus
+   additive white noise, :class:`AdditiveNoise`), and runs both filters on both signals, as the
+   seed's robot does after the design.
+3. **Metrics** against the true current and speed at the sample instants (:func:`filter_metrics`).
+
+In steady state both filters are exponential smoothers y_k = (1 - g) y_{k-1} + g z_k, with
+g = K_inf for the Kalman filter and g = alpha = 1 - exp(-T_s/tau) for the first-order filter; on a
+constant signal plus noise the smaller g always leaves the smaller error (the error variance
+g/(2 - g) sigma^2 of white noise and the ripple's gain |g / (1 - (1 - g) e^{-j Omega})| both grow
+with g). The ordering in steady state therefore follows from K_inf < alpha, which depends on the
+sample period and on sigma_R^2 (:func:`steady_state_ordering`); the docs show where it flips.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import Field
+
+from .. import plotting
+from ..estimation.kalman import (
+    FirstOrderFilterBlock,
+    ScalarKalmanBlock,
+    equivalent_time_constant,
+    first_order_coefficient,
+    innovation_log_likelihood,
+    steady_state_gain,
+)
+from ..models.motor import SEED001_LEFT_MOTOR, DCMotorParams, MotorPlant
+from ..report import table
+from ..scenario.schema import CommonConfig, Strict
+from ..sensors.current import ARDUINO_MEGA_PWM_FREQUENCY, CurrentSensor, CurrentSensorParams, aliased_frequency
+from ..sensors.encoder import HallEncoder
+from ..sim import Result, SignalSpec, Simulator, steps_of
+
+__all__ = [
+    "MotorSection",
+    "SamplingSection",
+    "CurrentSensorSection",
+    "SpeedSensorSection",
+    "FiltersSection",
+    "DesignSection",
+    "AnalysisSection",
+    "Config",
+    "ConstantVoltage",
+    "AdditiveNoise",
+    "FilterDesign",
+    "SIGNALS",
+    "simulate_test",
+    "steady_state_variance",
+    "fit_process_variance",
+    "design_filters",
+    "area_lag",
+    "dominant_frequency",
+    "filter_metrics",
+    "steady_state_ordering",
+    "Loop",
+]
+
+#: the two filtered signals: name -> (raw bus signal, unit)
+SIGNALS = {"current": ("current_measured", "A"), "speed": ("speed_measured", "rad/s")}
+
+PositiveFloat = Annotated[float, Field(gt=0)]
+
+
+# ---------------------------------------------------------------------------------------- schema
+class MotorSection(Strict):
+    """``motor:``: which motor and the applied voltage."""
+
+    preset: Literal["seed001_left"] = Field("seed001_left", description="SEED001_LEFT_MOTOR (effective constants of Table 1)")
+    voltage: float = Field(10.30, gt=0, description="armature voltage applied at t = 0 [V]; 10.30 V is PWM 225 in seed 001 Table 1")
+    pwm: int = Field(225, ge=0, le=255, description="PWM command the voltage corresponds to (informational)")
+
+    def params(self) -> DCMotorParams:
+        return SEED001_LEFT_MOTOR
+
+
+class SamplingSection(Strict):
+    """``sampling:``: the microcontroller's sample period for both sensors and filters."""
+
+    period: float = Field(0.05, gt=0, description="sample period T_s [s] of the ADC, the Hall count window and the filters")
+
+
+class CurrentSensorSection(Strict):
+    """``current_sensor:``: ACS712-30A-like sensor, 10-bit ADC, PWM interference."""
+
+    sensitivity: float = Field(0.066, gt=0, description="S [V/A]")
+    zero_current_output: float = Field(2.5, gt=0, description="output at zero current [V]")
+    rated_current: float = Field(30.0, gt=0, description="rated range +-I [A]")
+    adc_bits: int = Field(10, ge=1, le=24)
+    adc_reference: float = Field(5.0, gt=0, description="ADC reference [V]")
+    ripple_frequency: float = Field(ARDUINO_MEGA_PWM_FREQUENCY, gt=0, description="PWM frequency of the ripple [Hz]")
+    ripple_amplitude: float = Field(1.0, ge=0, description="ripple amplitude, equivalent input current [A]")
+    noise_std: float = Field(0.25, ge=0, description="white interference noise, equivalent input current [A]")
+
+    def params(self) -> CurrentSensorParams:
+        return CurrentSensorParams(**self.model_dump())
+
+
+class SpeedSensorSection(Strict):
+    """``speed_sensor:``: Hall encoder on the motor shaft plus additive white noise."""
+
+    pulses_per_rev: int = Field(6, ge=1, description="Hall pulses per motor revolution")
+    noise_std: float = Field(0.3, ge=0, description="white noise added to the encoder speed [rad/s]")
+
+
+class FiltersSection(Strict):
+    """``filters:``: the scalar Kalman filter (both signals) and the first-order filter."""
+
+    current_process_variance: PositiveFloat | Literal["max_likelihood"] = Field(0.05, description="sigma_Q^2 for current [A^2]")
+    speed_process_variance: PositiveFloat | Literal["max_likelihood"] = Field("max_likelihood", description="sigma_Q^2 for speed [(rad/s)^2]")
+    initial_covariance: float = Field(100.0, gt=0, description="P0, both signals")
+    initial_estimate: float = Field(0.0, description="x0, both signals (the motor is at rest)")
+    lowpass_time_constant: float = Field(0.0674, gt=0, description="tau of the first-order filter [s]")
+    lowpass_initial_output: float = Field(0.0, description="y_{-1} of the first-order filter")
+
+
+class DesignSection(Strict):
+    """``design:``: the records sigma_R^2 (and a maximum-likelihood sigma_Q^2) are taken from."""
+
+    tests: int = Field(4, ge=1, le=1000, description="number of design records (the seed's 'tests')")
+    grid_low: float = Field(1.0e-4, gt=0, description="smallest sigma_Q^2 of the likelihood grid")
+    grid_high: float = Field(1.0e2, gt=0, description="largest sigma_Q^2 of the likelihood grid")
+    grid_points: int = Field(121, ge=2, le=100_000, description="log-spaced grid points")
+
+
+class AnalysisSection(Strict):
+    """``analysis:``: the steady-state window t >= steady_state_start (to the end of the record)."""
+
+    steady_state_start: float = Field(4.0, gt=0, description="start of the steady-state window [s]")
+
+
+class Config(CommonConfig):
+    """Schema of a ``loop: signal_filtering`` scenario."""
+
+    motor: MotorSection = Field(default_factory=MotorSection)
+    sampling: SamplingSection = Field(default_factory=SamplingSection)
+    current_sensor: CurrentSensorSection = Field(default_factory=CurrentSensorSection)
+    speed_sensor: SpeedSensorSection = Field(default_factory=SpeedSensorSection)
+    filters: FiltersSection = Field(default_factory=FiltersSection)
+    design: DesignSection = Field(default_factory=DesignSection)
+    analysis: AnalysisSection = Field(default_factory=AnalysisSection)
+
+
+# ---------------------------------------------------------------------------------------- blocks
+class ConstantVoltage:
+    """Writes the same voltage (1,) for every run from t = 0 (open loop, from rest)."""
+
+    inputs: tuple[str, ...] = ()
+
+    def __init__(self, voltage: float, period: float, output: str = "voltage", name: str = "voltage_source") -> None:
+        self.voltage = float(voltage)
+        self.name = name
+        self.period = float(period)
+        self.latency = 0.0
+        self.output = output
+        self.outputs = {output: SignalSpec((1,), "V")}
+
+    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
+        return {self.output: np.full((batch, 1), self.voltage)}
+
+    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        return {self.output: np.full((state.shape[0], 1), self.voltage)}
+
+
+class AdditiveNoise:
+    """z = signal + std * n, n ~ N(0, 1) drawn per run and sample from that run's own generator."""
+
+    def __init__(self, signal: str, output: str, std: float, period: float, shape=(1,), unit: str = "", name: str = "noise") -> None:
+        self.signal, self.output = signal, output
+        self.std = float(std)
+        self.shape = tuple(shape)
+        self.name = name
+        self.period = float(period)
+        self.latency = 0.0
+        self.inputs = (signal,)
+        self.outputs = {output: SignalSpec(self.shape, unit)}
+
+    def reset(self, batch: int, rngs) -> dict[str, np.ndarray]:
+        self._rngs = list(rngs)
+        return {self.output: np.zeros((batch,) + self.shape)}
+
+    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        noise = np.stack([g.standard_normal(self.shape) for g in self._rngs])
+        return {self.output: np.asarray(bus[self.signal], dtype=float) + self.std * noise}
+
+
+# ---------------------------------------------------------------------------------------- design
+@dataclass(frozen=True)
+class FilterDesign:
+    """Filter settings of one signal and where they came from."""
+
+    process_variance: float  #: sigma_Q^2 used
+    measurement_variance: float  #: sigma_R^2 = largest steady-state variance of the design tests
+    test_variances: np.ndarray  #: steady-state variance of each design test
+    ml_process_variance: float  #: maximum-likelihood sigma_Q^2 on the design tests (whether used or not)
+    process_variance_source: str  #: "config" or "max_likelihood"
+
+
+def simulate_test(cfg: Config, batch: int, run_indices: Sequence[int], seed: int, prefix: str = "", filters: Mapping[str, FilterDesign] | None = None) -> Result:
+    """Simulate the open-loop test: voltage step at t = 0, both sensors sampled every T_s.
+
+    Blocks (names prefixed with ``prefix``, which selects the random streams): constant voltage,
+    Hall encoder on the motor shaft (``speed_encoder``), additive speed noise (``speed_measured``),
+    current sensor (``current_measured``, ``current_measured_true``) and, if ``filters`` is given,
+    the Kalman (``<signal>_kalman``) and first-order (``<signal>_lowpass``) filters of both signals.
+    The record holds every sample instant t_k = k T_s.
+    """
+    ts = cfg.sampling.period
+    motor = cfg.motor.params()
+    blocks: list[Any] = [
+        ConstantVoltage(cfg.motor.voltage, ts, name=f"{prefix}voltage_source"),
+        HallEncoder(ts, gear_ratio=motor.gear_ratio, pulses_per_rev=cfg.speed_sensor.pulses_per_rev, angle_states=(1,),
+                    name=f"{prefix}encoder", output="speed_encoder", labels=("wheel",)),
+        AdditiveNoise("speed_encoder", "speed_measured", cfg.speed_sensor.noise_std, ts, unit="rad/s", name=f"{prefix}speed_noise"),
+        CurrentSensor(cfg.current_sensor.params(), motor, ts, name=f"{prefix}current_sensor"),
+    ]
+    if filters is not None:
+        f = cfg.filters
+        for signal, (raw, unit) in SIGNALS.items():
+            d = filters[signal]
+            blocks.append(ScalarKalmanBlock(raw, f"{signal}_kalman", ts, d.process_variance, d.measurement_variance,
+                                            f.initial_covariance, f.initial_estimate, unit=unit, name=f"{prefix}{signal}_kalman"))
+            blocks.append(FirstOrderFilterBlock(raw, f"{signal}_lowpass", ts, f.lowpass_time_constant, f.lowpass_initial_output,
+                                                unit=unit, name=f"{prefix}{signal}_lowpass"))
+    sim = Simulator(MotorPlant(motor), blocks, dt=cfg.sim.dt, duration=cfg.sim.duration, integrator=cfg.sim.integrator,
+                    record_period=ts, divergence_bound=cfg.sim.divergence_bound)
+    return sim.run(batch=batch, seed=seed, run_indices=list(run_indices))
+
+
+def _series(result: Result, name: str) -> np.ndarray:
+    """A (B, T) series: a (1,)-shaped bus signal or the plant's speed."""
+    if name == "speed_true":
+        return result["state.speed"]
+    if name == "current_true":
+        return result["current_measured_true"][..., 0]
+    return result[name][..., 0]
+
+
+def steady_state_variance(records: np.ndarray, time: np.ndarray, start: float) -> np.ndarray:
+    """Sample variance (ddof = 1) of each record (B, T) over t >= start: the seed's sigma_R^2 candidates."""
+    window = time >= start - 1e-12
+    return np.array([np.var(row, ddof=1) for row in records[:, window]])
+
+
+def fit_process_variance(records: np.ndarray, measurement_variance: float, initial_covariance: float, initial_estimate: float,
+                         grid: np.ndarray) -> tuple[float, np.ndarray]:
+    """sigma_Q^2 on ``grid`` maximising the innovations' log-likelihood summed over the records.
+
+    Every (grid point, record) pair is one run of the batched filter. Returns the best grid value
+    and the summed log-likelihood at every grid point.
+    """
+    records = np.atleast_2d(records)
+    n_tests = records.shape[0]
+    z = np.tile(records, (len(grid), 1))
+    q = np.repeat(grid, n_tests)
+    loglik = innovation_log_likelihood(z, q, measurement_variance, initial_covariance, initial_estimate)
+    total = loglik.reshape(len(grid), n_tests).sum(axis=1)
+    return float(grid[int(np.argmax(total))]), total
+
+
+def design_filters(cfg: Config, seed: int) -> dict[str, FilterDesign]:
+    """sigma_R^2 and sigma_Q^2 of both signals from the design tests (module docstring, step 1)."""
+    d = cfg.design
+    result = simulate_test(cfg, d.tests, range(d.tests), seed, prefix="design/")
+    grid = np.geomspace(d.grid_low, d.grid_high, d.grid_points)
+    designs = {}
+    for signal, (raw, _) in SIGNALS.items():
+        z = _series(result, raw)
+        variances = steady_state_variance(z, result.time, cfg.analysis.steady_state_start)
+        r = float(np.max(variances))
+        ml, _ = fit_process_variance(z, r, cfg.filters.initial_covariance, cfg.filters.initial_estimate, grid)
+        configured = getattr(cfg.filters, f"{signal}_process_variance")
+        q, source = (ml, "max_likelihood") if configured == "max_likelihood" else (float(configured), "config")
+        designs[signal] = FilterDesign(q, r, variances, ml, source)
+    return designs
+
+
+# ---------------------------------------------------------------------------------------- metrics
+def _row_mean(x: np.ndarray) -> np.ndarray:
+    """Mean of each row, computed row by row so a run's value does not depend on the batch size
+    (numpy's vectorised reductions over axis 1 may round differently for different B)."""
+    return np.array([np.mean(row) for row in np.asarray(x, dtype=float)])
+
+
+def area_lag(truth: np.ndarray, filtered: np.ndarray, time: np.ndarray, end: float, initial: float = 0.0) -> np.ndarray:
+    """Lag of ``filtered`` behind ``truth`` from the area between them before ``end`` [s].
+
+    lag = T_s sum_{t_k < end} (x_k - y_k) / (x_final - x_rest), x_final = mean truth over t >= end,
+    x_rest = ``initial`` (the value before the step). For a linear filter of unit DC gain following
+    a signal that moves from one constant to another, this is the filter's mean delay (the first
+    moment of its impulse response): (1 - alpha) / alpha * T_s for the first-order filter.
+    """
+    ts = float(time[1] - time[0])
+    before = time < end - 1e-12
+    final = _row_mean(truth[:, ~before])
+    area = np.array([np.sum(row) for row in truth[:, before] - filtered[:, before]])
+    return ts * area / (final - initial)
+
+
+def dominant_frequency(records: np.ndarray, sample_period: float, pad: int = 64) -> np.ndarray:
+    """Frequency [Hz] of the highest peak of each record's Hann-windowed, zero-padded periodogram (mean removed)."""
+    window = np.hanning(records.shape[1])
+    n = pad * records.shape[1]
+    freqs = np.fft.rfftfreq(n, d=sample_period)
+    peaks = []
+    for row in np.asarray(records, dtype=float):  # row by row: independent of the batch size
+        spectrum = np.abs(np.fft.rfft((row - row.mean()) * window, n=n))
+        peaks.append(freqs[np.argmax(spectrum[1:]) + 1])
+    return np.array(peaks)
+
+
+def filter_metrics(result: Result, steady_start: float, sample_period: float) -> dict[str, np.ndarray]:
+    """Per-run metrics of both signals (definitions in docs/seed001_signal_filtering.md).
+
+    For each signal s in (current, speed) and each of raw / kf / lowpass: ``s.<f>_rmse`` (all
+    samples), ``s.steady_<f>_rmse`` and ``s.steady_<f>_mean_error`` (t >= steady_start), ``s.<f>_lag``
+    (:func:`area_lag` over t < steady_start); the ratios ``s.kf_rmse_over_lowpass_rmse``,
+    ``s.steady_kf_rmse_over_lowpass_rmse`` and the difference ``s.lowpass_lag_minus_kf_lag``.
+    """
+    t = result.time
+    steady = t >= steady_start - 1e-12
+    out: dict[str, np.ndarray] = {}
+    for signal, (raw, _) in SIGNALS.items():
+        truth = _series(result, f"{signal}_true")
+        estimates = {"raw": _series(result, raw), "kf": _series(result, f"{signal}_kalman"), "lowpass": _series(result, f"{signal}_lowpass")}
+        for label, y in estimates.items():
+            err = y - truth
+            out[f"{signal}.{label}_rmse"] = np.sqrt(_row_mean(err**2))
+            out[f"{signal}.steady_{label}_rmse"] = np.sqrt(_row_mean(err[:, steady] ** 2))
+            out[f"{signal}.steady_{label}_mean_error"] = _row_mean(err[:, steady])
+            out[f"{signal}.{label}_lag"] = area_lag(truth, y, t, steady_start)
+        out[f"{signal}.kf_rmse_over_lowpass_rmse"] = out[f"{signal}.kf_rmse"] / out[f"{signal}.lowpass_rmse"]
+        out[f"{signal}.steady_kf_rmse_over_lowpass_rmse"] = out[f"{signal}.steady_kf_rmse"] / out[f"{signal}.steady_lowpass_rmse"]
+        out[f"{signal}.lowpass_lag_minus_kf_lag"] = out[f"{signal}.lowpass_lag"] - out[f"{signal}.kf_lag"]
+    out["current.ripple_alias_measured"] = dominant_frequency(_series(result, "current_measured")[:, steady], sample_period)
+    return out
+
+
+def steady_state_ordering(process_variance, measurement_variance, time_constant, sample_period) -> dict[str, float]:
+    """Closed-form steady-state comparison: K_inf, alpha and their equivalent time constants.
+
+    ``kalman_smoother`` is True when K_inf < alpha, i.e. when the Kalman filter smooths more in
+    steady state and so has the smaller steady-state error on a constant signal.
+    """
+    k = float(steady_state_gain(process_variance, measurement_variance))
+    a = float(first_order_coefficient(time_constant, sample_period))
+    return {
+        "kf_gain": k,
+        "lowpass_gain": a,
+        "kf_time_constant": float(equivalent_time_constant(k, sample_period)),
+        "lowpass_time_constant": float(time_constant),
+        "kalman_smoother": k < a,
+    }
+
+
+# ---------------------------------------------------------------------------------------- loop
+#: one unit string for metrics shared by both signals (the runner looks units up without the prefix)
+_signal_units = "A (current) or rad/s (speed)"
+
+
+class Loop:
+    """Scalar Kalman vs first-order filter on simulated motor current and Hall speed (seed 001 Figs. 6-7)."""
+
+    perturbable: tuple[str, ...] = ()
+    metric_units = {
+        **{f"{p}{f}_rmse": _signal_units for p in ("", "steady_") for f in ("raw", "kf", "lowpass")},
+        **{f"steady_{f}_mean_error": _signal_units for f in ("raw", "kf", "lowpass")},
+        **{f"{f}_lag": "s" for f in ("raw", "kf", "lowpass")},
+        "kf_rmse_over_lowpass_rmse": "1",
+        "steady_kf_rmse_over_lowpass_rmse": "1",
+        "lowpass_lag_minus_kf_lag": "s",
+        "measurement_variance": "A^2 (current) or (rad/s)^2 (speed)",
+        "process_variance": "A^2 (current) or (rad/s)^2 (speed)",
+        "ml_process_variance": "A^2 (current) or (rad/s)^2 (speed)",
+        "kf_steady_gain": "1",
+        "lowpass_gain": "1",
+        "kf_time_constant": "s",
+        "ripple_alias_measured": "Hz",
+        "ripple_alias_predicted": "Hz",
+    }
+
+    def component_specs(self, cfg: Config) -> dict:
+        return {}
+
+    def check(self, cfg: Config, comps: dict) -> list[tuple[tuple, str]]:
+        problems = []
+        ts = cfg.sampling.period
+        try:
+            steps_of(ts, cfg.sim.dt, "sampling.period")
+        except ValueError as exc:
+            problems.append((("sampling", "period"), str(exc)))
+        if cfg.sim.record_period is not None and abs(cfg.sim.record_period - ts) > 1e-12:
+            problems.append((("sim", "record_period"), f"this experiment records at the sample period ({ts} s); leave record_period out"))
+        start = cfg.analysis.steady_state_start
+        if not 2 * ts <= start <= cfg.sim.duration - 10 * ts:
+            problems.append((("analysis", "steady_state_start"), f"must leave at least 10 samples of steady state before sim.duration = {cfg.sim.duration} s"))
+        if not cfg.design.grid_low < cfg.design.grid_high:
+            problems.append((("design", "grid_high"), "must be larger than grid_low"))
+        return problems
+
+    def run(self, scenario, comps, run_indices: list[int], seed: int):
+        """Design the filters on the design tests, then simulate the evaluation runs as one batch."""
+        cfg: Config = scenario.config
+        ts = cfg.sampling.period
+        designs = design_filters(cfg, seed)
+        result = simulate_test(cfg, len(run_indices), run_indices, seed, filters=designs)
+        result.meta["design"] = {
+            s: {"process_variance": d.process_variance, "measurement_variance": d.measurement_variance,
+                "test_variances": [float(v) for v in d.test_variances], "ml_process_variance": d.ml_process_variance,
+                "process_variance_source": d.process_variance_source}
+            for s, d in designs.items()
+        }
+        result.meta["steady_state_start"] = cfg.analysis.steady_state_start
+        metrics = filter_metrics(result, cfg.analysis.steady_state_start, ts)
+        batch = len(run_indices)
+        for signal, d in designs.items():
+            order = steady_state_ordering(d.process_variance, d.measurement_variance, cfg.filters.lowpass_time_constant, ts)
+            for name, value in (("measurement_variance", d.measurement_variance), ("process_variance", d.process_variance),
+                                ("ml_process_variance", d.ml_process_variance), ("kf_steady_gain", order["kf_gain"]),
+                                ("lowpass_gain", order["lowpass_gain"]), ("kf_time_constant", order["kf_time_constant"])):
+                metrics[f"{signal}.{name}"] = np.full(batch, value)
+        alias = float(aliased_frequency(cfg.current_sensor.ripple_frequency, 1.0 / ts))
+        metrics["current.ripple_alias_predicted"] = np.full(batch, alias)
+        return {"filtering": result}, metrics
+
+    # ------------------------------------------------------------------ report
+    def tables(self, outcome) -> list[str]:
+        """The filter comparison (mean over runs, std in brackets) and the filter design."""
+        m = outcome.metrics
+        runs = len(outcome.run_indices)
+
+        def cell(name, scale=1.0, digits=4):
+            v = m[name] * scale
+            return f"{v.mean():.{digits}g}" + (f" ({v.std():.2g})" if runs > 1 else "")
+
+        rows = []
+        for signal, (_, unit) in SIGNALS.items():
+            for label, title in (("raw", "raw measurement"), ("kf", "scalar Kalman"), ("lowpass", "first order")):
+                rows.append([signal, title, cell(f"{signal}.{label}_rmse"), cell(f"{signal}.steady_{label}_rmse"),
+                             cell(f"{signal}.steady_{label}_mean_error", digits=3), cell(f"{signal}.{label}_lag", 1e3, 3), unit])
+        header = ["signal", "filter", "RMSE all", "RMSE steady", "mean error steady", "lag [ms]", "unit"]
+        comparison = f"Filters against the true signal, mean over {runs} run(s) (std)\n" + table(header, rows)
+        design_cfg = outcome.scenario.config.design
+        tests = outcome.results["filtering"].meta["design"]
+
+        def ml_cell(value):
+            edge = " (grid edge)" if value <= design_cfg.grid_low * (1 + 1e-9) or value >= design_cfg.grid_high * (1 - 1e-9) else ""
+            return f"{value:.4g}{edge}"
+
+        design_rows = []
+        for signal, (_, unit) in SIGNALS.items():
+            design_rows.append([signal, f"{m[f'{signal}.process_variance'][0]:.4g}", ml_cell(m[f"{signal}.ml_process_variance"][0]),
+                                ", ".join(f"{v:.3g}" for v in tests[signal]["test_variances"]),
+                                f"{m[f'{signal}.measurement_variance'][0]:.4g}", f"{m[f'{signal}.kf_steady_gain'][0]:.4f}",
+                                f"{1e3 * m[f'{signal}.kf_time_constant'][0]:.1f}", f"{m[f'{signal}.lowpass_gain'][0]:.4f}",
+                                f"{unit}"])
+        design = "Filter design (sigma^2 in unit^2; tau_eq = -T_s / ln(1 - K_inf))\n" + table(
+            ["signal", "sigma_Q^2 used", "sigma_Q^2 ML", "steady variance of each design test", "sigma_R^2 (largest)", "K_inf", "tau_eq KF [ms]", "alpha first order", "unit"], design_rows)
+        alias = (f"PWM ripple {outcome.scenario.config.current_sensor.ripple_frequency:.3f} Hz sampled at "
+                 f"{1 / outcome.scenario.config.sampling.period:.4g} Hz appears at {m['current.ripple_alias_predicted'][0]:.3f} Hz; "
+                 f"periodogram peak of the raw steady-state current: {cell('current.ripple_alias_measured')} Hz")
+        return [comparison, design, alias]
+
+    def figures(self, outcome, folder: Path) -> list[Path]:
+        """Figs. 6 and 7 of the seed (run 0), the current's spectrum, and the per-run errors."""
+        import matplotlib.pyplot as plt
+
+        result = outcome.results["filtering"]
+        cfg: Config = outcome.scenario.config
+        t = result.time
+        files = []
+        start = cfg.analysis.steady_state_start
+        windows = {  # (x range, panel title) of each panel
+            "current": [((0, t[-1]), None), ((0, 1.0), "start of the record")],
+            "speed": [((0, t[-1]), None), ((0, 2.5), "start of the record"),
+                      ((start, min(t[-1], start + 2.0)), "steady state")],
+        }
+        titles = {"current": f"Fig. 6: motor current at {cfg.motor.voltage:.2f} V (PWM {cfg.motor.pwm}), run 0",
+                  "speed": f"Fig. 7: wheel speed at {cfg.motor.voltage:.2f} V (PWM {cfg.motor.pwm}), run 0"}
+        for number, (signal, (raw, unit)) in zip((6, 7), SIGNALS.items()):
+            panels = windows[signal]
+            fig, axes = plt.subplots(len(panels), 1, figsize=(8, 3.1 * len(panels)))
+            series = [(_series(result, raw)[0], dict(color="tab:blue", lw=0.8, label="measured (raw)")),
+                      (_series(result, f"{signal}_kalman")[0], dict(color="tab:red", lw=1.4, label="scalar Kalman")),
+                      (_series(result, f"{signal}_lowpass")[0], dict(color="goldenrod", lw=1.4, label=f"first order, tau = {cfg.filters.lowpass_time_constant} s")),
+                      (_series(result, f"{signal}_true")[0], dict(color="black", lw=1.0, ls="--", label="true"))]
+            for ax, ((lo, hi), subtitle) in zip(axes, panels):
+                inside = (t >= lo - 1e-9) & (t <= hi + 1e-9)
+                for values, style in series:
+                    ax.plot(t[inside], values[inside], **style)
+                ax.set_xlim(lo, hi)
+                ax.set_ylabel(f"{signal} [{unit}]")
+                ax.grid(True, alpha=0.3)
+                if subtitle:
+                    ax.set_title(subtitle, fontsize="small")
+            axes[0].axvspan(start, t[-1], color="0.9", zorder=-1, label="steady-state window")
+            axes[0].legend(loc="lower right", fontsize="small", ncol=2)
+            axes[0].set_title(titles[signal])
+            axes[-1].set_xlabel("time [s]")
+            fig.tight_layout()
+            files.append(plotting.save(fig, folder / f"fig{number}_{signal}.png"))
+        files.append(plotting.save(self._spectrum_figure(outcome), folder / "current_spectrum.png"))
+        files.append(plotting.save(self._runs_figure(outcome), folder / "monte_carlo_errors.png"))
+        return files
+
+    @staticmethod
+    def _spectrum_figure(outcome):
+        """Periodogram of the raw steady-state current and both filters' steady-state gains."""
+        import matplotlib.pyplot as plt
+
+        result = outcome.results["filtering"]
+        cfg: Config = outcome.scenario.config
+        m = outcome.metrics
+        ts = cfg.sampling.period
+        steady = result.time >= cfg.analysis.steady_state_start - 1e-12
+        z = _series(result, "current_measured")[0, steady]
+        x = (z - z.mean()) * np.hanning(z.size)
+        n = 64 * z.size
+        freqs = np.fft.rfftfreq(n, d=ts)
+        amp = 2 * np.abs(np.fft.rfft(x, n=n)) / np.sum(np.hanning(z.size))
+        omega = 2 * np.pi * freqs * ts
+        fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(8, 5.6))
+        a1.plot(freqs, amp, color="tab:blue", lw=1.0)
+        alias = m["current.ripple_alias_predicted"][0]
+        a1.axvline(alias, color="tab:red", ls="--", lw=1.0, label=f"predicted alias {alias:.3f} Hz")
+        a1.set_ylabel("amplitude [A]")
+        a1.set_title(f"raw current, steady state, run 0 ({cfg.current_sensor.ripple_frequency:.1f} Hz ripple sampled at {1 / ts:g} Hz)")
+        a1.legend(fontsize="small")
+        a1.grid(True, alpha=0.3)
+        for gain, label, color in ((m["current.kf_steady_gain"][0], "Kalman (steady state)", "tab:red"),
+                                   (m["current.lowpass_gain"][0], "first order", "goldenrod")):
+            h = np.abs(gain / (1 - (1 - gain) * np.exp(-1j * omega)))
+            a2.plot(freqs, h, color=color, lw=1.4, label=f"{label}, g = {gain:.3f}")
+        a2.axvline(alias, color="tab:red", ls="--", lw=1.0)
+        a2.set_ylabel("|H|")
+        a2.set_xlabel("frequency [Hz]")
+        a2.set_ylim(0, 1.05)
+        a2.legend(fontsize="small")
+        a2.grid(True, alpha=0.3)
+        fig.tight_layout()
+        return fig
+
+    @staticmethod
+    def _runs_figure(outcome):
+        """Per-run RMSE of the Kalman filter against the first-order filter, both signals."""
+        import matplotlib.pyplot as plt
+
+        m = outcome.metrics
+        fig, axes = plt.subplots(1, 2, figsize=(9, 4.2))
+        for ax, (signal, (_, unit)) in zip(axes, SIGNALS.items()):
+            for prefix, marker, label in (("", "o", "whole record"), ("steady_", "s", "steady state")):
+                ax.plot(m[f"{signal}.{prefix}lowpass_rmse"], m[f"{signal}.{prefix}kf_rmse"], marker, ls="none", ms=5, alpha=0.7, label=label)
+            hi = 1.1 * max(np.max(m[f"{signal}.{p}{f}_rmse"]) for p in ("", "steady_") for f in ("kf", "lowpass"))
+            ax.plot([0, hi], [0, hi], "k--", lw=0.8, label="equal")
+            ax.set_xlim(0, hi)
+            ax.set_ylim(0, hi)
+            ax.set_aspect("equal")
+            ax.set_xlabel(f"first-order RMSE [{unit}]")
+            ax.set_ylabel(f"Kalman RMSE [{unit}]")
+            ax.set_title(f"{signal}: {len(m[f'{signal}.kf_rmse'])} runs")
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize="small")
+        fig.tight_layout()
+        return fig

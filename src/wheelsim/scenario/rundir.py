@@ -81,7 +81,7 @@ def write_json(path: Path, data) -> None:
 
 def write_outcome(outcome, folder: str | Path, plots: bool = True, csv: bool = False, check_rows=None) -> Path:
     """The run folder of one scenario run: resolved config, metrics, time series, figures, report."""
-    from ..report import check_table, metrics_table
+    from ..report import check_table, metric_unit, metrics_table
     from .runner import metric_statistics
 
     scenario = outcome.scenario
@@ -96,7 +96,7 @@ def write_outcome(outcome, folder: str | Path, plots: bool = True, csv: bool = F
             for name, v in outcome.metrics.items()
         }
         doc = {"scenario": scenario.name, "seed": outcome.seed, "runs": len(outcome.run_indices), "metrics": metrics,
-               "units": {k: units.get(k.split(".", 1)[-1], "") for k in outcome.metrics}}
+               "units": {k: metric_unit(k, units) for k in outcome.metrics}}
         if check_rows is not None:
             doc["checks"] = [
                 {"metric": r.expectation.metric, "expected": r.expectation.value, "ours": r.ours, "passed": r.passed,
