@@ -1,1 +1,684 @@
-"""Placeholder: being written (seed 001 experiment displacement_tests)."""
+"""Seed 001 sec. 3.5, Table 3: straight-line displacement tests watched four ways.
+
+The seed drove its robot along four straight lines and measured each run four ways: by hand (tape
+and stopwatch), by the robot's odometry without and with the trajectory controller in the loop,
+and by a fixed SICK LMS291 scanner tracking a reflective object on the robot. This module
+simulates the same tests on a robot with stated imperfections and measures them the same four
+ways:
+
+1. ground truth ("manual"): the true displacement of the axle centre, rounded to the tape's
+   resolution, and the true mean speed over the steady-state window;
+2. odometry, open loop: the wheel PI loops follow the reference speed along the line, no
+   trajectory controller; the odometry (seed 001 Fig. 5, blocks 5-8) integrates the Hall speeds;
+3. odometry with the Martins tanh trajectory controller (seed 001 eq. 20) closing the loop on that
+   same odometry: the robot's own estimate;
+4. a simulated scanner (:mod:`wheelsim.sensors.lidar`): background subtraction, the target's mean
+   point per scan, displacements from the fixes averaged while the robot stands still, speeds from
+   a least-squares fit of the fixes against their time stamps.
+
+Two errors are kept apart (REFERENCES.md, seed 001):
+
+* MONITORING error: what a mode measured against the true displacement (or speed) of the same run,
+  e_mon,x = 100 |x_meas - x_true| / |x_true| [%];
+* TRACKING error: the true displacement against the intended one,
+  e_trk,x = 100 |x_true - x_intended| / |x_intended| [%].
+
+The seed's table prints signed errors (manual - measured) / manual; :func:`percent_error` gives
+those for the text table.
+
+Each test's reference is a :class:`~wheelsim.planning.paths.Line` for the controlled point h (a
+ahead of the axle) with a trapezoidal speed profile, started after a rest (so the scanner sees
+the robot standing) and followed by another rest while the robot settles.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from ..control.kinematic import MartinsTanhController, WheelSpeedReference
+from ..control.pi import PIController
+from ..estimation.odometry import Odometry
+from ..models.differential import DifferentialDrivePlant
+from ..planning.paths import Line, Path as ReferencePath
+from ..report import table
+from ..sensors.encoder import HallEncoder
+from ..sensors.lidar import (
+    CircleTarget,
+    LidarScanner,
+    PlateTarget,
+    Room,
+    circle_centre_from_mean,
+    segment_target,
+    track_velocity,
+    window_mean,
+    windowed_speed,
+)
+from ..sim import Result, Simulator, run_generators
+from ..sim.engine import SignalSpec
+from ..scenario.components import DifferentialDriveConfig, HallEncoderConfig, MartinsTanhConfig, PIConfig, pi_gains
+from ..scenario.schema import CommonConfig, Strict
+
+__all__ = [
+    "SEED001_TABLE3",
+    "Delayed",
+    "OpenLoopVelocity",
+    "TestTimeline",
+    "percent_error",
+    "monitoring_error",
+    "tracking_error",
+    "interpolate_poses",
+    "lidar_track",
+    "LidarConfig",
+    "MonitoringConfig",
+    "DisplacementTest",
+    "Config",
+    "Loop",
+]
+
+#: Seed 001 Table 3 as printed: per test and mode, (x [m], y [m], linear speed [m/s]); None where
+#: the seed has no value. Modes: manual verification, odometry without the trajectory controller,
+#: with it, and the LIDAR.
+SEED001_TABLE3: dict[str, dict[str, tuple[float, float, float | None]]] = {
+    "test1": {"manual": (1.35, -0.05, 0.0675), "open_loop": (0.6817, -0.0833, None),
+              "with_controller": (1.358, -0.1963, 0.0569), "lidar": (1.338, 0.15, 0.0554)},
+    "test2": {"manual": (2.26, 0.0, 0.1883), "open_loop": (1.127, 0.0685, None),
+              "with_controller": (2.243, 0.1376, 0.1379), "lidar": (2.23, 0.04, 0.19)},
+    "test3": {"manual": (2.96, 0.0, 0.296), "open_loop": (1.471, 0.0039, None),
+              "with_controller": (2.914, 0.2456, 0.2934), "lidar": (2.91, 0.111, 0.2861)},
+    "test4": {"manual": (1.4, 0.4, 0.3333), "open_loop": (0.5561, 0.09082, None),
+              "with_controller": (1.035, 0.3827, 0.3914), "lidar": (1.3835, 0.43, 0.24)},
+}
+
+MODES = ("with_controller", "lidar", "lidar_centre", "open_loop")
+
+
+# ---------------------------------------------------------------------------------------- library
+@dataclass(frozen=True)
+class Delayed(ReferencePath):
+    """A path started ``delay`` seconds late: p(t) = inner.p(t - delay) (the start point before)."""
+
+    inner: ReferencePath
+    delay: float
+
+    def position(self, t) -> np.ndarray:
+        return self.inner.position(np.asarray(t, dtype=float) - self.delay)
+
+    def velocity(self, t) -> np.ndarray:
+        return self.inner.velocity(np.asarray(t, dtype=float) - self.delay)
+
+    def sample(self, t):
+        return self.inner.sample(np.asarray(t, dtype=float) - self.delay)
+
+
+class OpenLoopVelocity:
+    """Velocity command without position feedback: v = |p_d'(t)|, Omega = 0.
+
+    Mode 2 of Table 3: the robot is pointed along the line and its wheel PI loops follow the
+    reference speed; nothing corrects the position.
+    """
+
+    inputs: tuple[str, ...] = ()
+
+    def __init__(self, path: ReferencePath, period: float, output: str = "velocity_command", name: str = "open_loop_command"):
+        self.name = name
+        self.path = path
+        self.period = float(period)
+        self.latency = 0.0
+        self.output = output
+        self.outputs = {output: SignalSpec((2,), "m/s, rad/s", ("v", "omega"))}
+
+    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
+        return {self.output: np.zeros((batch, 2))}
+
+    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        speed = float(np.linalg.norm(self.path.velocity(t)))
+        out = np.zeros((state.shape[0], 2))
+        out[:, 0] = speed
+        return {self.output: out}
+
+
+@dataclass(frozen=True)
+class TestTimeline:
+    """When a test's reference moves and which windows the measurements use [s].
+
+    The reference starts at ``start`` and ends at ``stop``; its speed plateau is
+    [``cruise_start``, ``cruise_end``] (empty for a triangular profile). The speed window is the
+    plateau minus ``delay`` at its start (the speed loop's transient); when that leaves less than
+    ``min_window``, it is the ``min_window`` centred on the reference's speed peak instead.
+    """
+
+    start: float
+    stop: float
+    cruise_start: float
+    cruise_end: float
+    duration: float
+    delay: float
+    min_window: float
+    rest_window: float
+
+    @classmethod
+    def of(cls, line: Line, rest_before: float, rest_after: float, delay: float, min_window: float,
+           rest_window: float, dt: float) -> "TestTimeline":
+        v = min(line.speed, math.sqrt(line.acceleration * line.length)) if math.isfinite(line.acceleration) else line.speed
+        ramp = v / line.acceleration if math.isfinite(line.acceleration) else 0.0
+        cruise = (line.length - v * ramp) / v
+        start = rest_before
+        total = rest_before + 2 * ramp + cruise + rest_after
+        steps = math.ceil(total / dt - 1e-9)
+        return cls(start, start + 2 * ramp + cruise, start + ramp, start + ramp + cruise, steps * dt, delay,
+                   min_window, rest_window)
+
+    @property
+    def speed_window(self) -> tuple[float, float]:
+        t0, t1 = self.cruise_start + self.delay, self.cruise_end
+        if t1 - t0 >= self.min_window:
+            return t0, t1
+        mid = 0.5 * (self.cruise_start + self.cruise_end)
+        return mid - 0.5 * self.min_window, mid + 0.5 * self.min_window
+
+    @property
+    def initial_rest(self) -> tuple[float, float]:
+        """Window before the motion in which the scanner fixes are averaged."""
+        return max(0.0, self.start - self.rest_window), self.start
+
+    @property
+    def final_rest(self) -> tuple[float, float]:
+        """Last ``rest_window`` seconds of the run."""
+        return self.duration - self.rest_window, self.duration
+
+
+def percent_error(measured, reference):
+    """Seed 001 Table 3's signed error 100 (reference - measured) / reference [%]."""
+    reference = np.asarray(reference, dtype=float)
+    return 100.0 * (reference - np.asarray(measured, dtype=float)) / reference
+
+
+def monitoring_error(measured, truth):
+    """100 |measured - truth| / |truth| [%]: how well a mode measured what really happened."""
+    return np.abs(percent_error(measured, truth))
+
+
+def tracking_error(truth, intended):
+    """100 |truth - intended| / |intended| [%]: how well the robot did what it was asked."""
+    return np.abs(percent_error(truth, intended))
+
+
+def interpolate_poses(time: np.ndarray, poses: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """Linear interpolation of recorded poses (B, T, k) at times ``at`` (K,) -> (B, K, k)."""
+    idx = np.clip(np.searchsorted(time, at, side="right") - 1, 0, len(time) - 2)
+    w = ((at - time[idx]) / (time[idx + 1] - time[idx]))[None, :, None]
+    return poses[:, idx] * (1.0 - w) + poses[:, idx + 1] * w
+
+
+def lidar_track(scanner: LidarScanner, room: Room, target, times: np.ndarray, poses: np.ndarray,
+                rngs, background_scans: int, threshold: float, max_gap: int, max_jump: float,
+                chunk: int = 256) -> dict[str, np.ndarray]:
+    """Scan a moving target and segment it: the scanner's view of one batch of runs.
+
+    Parameters
+    ----------
+    scanner, room, target
+        Geometry (:mod:`wheelsim.sensors.lidar`).
+    times : (K,) array
+        Scan time stamps [s].
+    poses : (B, K, 3) array
+        True robot poses at those times.
+    rngs
+        One generator per run; each draws its background scans first, then its scans in order.
+    background_scans
+        Empty-room scans averaged into the background.
+
+    Returns
+    -------
+    dict with ``fix`` (B, K, 2) mean target point per scan (NaN: not found), ``n_points`` (B, K),
+    ``target`` (B, K, 2) true target reference point, ``background`` (B, N).
+    """
+    batch, n_scans = poses.shape[:2]
+    empty = scanner.ideal_ranges(room)
+    background = np.stack([
+        scanner.measure(np.broadcast_to(empty, (background_scans, scanner.n_beams))[None], [g])[0].mean(axis=0)
+        for g in rngs
+    ])
+    fix = np.empty((batch, n_scans, 2))
+    count = np.empty((batch, n_scans), dtype=np.int64)
+    for b, g in enumerate(rngs):
+        for k0 in range(0, n_scans, chunk):
+            sl = slice(k0, min(k0 + chunk, n_scans))
+            ideal = scanner.ideal_ranges(room, target, poses[b, sl])
+            ranges = scanner.measure(ideal[None], [g])[0]
+            fix[b, sl], count[b, sl] = segment_target(scanner, ranges, background[b], threshold, max_gap, max_jump)
+    return {"fix": fix, "n_points": count, "target": target.centre(poses), "background": background}
+
+
+# ---------------------------------------------------------------------------------------- schema
+class RoomConfig(Strict):
+    x_min: float = 0.0
+    y_min: float = 0.0
+    x_max: float = Field(5.0, description="[m]")
+    y_max: float = Field(4.0, description="[m]")
+
+    @model_validator(mode="after")
+    def _check(self):
+        if not (self.x_max > self.x_min and self.y_max > self.y_min):
+            raise ValueError("need x_max > x_min and y_max > y_min")
+        return self
+
+
+class TargetConfig(Strict):
+    """The reflective object on the robot, in the scan plane."""
+
+    shape: Literal["circle", "plate"] = "circle"
+    radius: float = Field(0.03, gt=0, description="cylinder radius [m] (shape: circle)")
+    width: float = Field(0.1, gt=0, description="plate width [m] (shape: plate)")
+    angle: float = Field(0.0, description="plate direction against the robot's heading [rad] (shape: plate)")
+    offset: tuple[float, float] = Field((0.0, 0.0), description="target position in the robot frame [m]")
+
+    def build(self):
+        if self.shape == "circle":
+            return CircleTarget(self.radius, tuple(self.offset))
+        return PlateTarget(self.width, tuple(self.offset), self.angle)
+
+
+class LidarConfig(Strict):
+    """The fixed scanner, its room and target, and the segmentation settings."""
+
+    position: tuple[float, float] = Field((2.3, 0.3), description="scanner origin in the room [m]")
+    heading: float = Field(math.pi / 2, description="direction of the middle beam [rad]")
+    field_of_view: float = Field(math.pi, gt=0, le=2 * math.pi, description="[rad]")
+    angular_resolution: float = Field(math.radians(0.5), gt=0, description="[rad]")
+    scan_period: float = Field(1 / 37.5, gt=0, description="[s]")
+    first_scan_time: float = Field(0.0, ge=0, description="time stamp of the first scan [s]")
+    max_range: float = Field(8.0, gt=0, description="range reported without echo [m]")
+    range_noise_std: float = Field(0.01, ge=0, description="1-sigma range noise [m]")
+    range_resolution: float = Field(0.001, ge=0, description="range quantum [m]")
+    room: RoomConfig = Field(default_factory=RoomConfig)
+    target: TargetConfig = Field(default_factory=TargetConfig)
+    background_scans: int = Field(50, ge=1, description="empty-room scans averaged into the background")
+    threshold: float = Field(0.1, gt=0, description="foreground: this much nearer than the background [m]")
+    max_gap: int = Field(1, ge=0, description="missing beams allowed inside a cluster")
+    max_jump: float = Field(0.1, gt=0, description="largest range step inside a cluster [m]")
+    speed_scans: int = Field(20, ge=1, description="scans between the two fixes of one speed sample (Fig. 9)")
+
+    def scanner(self) -> LidarScanner:
+        return LidarScanner(
+            position=tuple(self.position), heading=self.heading, field_of_view=self.field_of_view,
+            angular_resolution=self.angular_resolution, scan_period=self.scan_period, max_range=self.max_range,
+            range_noise_std=self.range_noise_std, range_resolution=self.range_resolution,
+            first_scan_time=self.first_scan_time,
+        )
+
+
+class MonitoringConfig(Strict):
+    """Timing of every test and the measurement windows."""
+
+    acceleration: float = Field(0.05, gt=0, description="ramp acceleration of the references [m/s^2]")
+    rest_before: float = Field(2.0, gt=0, description="robot at rest before the reference starts [s]")
+    rest_after: float = Field(10.0, gt=0, description="run time after the reference stops [s]")
+    rest_window: float = Field(1.0, gt=0, description="scanner fixes averaged at rest, start and end [s]")
+    speed_window_delay: float = Field(2.0, ge=0, description="skipped at the start of the speed plateau [s]")
+    min_speed_window: float = Field(1.0, gt=0, description="shortest speed window [s]")
+    tape_resolution: float = Field(0.001, ge=0, description="resolution of the manual displacement [m]; 0 = exact")
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.rest_window > min(self.rest_before, self.rest_after):
+            raise ValueError("rest_window must fit in rest_before and rest_after")
+        return self
+
+
+class DisplacementTest(Strict):
+    """One straight-line test: where to, how fast."""
+
+    displacement: tuple[float, float] = Field(..., description="intended (dx, dy) [m]")
+    speed: float = Field(..., gt=0, description="cruise speed [m/s]")
+    acceleration: float | None = Field(None, gt=0, description="overrides monitoring.acceleration [m/s^2]")
+    initial_heading: float | None = Field(None, description="robot heading at the start [rad]; default along the line")
+
+    @model_validator(mode="after")
+    def _check(self):
+        if math.hypot(*self.displacement) == 0:
+            raise ValueError("displacement must be non-zero")
+        return self
+
+
+class Config(CommonConfig):
+    """Schema of a ``loop: displacement_tests`` scenario (seed 001 Table 3)."""
+
+    robot: DifferentialDriveConfig = Field(default_factory=DifferentialDriveConfig)
+    encoder: HallEncoderConfig = Field(default_factory=HallEncoderConfig)
+    speed_controller: PIConfig = Field(default_factory=PIConfig)
+    trajectory_controller: MartinsTanhConfig = Field(default_factory=MartinsTanhConfig)
+    lidar: LidarConfig = Field(default_factory=LidarConfig)
+    monitoring: MonitoringConfig = Field(default_factory=MonitoringConfig)
+    tests: dict[str, DisplacementTest] = Field(..., min_length=1)
+
+
+# ---------------------------------------------------------------------------------------- the loop
+def _metric_units() -> dict[str, str]:
+    units = {}
+    for who in ("intended", "truth", "open_loop.truth") + MODES:
+        units.update({f"{who}.x": "m", f"{who}.y": "m", f"{who}.speed": "m/s"})
+    for who in MODES:
+        units.update({f"{who}.monitoring_error_x": "%", f"{who}.monitoring_error_y": "m", f"{who}.monitoring_error_speed": "%"})
+    for who in ("with_controller", "open_loop"):
+        units.update({f"{who}.tracking_error_x": "%", f"{who}.tracking_error_y": "m", f"{who}.tracking_error_speed": "%"})
+    units["open_loop.ratio_x"] = "1"
+    return units
+
+
+class Loop:
+    """Seed 001 Table 3: four straight-line tests, each watched by hand, odometry and a LIDAR."""
+
+    metric_units = _metric_units()
+    perturbable: tuple[str, ...] = ()
+
+    def component_specs(self, cfg: Config) -> dict:
+        return {}
+
+    def check(self, cfg: Config, comps) -> list[tuple[tuple, str]]:
+        problems = []
+        if cfg.robot.initial_pose[2] != 0.0:
+            problems.append((("robot", "initial_pose"), "the start heading comes from each test's initial_heading; give 0 here"))
+        room = cfg.lidar.room
+        if not (room.x_min < cfg.lidar.position[0] < room.x_max and room.y_min < cfg.lidar.position[1] < room.y_max):
+            problems.append((("lidar", "position"), "the scanner must stand inside the room"))
+        for name, test in cfg.tests.items():
+            x0, y0 = cfg.robot.initial_pose[:2]
+            x1, y1 = x0 + test.displacement[0], y0 + test.displacement[1]
+            for x, y in ((x0, y0), (x1, y1)):
+                if not (room.x_min < x < room.x_max and room.y_min < y < room.y_max):
+                    problems.append((("tests", name, "displacement"), "the test leaves the room of lidar.room"))
+                    break
+        return problems
+
+    # ------------------------------------------------------------------ simulation
+    def line_of(self, cfg: Config, name: str) -> tuple[Line, float]:
+        """The reference line of the point h and the start heading of test ``name``."""
+        test = cfg.tests[name]
+        dx, dy = test.displacement
+        heading = math.atan2(dy, dx) if test.initial_heading is None else float(test.initial_heading)
+        a = cfg.trajectory_controller.handle_distance
+        x0, y0 = cfg.robot.initial_pose[:2]
+        h0 = (x0 + a * math.cos(heading), y0 + a * math.sin(heading))
+        accel = test.acceleration or cfg.monitoring.acceleration
+        return Line(h0, (h0[0] + dx, h0[1] + dy), test.speed, accel), heading
+
+    def timeline(self, cfg: Config, name: str) -> TestTimeline:
+        line, _ = self.line_of(cfg, name)
+        mon = cfg.monitoring
+        return TestTimeline.of(line, mon.rest_before, mon.rest_after, mon.speed_window_delay, mon.min_speed_window,
+                               mon.rest_window, cfg.sim.dt)
+
+    def simulate(self, cfg: Config, name: str, with_controller: bool, batch: int, run_indices, seed: int) -> Result:
+        """One test as a batch, with the trajectory controller (mode 3) or open loop (mode 2)."""
+        line, heading = self.line_of(cfg, name)
+        timeline = self.timeline(cfg, name)
+        path = Delayed(line, timeline.start)
+        robot = cfg.robot
+        x0, y0 = robot.initial_pose[:2]
+        pose0 = (x0, y0, heading)
+        plant = DifferentialDrivePlant(robot.params(), initial_pose=pose0)
+        enc = cfg.encoder
+        encoder = HallEncoder(enc.period, gear_ratio=[robot.motor_right.gear_ratio, robot.motor_left.gear_ratio],
+                              pulses_per_rev=enc.pulses_per_rev, latency=enc.latency)
+        r_nom, track = robot.nominal_wheel_radius, float(robot.track)
+        odometry = Odometry(r_nom, track, enc.period, initial_pose=pose0)
+        traj = cfg.trajectory_controller
+        if with_controller:
+            command = MartinsTanhController(path, traj.handle_distance, traj.gains, traj.saturation, traj.period)
+        else:
+            command = OpenLoopVelocity(path, traj.period)
+        wheels = WheelSpeedReference(r_nom, track, traj.period)
+        kp, ti, _, _ = pi_gains(cfg.speed_controller, robot)
+        pi = PIController(kp, ti, cfg.speed_controller.period,
+                          limit=[robot.motor_right.voltage_limit, robot.motor_left.voltage_limit],
+                          anti_windup=cfg.speed_controller.anti_windup)
+        sim = Simulator(plant, [encoder, odometry, command, wheels, pi], dt=cfg.sim.dt, duration=timeline.duration,
+                        integrator=cfg.sim.integrator, record_period=cfg.sim.record_period,
+                        divergence_bound=cfg.sim.divergence_bound)
+        result = sim.run(batch=batch, seed=seed, run_indices=run_indices)
+        ref = path.position(result.time)
+        result.signals["reference"] = np.broadcast_to(ref, (batch,) + ref.shape).copy()
+        result.units["reference"] = "m"
+        result.labels["reference"] = ("x", "y")
+        w = result["wheel_speed_measured"]
+        result.signals["speed_estimate"] = r_nom * (w[..., 0] + w[..., 1]) / 2.0  # eq. (18) on the Hall speeds
+        result.units["speed_estimate"] = "m/s"
+        result.meta.update(test=name, with_controller=with_controller, timeline=timeline.__dict__)
+        return result
+
+    def observe(self, cfg: Config, name: str, result: Result, run_indices, seed: int) -> Result:
+        """The scanner's record of a run: scan times, fixes, true target points."""
+        lid = cfg.lidar
+        scanner = lid.scanner()
+        times = scanner.scan_times(float(result.time[-1]))
+        poses = interpolate_poses(result.time, result["state"][..., :3], times)
+        rngs = run_generators(seed, run_indices, f"lidar/{name}")
+        data = lidar_track(scanner, Room(**lid.room.model_dump()), lid.target.build(), times, poses, rngs,
+                           lid.background_scans, lid.threshold, lid.max_gap, lid.max_jump)
+        signals = {"fix": data["fix"], "n_points": data["n_points"].astype(float), "target": data["target"]}
+        units = {"fix": "m", "n_points": "points", "target": "m"}
+        labels = {"fix": ("x", "y"), "target": ("x", "y")}
+        if lid.target.shape == "circle":
+            signals["fix_centre"] = circle_centre_from_mean(data["fix"], scanner.position, lid.target.radius)
+            units["fix_centre"], labels["fix_centre"] = "m", ("x", "y")
+        return Result(time=times, signals=signals, units=units, labels=labels,
+                      meta={"test": name, "scanner": lid.model_dump(mode="json"), "seed": int(seed),
+                            "run_indices": [int(r) for r in run_indices]})
+
+    def run(self, scenario, comps, run_indices: list[int], seed: int):
+        cfg: Config = scenario.config
+        results, metrics = {}, {}
+        batch = len(run_indices)
+        for name in cfg.tests:
+            closed = self.simulate(cfg, name, True, batch, run_indices, seed)
+            opened = self.simulate(cfg, name, False, batch, run_indices, seed)
+            scans = self.observe(cfg, name, closed, run_indices, seed)
+            results[name], results[f"{name}_open_loop"], results[f"{name}_lidar"] = closed, opened, scans
+            for key, values in self.test_metrics(cfg, name, closed, opened, scans).items():
+                metrics[f"{name}.{key}"] = values
+        return results, metrics
+
+    # ------------------------------------------------------------------ evaluation
+    @staticmethod
+    def _true_speed(result: Result, window) -> np.ndarray:
+        """Tape and stopwatch over the window: |p(t1) - p(t0)| / (t1 - t0) of the axle centre."""
+        t = result.time
+        p = result["state"][..., :2]
+        i0, i1 = np.searchsorted(t, window[0]), np.searchsorted(t, window[1], side="right") - 1
+        return np.linalg.norm(p[:, i1] - p[:, i0], axis=-1) / (t[i1] - t[i0])
+
+    @staticmethod
+    def _robot_speed(result: Result, window) -> np.ndarray:
+        """Mean of the robot's own speed estimate (eq. 18 on the Hall speeds) over the window."""
+        sel = (result.time >= window[0]) & (result.time <= window[1])
+        return result["speed_estimate"][:, sel].mean(axis=-1)
+
+    def test_metrics(self, cfg: Config, name: str, closed: Result, opened: Result, scans: Result) -> dict[str, np.ndarray]:
+        """Values and errors of every mode of one test (module docstring)."""
+        test = cfg.tests[name]
+        tl = self.timeline(cfg, name)
+        batch = closed.batch_size
+        res = cfg.monitoring.tape_resolution
+
+        def tape(value):
+            return np.round(value / res) * res if res > 0 else value
+
+        def displacement(series):
+            return series[:, -1] - series[:, 0]
+
+        window = tl.speed_window
+        out: dict[str, np.ndarray] = {}
+        out["intended.x"] = np.full(batch, float(test.displacement[0]))
+        out["intended.y"] = np.full(batch, float(test.displacement[1]))
+        out["intended.speed"] = np.full(batch, float(test.speed))
+        for prefix, result in (("truth", closed), ("open_loop.truth", opened)):
+            d = tape(displacement(result["state"][..., :2]))
+            out[f"{prefix}.x"], out[f"{prefix}.y"] = d[:, 0], d[:, 1]
+            out[f"{prefix}.speed"] = self._true_speed(result, window)
+        for mode, result in (("with_controller", closed), ("open_loop", opened)):
+            d = displacement(result["pose_estimate"][..., :2])
+            out[f"{mode}.x"], out[f"{mode}.y"] = d[:, 0], d[:, 1]
+            out[f"{mode}.speed"] = self._robot_speed(result, window)
+        for mode, signal in (("lidar", "fix"), ("lidar_centre", "fix_centre")):
+            if signal not in scans:
+                continue
+            track = scans[signal]
+            d = window_mean(scans.time, track, *tl.final_rest) - window_mean(scans.time, track, *tl.initial_rest)
+            out[f"{mode}.x"], out[f"{mode}.y"] = d[:, 0], d[:, 1]
+            out[f"{mode}.speed"] = np.linalg.norm(track_velocity(scans.time, track, *window), axis=-1)
+        for mode in MODES:
+            if f"{mode}.x" not in out:
+                continue
+            truth = "open_loop.truth" if mode == "open_loop" else "truth"
+            out[f"{mode}.monitoring_error_x"] = monitoring_error(out[f"{mode}.x"], out[f"{truth}.x"])
+            out[f"{mode}.monitoring_error_y"] = np.abs(out[f"{mode}.y"] - out[f"{truth}.y"])
+            out[f"{mode}.monitoring_error_speed"] = monitoring_error(out[f"{mode}.speed"], out[f"{truth}.speed"])
+        for mode, truth in (("with_controller", "truth"), ("open_loop", "open_loop.truth")):
+            out[f"{mode}.tracking_error_x"] = tracking_error(out[f"{truth}.x"], out["intended.x"])
+            out[f"{mode}.tracking_error_y"] = np.abs(out[f"{truth}.y"] - out["intended.y"])
+            out[f"{mode}.tracking_error_speed"] = tracking_error(out[f"{truth}.speed"], out["intended.speed"])
+        out["open_loop.ratio_x"] = out["open_loop.x"] / out["open_loop.truth.x"]
+        return out
+
+    # ------------------------------------------------------------------ report
+    def tables(self, outcome) -> list[str]:
+        """Table 3 in the seed's layout, the two kinds of error, and the seed beside ours (run 0)."""
+        m = {k: float(v[0]) for k, v in outcome.metrics.items()}
+        tests = list(outcome.scenario.config.tests)
+
+        def cell(value, ref, unit="m", digits=4):
+            if ref is not None and abs(ref) >= 0.02:
+                return f"{value:.{digits}f} {unit} ({float(percent_error(value, ref)):+.2f} %)"
+            return f"{value:.{digits}f} {unit}"
+
+        rows = []
+        for t in tests:
+            for q, label, unit in (("x", "Displacement in X", "m"), ("y", "Displacement in Y", "m"), ("speed", "Linear speed", "m/s")):
+                truth = m[f"{t}.truth.{q}"]
+                rows.append([
+                    f"{t.upper()} {label}",
+                    f"{truth:.4f} {unit}",
+                    cell(m[f"{t}.open_loop.{q}"], m[f"{t}.open_loop.truth.{q}"], unit),
+                    cell(m[f"{t}.with_controller.{q}"], truth, unit),
+                    cell(m[f"{t}.lidar.{q}"], truth, unit),
+                    f"{m[f'{t}.open_loop.truth.{q}']:.4f} {unit}",
+                ])
+        table3 = table(["Table 3 (ours, run 0)", "Manual verification", "Without trajectory controller",
+                        "With trajectory controller", "LIDAR sensor", "Manual, run without controller"], rows)
+        table3 += ("\n\nSigned errors in parentheses: 100 (manual - measured) / manual, as in the seed; "
+                   "the run without controller is a separate run, compared with its own manual value.")
+
+        rows = []
+        for t in tests:
+            for mode, label in (("open_loop", "odometry, no trajectory controller"),
+                                ("with_controller", "odometry, trajectory controller"),
+                                ("lidar", "LIDAR, mean point"), ("lidar_centre", "LIDAR, circle centre")):
+                if f"{t}.{mode}.x" not in m:
+                    continue
+                trk = (lambda q: f"{m[f'{t}.{mode}.tracking_error_{q}']:.3f}") if mode in ("open_loop", "with_controller") else (lambda q: "")
+                rows.append([t, label, f"{m[f'{t}.{mode}.monitoring_error_x']:.3f}", f"{100 * m[f'{t}.{mode}.monitoring_error_y']:.2f}",
+                             f"{m[f'{t}.{mode}.monitoring_error_speed']:.2f}", trk("x"),
+                             f"{100 * m[f'{t}.{mode}.tracking_error_y']:.2f}" if trk("x") else "",
+                             trk("speed")])
+        errors = table(["test", "mode", "monitoring x [%]", "monitoring y [cm]", "monitoring speed [%]",
+                        "tracking x [%]", "tracking y [cm]", "tracking speed [%]"], rows)
+
+        rows = []
+        for t in tests:
+            seed = SEED001_TABLE3.get(t)
+            if seed is None:
+                continue
+            man = seed["manual"]
+            for mode, label in (("open_loop", "without controller"), ("with_controller", "with controller"), ("lidar", "LIDAR")):
+                sv = seed[mode]
+                ours_truth = "open_loop.truth" if mode == "open_loop" else "truth"
+                x_seed = f"{sv[0]:.4f} ({float(percent_error(sv[0], man[0])):+.1f} %)"
+                x_ours = f"{m[f'{t}.{mode}.x']:.4f} ({float(percent_error(m[f'{t}.{mode}.x'], m[f'{t}.{ours_truth}.x'])):+.2f} %)"
+                v_seed = "-" if sv[2] is None else f"{sv[2]:.4f} ({float(percent_error(sv[2], man[2])):+.1f} %)"
+                v_ours = f"{m[f'{t}.{mode}.speed']:.4f} ({float(percent_error(m[f'{t}.{mode}.speed'], m[f'{t}.{ours_truth}.speed'])):+.2f} %)"
+                rows.append([t, label, x_seed, x_ours, f"{sv[1]:.4f}", f"{m[f'{t}.{mode}.y']:.4f}", v_seed, v_ours])
+            rows.append([t, "ratio without / manual x", f"{seed['open_loop'][0] / man[0]:.4f}",
+                         f"{m[f'{t}.open_loop.ratio_x']:.4f}", "", "", "", ""])
+        paper = table(["test", "mode", "x seed [m]", "x ours [m]", "y seed [m]", "y ours [m]", "speed seed [m/s]",
+                       "speed ours [m/s]"], rows)
+        return [table3, errors, paper]
+
+    def figures(self, outcome, folder: Path) -> list[Path]:
+        """Seed Fig. 8 (paths of the four modes, test 1), Fig. 9 (speeds, test 1), all paths."""
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from .. import plotting
+
+        tests = list(outcome.scenario.config.tests)
+        files = []
+        first = tests[0]
+        files.append(plotting.save(self._paths_figure(plt, outcome, first, f"{first}: monitored paths (seed Fig. 8)"),
+                                   folder / f"{first}_fig8_paths.png"))
+        files.append(plotting.save(self._speed_figure(plt, outcome, first), folder / f"{first}_fig9_speeds.png"))
+        fig, axes = plt.subplots(len(tests), 1, figsize=(11, 2.6 * len(tests)), squeeze=False)
+        for ax, t in zip(axes[:, 0], tests):
+            self._draw_paths(ax, outcome, t)
+            ax.set_title(f"{t} (y axis stretched)", fontsize="small")
+        axes[0, 0].legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="x-small")
+        fig.tight_layout()
+        files.append(plotting.save(fig, folder / "all_tests_paths.png"))
+        return files
+
+    def _draw_paths(self, ax, outcome, t: str) -> None:
+        closed, opened, scans = outcome.results[t], outcome.results[f"{t}_open_loop"], outcome.results[f"{t}_lidar"]
+        n = outcome.scenario.config.lidar.speed_scans
+        x0 = closed["state"][0, 0, :2]
+        ax.plot(*(closed["reference"][0] - closed["reference"][0, 0] + x0).T, "k--", lw=1.0, label="intended")
+        ax.plot(*closed["state"][0, :, :2].T, "k-", lw=1.6, label="true (manual)")
+        ax.plot(*closed["pose_estimate"][0, :, :2].T, "b-", lw=1.0, label="odometry, trajectory controller")
+        ax.plot(*opened["pose_estimate"][0, :, :2].T, "r-", lw=1.0, label="odometry, no trajectory controller")
+        ax.plot(*opened["state"][0, :, :2].T, "r:", lw=1.0, label="true, run without trajectory controller")
+        fix = scans["fix"][0]
+        ax.plot(*fix.T, ".", color="goldenrod", ms=1.5, alpha=0.5)
+        ok = np.all(np.isfinite(fix), axis=-1)
+        smooth = np.stack([np.convolve(fix[ok, i], np.ones(n) / n, mode="valid") for i in range(2)], -1)
+        ax.plot(*smooth.T, "-", color="goldenrod", lw=1.4, label=f"LIDAR mean point ({n}-scan average; dots: each scan)")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.grid(True, alpha=0.3)
+
+    def _paths_figure(self, plt, outcome, t: str, title: str):
+        fig, ax = plt.subplots(figsize=(11, 4))
+        self._draw_paths(ax, outcome, t)
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
+        ax.set_title(title + " (y axis stretched)")
+        fig.tight_layout()
+        return fig
+
+    def _speed_figure(self, plt, outcome, t: str):
+        closed, scans = outcome.results[t], outcome.results[f"{t}_lidar"]
+        cfg = outcome.scenario.config
+        tl = self.timeline(cfg, t)
+        time = closed.time
+        v_true = np.hypot(*np.gradient(closed["state"][0, :, :2], time, axis=0).T)
+        t_l, v_l = windowed_speed(scans.time, scans["fix"][0], cfg.lidar.speed_scans)
+        ref_speed = np.hypot(*np.gradient(closed["reference"][0], time, axis=0).T)
+        fig, ax = plt.subplots(figsize=(8, 4))
+        ax.plot(time, ref_speed, "k--", lw=1.0, label="reference (point h)")
+        ax.plot(time, closed["speed_estimate"][0], "r-", lw=0.8, label="robot (Hall speeds, eq. 18)")
+        ax.plot(t_l, v_l, "b-", lw=1.0, label=f"LIDAR ({cfg.lidar.speed_scans} scans apart)")
+        ax.plot(time, v_true, "g-", lw=1.0, label="true")
+        ax.axvspan(*tl.speed_window, color="0.9", label="speed window")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("linear speed [m/s]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize="small")
+        ax.set_title(f"{t}: monitored speeds (seed Fig. 9, run 0)")
+        fig.tight_layout()
+        return fig

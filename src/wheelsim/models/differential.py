@@ -7,7 +7,7 @@ Kinematics, seed 001 eq. (18), with right/left wheel speeds w_R, w_L, radii r_R,
 and the pose rates  x' = v cos(theta),  y' = v sin(theta),  theta' = Omega.
 
 Dynamics. The body (mass m, yaw inertia I about the axle centre, centre of mass on the axle) rolls
-without slip, so the wheel speeds follow from (v, Omega): w_R = (v + Omega d/2)/r_R and
+without slip (slip: see below), so the wheel speeds follow from (v, Omega): w_R = (v + Omega d/2)/r_R and
 w_L = (v - Omega d/2)/r_L. Each wheel is driven by a DC motor of :mod:`wheelsim.models.motor`
 whose output-shaft torque is tau_i = K_t,i (V_i - K_e,i w_i)/R_a,i - B_i w_i (seed 001 eqs. 1-7).
 Lagrange's equations in the generalised velocities (v, Omega), with the wheel-side inertias J_i,
@@ -18,6 +18,18 @@ Lagrange's equations in the generalised velocities (v, Omega), with the wheel-si
 i.e. the motor torque goes through the gear (constants referred to the wheel) and the wheel radius
 to a body force and a body torque. The state is [x, y, theta, v, omega, phi_R, phi_L], the last
 two the wheel angles (read by the Hall encoders on the motor shafts).
+
+Longitudinal slip. With a constant slip ratio s_i in [0, 1) the contact point of wheel i moves
+over the ground at (1 - s_i) r_i w_i instead of r_i w_i, while the wheel itself (and so its
+encoder) turns at w_i. The rolling constraint becomes w_R = (v + Omega d/2)/rho_R and
+w_L = (v - Omega d/2)/rho_L with the rolling radius rho_i = (1 - s_i) r_i. The contact force
+still follows from the wheel's torque balance, F_i = (tau_i - J_i w_i')/r_i (the torque acts
+through the geometric radius r_i), and the body obeys m v' = F_R + F_L and
+I Omega' = (d/2)(F_R - F_L). Substituting w_i' = (v' +- Omega' d/2)/rho_i gives the matrix
+above with J_i/r_i^2 replaced by J_i/(rho_i r_i); the right-hand side is unchanged. The power
+s_i r_i F_i w_i is lost in the slipping contact. At s_R = s_L = 0 this is the rolling model,
+bit for bit. This is a kinematic slip model (a constant ratio, not a tyre force law): it states
+that a real wheel covers a little less ground than its encoder reports.
 """
 
 from __future__ import annotations
@@ -65,6 +77,10 @@ class DifferentialDriveParams:
         The two drive motors (constants at the wheel shaft).
     source
         Provenance of the numbers.
+    slip_right, slip_left
+        Longitudinal slip ratios s_R, s_L in [0, 1): the wheel's contact point covers
+        (1 - s) r w of ground per unit time while the wheel turns at w (module docstring).
+        Default 0, the rolling model.
     """
 
     mass: float | np.ndarray
@@ -75,6 +91,8 @@ class DifferentialDriveParams:
     motor_right: DCMotorParams
     motor_left: DCMotorParams
     source: str = ""
+    slip_right: float | np.ndarray = 0.0
+    slip_left: float | np.ndarray = 0.0
 
     def __post_init__(self) -> None:
         require(np.asarray(self.mass) > 0, "robot mass must be positive")
@@ -82,23 +100,30 @@ class DifferentialDriveParams:
         require(np.asarray(self.wheel_radius_right) > 0, "wheel_radius_right must be positive")
         require(np.asarray(self.wheel_radius_left) > 0, "wheel_radius_left must be positive")
         require(np.asarray(self.track) > 0, "robot track must be positive")
-        batch_size_of(
+        for name in ("slip_right", "slip_left"):
+            slip = np.asarray(getattr(self, name))
+            require((slip >= 0) & (slip < 1), f"{name} must lie in [0, 1)")
+        batch_size_of(self._numeric())
+
+    def _numeric(self) -> list:
+        return (
             [self.mass, self.yaw_inertia, self.wheel_radius_right, self.wheel_radius_left, self.track]
             + self.motor_right._numeric()
             + self.motor_left._numeric()
+            + [self.slip_right, self.slip_left]
         )
 
     @property
     def batch_size(self) -> int | None:
         """Number of runs implied by per-run fields, None when every field is a scalar."""
-        return batch_size_of(
-            [self.mass, self.yaw_inertia, self.wheel_radius_right, self.wheel_radius_left, self.track]
-            + self.motor_right._numeric()
-            + self.motor_left._numeric()
-        )
+        return batch_size_of(self._numeric())
 
     def vector(self, batch: int) -> np.ndarray:
-        """(B, 17) parameter matrix in the layout :func:`diffdrive_deriv` reads."""
+        """(B, 19) parameter matrix in the layout :func:`diffdrive_deriv` reads.
+
+        Columns: 0 mass, 1 yaw inertia, 2 r_R, 3 r_L, 4 track, 5-10 right motor and 11-16 left
+        motor (each [R_a, K_t, K_e, B, J, V_max]), 17 slip_right, 18 slip_left.
+        """
         body = np.column_stack(
             [
                 as_batch(self.mass, batch, "mass"),
@@ -108,7 +133,8 @@ class DifferentialDriveParams:
                 as_batch(self.track, batch, "track"),
             ]
         )
-        return np.hstack([body, self.motor_right.vector(batch), self.motor_left.vector(batch)])
+        slip = np.column_stack([as_batch(self.slip_right, batch, "slip_right"), as_batch(self.slip_left, batch, "slip_left")])
+        return np.hstack([body, self.motor_right.vector(batch), self.motor_left.vector(batch), slip])
 
 
 #: Seed 001's robot (REFERENCES.md): 18.5 kg, 1:64 gear, wheel radius 0.061 m and track 0.63 m from
@@ -152,16 +178,20 @@ def diffdrive_deriv(t, x, u, p, out):
     x = [x, y, theta, v, omega, phi_R, phi_L], u = [V_R, V_L], p = DifferentialDriveParams.vector().
     """
     mass, inertia, r_r, r_l, track = p[0], p[1], p[2], p[3], p[4]
+    # rolling radii rho = (1 - s) r; with s = 0 they equal r exactly, so the rolling model is
+    # reproduced bit for bit
+    rho_r = (1.0 - p[17]) * r_r
+    rho_l = (1.0 - p[18]) * r_l
     theta, v, omega = x[2], x[3], x[4]
-    w_r = (v + 0.5 * track * omega) / r_r
-    w_l = (v - 0.5 * track * omega) / r_l
+    w_r = (v + 0.5 * track * omega) / rho_r
+    w_l = (v - 0.5 * track * omega) / rho_l
     # right motor: p[5:11] = R_a, K_t, K_e, B, J, V_max
     volts_r = min(max(u[0], -p[10]), p[10])
     tau_r = p[6] * (volts_r - p[7] * w_r) / p[5] - p[8] * w_r
     volts_l = min(max(u[1], -p[16]), p[16])
     tau_l = p[12] * (volts_l - p[13] * w_l) / p[11] - p[14] * w_l
-    jr = p[9] / (r_r * r_r)
-    jl = p[15] / (r_l * r_l)
+    jr = p[9] / (rho_r * r_r)
+    jl = p[15] / (rho_l * r_l)
     m11 = mass + jr + jl
     m12 = 0.5 * track * (jr - jl)
     m22 = inertia + 0.25 * track * track * (jr + jl)

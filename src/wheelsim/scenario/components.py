@@ -78,6 +78,8 @@ class DifferentialDriveConfig(Strict):
     track: float | None = Field(None, gt=0, description="wheel separation d [m]")
     motor_right: MotorConfig = Field(default_factory=MotorConfig)
     motor_left: MotorConfig = Field(default_factory=MotorConfig)
+    slip_right: float = Field(0.0, ge=0, lt=1, description="longitudinal slip s: ground speed (1 - s) r w")
+    slip_left: float = Field(0.0, ge=0, lt=1, description="longitudinal slip of the left wheel")
     initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @model_validator(mode="after")
@@ -100,6 +102,8 @@ class DifferentialDriveConfig(Strict):
             motor_right=self.motor_right.params(f"preset {self.preset}, right motor"),
             motor_left=self.motor_left.params(f"preset {self.preset}, left motor"),
             source=f"config, preset {self.preset}",
+            slip_right=self.slip_right,
+            slip_left=self.slip_left,
         )
 
     @property
@@ -131,12 +135,19 @@ class HallEncoderConfig(Strict):
     period: float = Field(0.05, gt=0, description="sample period = counting window [s]")
     pulses_per_rev: int = Field(6, ge=1, description="pulses per MOTOR revolution")
     latency: float = Field(0.0, ge=0, description="[s]")
+    speed_noise_std: float = Field(0.0, ge=0, description="white noise added to each speed reading [rad/s]")
 
 
 @SENSORS.register("hall", HallEncoderConfig)
 def build_hall(cfg: HallEncoderConfig, gear_ratio) -> HallEncoder:
     """Hall-pulse wheel encoders on the motor shafts, speed from pulses counted per sample."""
-    return HallEncoder(period=cfg.period, gear_ratio=gear_ratio, pulses_per_rev=cfg.pulses_per_rev, latency=cfg.latency)
+    return HallEncoder(
+        period=cfg.period,
+        gear_ratio=gear_ratio,
+        pulses_per_rev=cfg.pulses_per_rev,
+        latency=cfg.latency,
+        speed_noise_std=cfg.speed_noise_std,
+    )
 
 
 # ---------------------------------------------------------------------------------------- speed control
