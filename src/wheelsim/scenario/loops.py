@@ -13,6 +13,4 @@ EXPERIMENTS = {
 }
 
 for _name, _module in EXPERIMENTS.items():
-    # TEMPORARY while the experiments are being written: modules without a Loop are skipped.
-    if hasattr(_module, "Loop"):
-        registry("loop").register(_name, _module.Config)(_module.Loop)
+    registry("loop").register(_name, _module.Config)(_module.Loop)

@@ -21,7 +21,7 @@ from .. import plotting
 from ..control.kinematic import WheelSpeedReference
 from ..estimation.odometry import Odometry, PoseSensor
 from ..sim import Result, Simulator
-from .components import DifferentialDriveConfig, pi_gains
+from .components import DifferentialDriveConfig
 from .registry import registry
 from .schema import CommonConfig, Strict
 
