@@ -1,0 +1,842 @@
+"""Three-wheel omnidirectional robot with dual-row omni wheels: the Ren & Ma model (seed 000).
+
+Frames and geometry
+-------------------
+The world (ground) frame is fixed; the body frame sits at the robot's geometric centre, which is
+also its centre of mass. The pose is q = [X, Y, theta] (theta the heading), the body velocity
+V_M = [v_x, v_y, theta'] and, by seed 000 eqs. (1)-(2),
+
+    q' = R(theta) V_M,      R(theta) = [[cos, -sin, 0], [sin, cos, 0], [0, 0, 1]].
+
+Wheel i sits at the placement angle alpha_i = 30 deg, 150 deg, 270 deg in the body frame and
+drives along the tangent d_i = (-sin alpha_i, cos alpha_i), i.e. d_1 = (-1/2, sqrt(3)/2),
+d_2 = (-1/2, -sqrt(3)/2), d_3 = (1, 0). Its contact point lies on the wheel axle (the radial line
+through alpha_i) at the distance L_i from the centre. The rolling constraint along d_i is
+(seed 000 eqs. (4)-(6), REFERENCES.md)
+
+    r phi_i' = (Gamma V_M)_i,     Gamma = [[-1/2,  sqrt(3)/2, L_1],
+                                           [-1/2, -sqrt(3)/2, L_2],
+                                           [   1,          0, L_3]],
+
+so Gamma's first two columns are the drive directions and its THIRD COLUMN holds the contact
+radii L_i: the moment arm of wheel i's traction force about the centre.
+
+Switching contact radius, seed 000 eq. (7). A dual-row omni wheel carries two staggered rows of
+rollers. The ground touches the inner row (radius D_in from the robot centre) or the outer row
+(D_out) depending on the wheel angle phi_i, with period pi/2:
+
+    L_i = D_in   if  pi/8 + k pi/2 < phi_i <= 3 pi/8 + k pi/2,
+    L_i = D_out  if -pi/8 + k pi/2 < phi_i <=   pi/8 + k pi/2,      k integer.
+
+With ``contact_switching=False`` every L_i is the mean (D_in + D_out) / 2.
+
+Motor-driven dynamics (body frame), seed 000 eqs. (3)-(6) as corrected in REFERENCES.md: each
+wheel is driven through a gear n by a DC motor with armature resistance R_a, torque constant k_t,
+back-EMF constant k_b, rotor inertia I0 and viscous friction b0 (motor shaft; inductance
+neglected). With
+
+    beta0 = n^2 I0 / r^2,   beta1 = n^2 (b0 + k_t k_b / R_a) / r^2,   beta2 = n k_t / (r R_a),
+
+    M1 = diag(m, m, I_v) + beta0 Gamma^T Gamma,
+    C1 = beta1 Gamma^T Gamma + m theta' [[0, -1, 0], [1, 0, 0], [0, 0, 0]],
+    B1 = beta2 Gamma^T,
+
+    M1 V_M' + C1 V_M = B1 u + Q_f + Q_d,                                            (eq. 3)
+
+where u holds the three motor voltages (clipped to the motor's voltage limit). Written out,
+Gamma^T Gamma has the entries 3/2, 3/2, L_1^2 + L_2^2 + L_3^2 on the diagonal,
+-(L_1 + L_2 - 2 L_3)/2 at (1, 3) and (sqrt(3)/2)(L_1 - L_2) at (2, 3): eq. (4)'s
+"(sqrt(3)/2) beta0 + (L_1 - L_2)" is the product (sqrt(3)/2) beta0 (L_1 - L_2), and likewise in
+eq. (5). Two generalised forces extend the paper's model (both zero by default):
+
+* wheel friction at each wheel shaft, tau_f,i = b_w phi_i' + tau_c tanh(phi_i' / eps), which
+  enters as Q_f = -Gamma^T tau_f / r. Coulomb friction tau_c sign(phi_i') is smoothed with
+  tanh(phi_i'/eps) so the right-hand side stays Lipschitz (``coulomb_smoothing`` = eps, default
+  0.01 rad/s). The smoothed law has slope tau_c / eps near rest, a mode of rate about
+  tau_c / (eps J_wheel) (J_wheel the inertia seen at one wheel); RK4 is stable for
+  dt < 2.8 eps J_wheel / tau_c, about 3.5 ms for :data:`REFERENCE_OMNI3_WITH_FRICTION`, whose
+  yaw mode is the stiffest;
+* an external disturbance d(t) = [F_X, F_Y, tau_z] given in the WORLD frame and applied at the
+  centre, Q_d = R^T d (see :class:`Omni3Disturbance`).
+
+World frame, seed 000 eqs. (8)-(10): with V_M = R^T q' and V_M' = R^T q'' + (dR^T/dt) q',
+
+    M q'' + C q' = B u + R^T d - Gamma^T tau_f / r,
+    M = M1 R^T,   C = M1 dR^T/dt + C1 R^T,   B = B1.
+
+M is not symmetric (M R = M1 is, and so is the world inertia R M1 R^T). The derivative kernel
+solves this equation for q''; :func:`mass_matrix`, :func:`coriolis_matrix`, :func:`input_matrix`
+and :func:`input_gain` (= M^-1 B = R M1^-1 B1) give the same matrices in numpy for observers and
+controllers (the M_d^-1 B0 of seed 000 eq. (21)).
+
+State and parameters
+--------------------
+State [X, Y, theta, X', Y', theta', phi_1, phi_2, phi_3]: world pose and its rate, then the three
+wheel angles (which drive eq. (7) and are what the encoders read). The motor is a
+:class:`~wheelsim.models.motor.DCMotorParams` whose constants are referred to the wheel shaft
+(K_t = n k_t, K_e = n k_b, B = n^2 b0, J = n^2 I0), so beta0 = J / r^2,
+beta1 = (B + K_t K_e / R_a) / r^2 and beta2 = K_t / (r R_a), identical to the motor-shaft forms
+above. All three wheels share one motor type; its fields, and the robot's, may be per-run (B,)
+arrays (parametric uncertainty in a Monte Carlo batch).
+
+Lumped model, seed 000 eq. (16) as corrected in REFERENCES.md, in THIS module's wheel numbering
+(the seed numbers the wheels as its eq. (13) does, where wheel 1 drives along the body x axis: its
+(u_1, u_2, u_3) are our (u_3, u_1, u_2)):
+
+    X''     = a1 X' + b1 [-(cos + sqrt3 sin) u_1 + (-cos + sqrt3 sin) u_2 + 2 cos u_3]
+    Y''     = a2 Y' + b2 [(-sin + sqrt3 cos) u_1 + (-sin - sqrt3 cos) u_2 + 2 sin u_3]
+    theta'' = a3 theta' + b3 (u_1 + u_2 + u_3)
+
+with (derived from the model above with L_i = L, see :func:`lumped_coefficients`)
+a1 = a2 = -(3/2) beta1' / (m + (3/2) beta0), b1 = b2 = beta2 / (2 (m + (3/2) beta0)),
+a3 = -3 L^2 beta1' / (I_v + 3 L^2 beta0), b3 = beta2 L / (I_v + 3 L^2 beta0), where
+beta1' = beta1 + b_w / r^2 also holds the viscous wheel friction. The rotation row is exact for
+equal contact radii; the translation rows drop the term (3/2) beta0 theta' J [X', Y'] / (m + (3/2)
+beta0) (J the 90 deg rotation) that the rotors' inertia couples in when the body turns. So
+eq. (16) equals the full model for equal contact radii (no switching), no Coulomb friction, no
+disturbance and theta' = 0, and stays close while |theta'| << beta1 / beta0.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+from numba import cfunc, njit
+
+from ..errors import ModelError
+from ._params import as_batch, batch_size_of, require
+from .motor import DCMotorParams
+from .signature import DERIV_SIGNATURE
+
+__all__ = [
+    "Omni3Params",
+    "Omni3Disturbance",
+    "Omni3Plant",
+    "Omni3LumpedPlant",
+    "LumpedCoefficients",
+    "REFERENCE_MOTOR",
+    "REFERENCE_OMNI3",
+    "REFERENCE_OMNI3_WITH_FRICTION",
+    "WHEEL_PLACEMENT_ANGLES",
+    "DRIVE_DIRECTIONS",
+    "STATE_NAMES",
+    "STATE_UNITS",
+    "contact_radius",
+    "contact_radii",
+    "kinematic_matrix",
+    "rotation_matrix",
+    "body_mass_matrix",
+    "body_coriolis_matrix",
+    "body_input_matrix",
+    "mass_matrix",
+    "coriolis_matrix",
+    "input_matrix",
+    "input_gain",
+    "body_velocity",
+    "wheel_speeds",
+    "motor_currents",
+    "kinetic_energy",
+    "lumped_coefficients",
+    "omni3_deriv",
+    "omni3_lumped_deriv",
+]
+
+SQRT3_2 = np.sqrt(3.0) / 2.0
+
+#: Angle of each wheel's centre in the body frame [rad]: 30, 150 and 270 deg.
+WHEEL_PLACEMENT_ANGLES = (np.pi / 6.0, 5.0 * np.pi / 6.0, 3.0 * np.pi / 2.0)
+
+#: Drive direction d_i of each wheel in the body frame: the first two columns of Gamma.
+DRIVE_DIRECTIONS = np.array([[-0.5, SQRT3_2], [-0.5, -SQRT3_2], [1.0, 0.0]])
+DRIVE_DIRECTIONS.setflags(write=False)
+
+STATE_NAMES = ("x", "y", "theta", "x_dot", "y_dot", "theta_dot", "phi_1", "phi_2", "phi_3")
+STATE_UNITS = ("m", "m", "rad", "m/s", "m/s", "rad/s", "rad", "rad", "rad")
+
+#: Number of columns of :meth:`Omni3Params.vector` and :meth:`Omni3Disturbance.vector`.
+N_ROBOT_PARAMS = 15
+N_DISTURBANCE_PARAMS = 16
+
+
+# ---------------------------------------------------------------------------- parameters
+@dataclass(frozen=True)
+class Omni3Params:
+    """Three-wheel omni robot with dual-row wheels and one DC motor type (module docstring).
+
+    Parameters
+    ----------
+    mass
+        Total mass m [kg] (motors and wheels included).
+    yaw_inertia
+        I_v, moment of inertia of the whole robot about the vertical axis through its centre
+        [kg m^2], rotors excluded (they enter through beta0).
+    wheel_radius
+        r [m].
+    contact_radius_inner, contact_radius_outer
+        D_in <= D_out [m]: distance from the robot centre to the contact point when the inner /
+        outer roller row touches the ground (seed 000 eq. (7)).
+    motor
+        The drive motor, constants referred to the wheel shaft (all three wheels alike).
+    contact_switching
+        True (default): L_i follows eq. (7); False: every L_i is (D_in + D_out) / 2.
+    wheel_viscous_friction
+        b_w [N m s/rad] at each wheel shaft, on top of the motor's own viscous friction.
+    wheel_coulomb_friction
+        tau_c [N m] at each wheel shaft.
+    coulomb_smoothing
+        eps [rad/s] of the smoothed Coulomb law tau_c tanh(phi' / eps).
+    source
+        Provenance of the numbers.
+    """
+
+    mass: float | np.ndarray
+    yaw_inertia: float | np.ndarray
+    wheel_radius: float | np.ndarray
+    contact_radius_inner: float | np.ndarray
+    contact_radius_outer: float | np.ndarray
+    motor: DCMotorParams
+    contact_switching: bool = True
+    wheel_viscous_friction: float | np.ndarray = 0.0
+    wheel_coulomb_friction: float | np.ndarray = 0.0
+    coulomb_smoothing: float | np.ndarray = 0.01
+    source: str = ""
+
+    _BODY = (
+        "mass",
+        "yaw_inertia",
+        "wheel_radius",
+        "contact_radius_inner",
+        "contact_radius_outer",
+    )
+    _FRICTION = ("wheel_viscous_friction", "wheel_coulomb_friction", "coulomb_smoothing")
+
+    def __post_init__(self) -> None:
+        require(np.asarray(self.mass) > 0, "omni3 mass must be positive")
+        require(np.asarray(self.yaw_inertia) > 0, "omni3 yaw_inertia must be positive")
+        require(np.asarray(self.wheel_radius) > 0, "omni3 wheel_radius must be positive")
+        require(np.asarray(self.contact_radius_inner) > 0, "omni3 contact_radius_inner (D_in) must be positive")
+        require(
+            np.asarray(self.contact_radius_outer) >= np.asarray(self.contact_radius_inner),
+            "omni3 contact_radius_outer (D_out) must be at least contact_radius_inner (D_in)",
+        )
+        require(np.asarray(self.wheel_viscous_friction) >= 0, "omni3 wheel_viscous_friction must be non-negative")
+        require(np.asarray(self.wheel_coulomb_friction) >= 0, "omni3 wheel_coulomb_friction must be non-negative")
+        require(np.asarray(self.coulomb_smoothing) > 0, "omni3 coulomb_smoothing must be positive")
+        require(isinstance(self.motor, DCMotorParams), "omni3 motor must be a DCMotorParams")
+        require(isinstance(self.contact_switching, (bool, np.bool_)), "omni3 contact_switching must be True or False")
+        for name in self._BODY + self._FRICTION:
+            require(np.ndim(getattr(self, name)) <= 1, f"omni3 {name} must be a scalar or a (B,) array")
+            require(np.all(np.isfinite(getattr(self, name))), f"omni3 {name} must be finite")
+        self.batch_size  # noqa: B018  (raises when per-run fields disagree)
+
+    def _numeric(self) -> list:
+        return [getattr(self, n) for n in self._BODY + self._FRICTION] + self.motor._numeric()
+
+    @property
+    def batch_size(self) -> int | None:
+        """Number of runs implied by per-run fields, None when every field is a scalar."""
+        return batch_size_of(self._numeric())
+
+    @property
+    def base_radius(self):
+        """Mean contact radius (D_in + D_out) / 2 [m]: L_i when switching is off."""
+        return 0.5 * (np.asarray(self.contact_radius_inner) + np.asarray(self.contact_radius_outer))
+
+    @property
+    def beta0(self):
+        """beta0 = n^2 I0 / r^2 = J / r^2 [kg], the rotors' inertia seen at the rim (seed 000)."""
+        return np.asarray(self.motor.inertia) / np.asarray(self.wheel_radius) ** 2
+
+    @property
+    def beta1(self):
+        """beta1 = n^2 (b0 + k_t k_b / R_a) / r^2 [N s/m], motor damping seen at the rim (seed 000)."""
+        return np.asarray(self.motor.damping) / np.asarray(self.wheel_radius) ** 2
+
+    @property
+    def beta2(self):
+        """beta2 = n k_t / (r R_a) [N/V], rim force per volt at stall (seed 000)."""
+        mot = self.motor
+        return np.asarray(mot.torque_constant) / (np.asarray(self.wheel_radius) * np.asarray(mot.resistance))
+
+    def vector(self, batch: int) -> np.ndarray:
+        """(B, 15) matrix in the layout :func:`omni3_deriv` reads.
+
+        Columns: m, I_v, r, D_in, D_out, switching (1/0), R_a, K_t, K_e, B, J, V_max, b_w, tau_c, eps.
+        """
+        mot = self.motor
+        cols = [as_batch(getattr(self, n), batch, n) for n in self._BODY]
+        cols.append(np.full(batch, 1.0 if self.contact_switching else 0.0))
+        cols += [
+            as_batch(getattr(mot, n), batch, n)
+            for n in ("resistance", "torque_constant", "back_emf_constant", "viscous_friction", "inertia", "voltage_limit")
+        ]
+        cols += [as_batch(getattr(self, n), batch, n) for n in self._FRICTION]
+        return np.column_stack(cols)
+
+
+def _axes3(value, name: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    require(arr.ndim in (1, 2) and arr.shape[-1] == 3, f"disturbance {name} must have shape (3,) or (B, 3), got {arr.shape}")
+    require(np.all(np.isfinite(arr)), f"disturbance {name} must be finite")
+    return arr
+
+
+@dataclass(frozen=True)
+class Omni3Disturbance:
+    """External force and torque on the robot, WORLD frame, applied at the centre.
+
+    d(t) = constant + step * [t >= step_time] + sine_amplitude * sin(2 pi sine_frequency t + sine_phase)
+
+    component-wise over [F_X (N), F_Y (N), tau_z (N m)]. The three-vector fields are (3,) (the same
+    for every run) or (B, 3) (one row per run); ``step_time`` is a scalar or (B,).
+
+    Parameters
+    ----------
+    constant
+        Constant part [N, N, N m].
+    step
+        Amplitude switched on at ``step_time`` [N, N, N m].
+    step_time
+        t0 [s] of the step.
+    sine_amplitude, sine_frequency, sine_phase
+        Sinusoid per component: amplitude [N, N, N m], frequency [Hz], phase [rad].
+    """
+
+    constant: tuple | np.ndarray = (0.0, 0.0, 0.0)
+    step: tuple | np.ndarray = (0.0, 0.0, 0.0)
+    step_time: float | np.ndarray = 0.0
+    sine_amplitude: tuple | np.ndarray = (0.0, 0.0, 0.0)
+    sine_frequency: tuple | np.ndarray = (0.0, 0.0, 0.0)
+    sine_phase: tuple | np.ndarray = (0.0, 0.0, 0.0)
+
+    _VECTORS = ("constant", "step", "sine_amplitude", "sine_frequency", "sine_phase")
+
+    def __post_init__(self) -> None:
+        for name in self._VECTORS:
+            _axes3(getattr(self, name), name)
+        require(np.all(_axes3(self.sine_frequency, "sine_frequency") >= 0), "disturbance sine_frequency must be non-negative")
+        require(np.ndim(self.step_time) <= 1, "disturbance step_time must be a scalar or a (B,) array")
+        require(np.all(np.isfinite(self.step_time)), "disturbance step_time must be finite")
+        self.batch_size  # noqa: B018
+
+    @property
+    def batch_size(self) -> int | None:
+        """Runs implied by (B, 3) fields or a (B,) step_time; None when shared by all runs."""
+        sizes = {np.asarray(getattr(self, n)).shape[0] for n in self._VECTORS if np.ndim(getattr(self, n)) == 2}
+        if np.ndim(self.step_time) == 1:
+            sizes.add(np.shape(self.step_time)[0])
+        require(len(sizes) <= 1, f"disturbance fields disagree on the batch size: {sorted(sizes)}")
+        return sizes.pop() if sizes else None
+
+    def _rows(self, name: str, batch: int) -> np.ndarray:
+        arr = _axes3(getattr(self, name), name)
+        if arr.ndim == 2 and arr.shape[0] != batch:
+            raise ModelError(f"disturbance {name!r} has shape {arr.shape}; expected (3,) or ({batch}, 3)")
+        return np.array(np.broadcast_to(arr, (batch, 3)))
+
+    def vector(self, batch: int) -> np.ndarray:
+        """(B, 16): constant (3), step (3), step_time, sine amplitude (3), frequency (3), phase (3)."""
+        return np.column_stack(
+            [
+                self._rows("constant", batch),
+                self._rows("step", batch),
+                as_batch(self.step_time, batch, "step_time"),
+                self._rows("sine_amplitude", batch),
+                self._rows("sine_frequency", batch),
+                self._rows("sine_phase", batch),
+            ]
+        )
+
+    def evaluate(self, t: float, batch: int = 1) -> np.ndarray:
+        """d(t) for every run, shape (B, 3), world frame (the kernel computes the same)."""
+        v = self.vector(batch)
+        on = (t >= v[:, 6]).astype(float)[:, None]
+        return v[:, 0:3] + on * v[:, 3:6] + v[:, 7:10] * np.sin(2.0 * np.pi * v[:, 10:13] * t + v[:, 13:16])
+
+
+NO_DISTURBANCE = Omni3Disturbance()
+
+#: A datasheet-LIKE small 12 V brushed DC gearmotor. ASSUMPTION, not a transcription of one
+#: product's datasheet (seed 000's section-4 numbers are not physical, REFERENCES.md): numbers
+#: typical of a 37 mm, ~20 W class motor with a 19:1 spur gearbox. Motor shaft: R_a = 2.5 ohm,
+#: k_t = k_b = 0.0185 N m/A = V s/rad (about 516 rpm/V, SI-consistent so k_t = k_b), no-load
+#: current 0.15 A at 12 V, whence the no-load speed (12 - 2.5 * 0.15) / 0.0185 = 628 rad/s
+#: (6000 rpm) and b0 = k_t I_nl / w_nl = 4.4e-6 N m s/rad (the no-load loss, modelled viscous);
+#: I0 = 3.3e-6 kg m^2 rotor plus 0.5e-6 for gears and the 0.15 kg wheel reflected through n^2.
+#: At the wheel: stall torque 1.69 N m, no-load speed 33 rad/s (1.65 m/s rim speed on r = 0.05 m).
+#: Gear efficiency and armature inductance are neglected, as in seed 000.
+REFERENCE_MOTOR = DCMotorParams.from_motor_shaft(
+    resistance=2.5,
+    torque_constant=0.0185,
+    back_emf_constant=0.0185,
+    viscous_friction=4.4e-6,
+    inertia=3.8e-6,
+    gear_ratio=19.0,
+    voltage_limit=12.0,
+    source="assumed datasheet-like 12 V, 19:1 gearmotor (omni3 module, REFERENCE_MOTOR comment)",
+)
+
+#: The reference robot for seed 000 scenarios (ASSUMPTION, REFERENCES.md "use a documented
+#: reference robot"): 10 kg, wheels r = 0.05 m, wheel base radius 0.2 m with the contact point
+#: 5 mm inside / outside it (D_in = 0.195 m, D_out = 0.205 m, a dual-row wheel about 30 mm wide),
+#: I_v = 0.25 kg m^2 (a uniform 10 kg disc of radius 0.224 m), :data:`REFERENCE_MOTOR` on each
+#: wheel, switching contact radius on, no wheel friction. Derived: beta0 = 0.549 kg,
+#: beta1 = 20.4 N s/m, beta2 = 2.81 N/V; translation time constant
+#: (m + 1.5 beta0)/(1.5 beta1) = 0.35 s, rotation (I_v + 3 L^2 beta0)/(3 L^2 beta1) = 0.13 s;
+#: 12 V on all three wheels spins it at beta2 u / (beta1 L) = 8.3 rad/s.
+REFERENCE_OMNI3 = Omni3Params(
+    mass=10.0,
+    yaw_inertia=0.25,
+    wheel_radius=0.05,
+    contact_radius_inner=0.195,
+    contact_radius_outer=0.205,
+    motor=REFERENCE_MOTOR,
+    contact_switching=True,
+    source="assumed reference robot (REFERENCES.md seed 000: ~10 kg, r = 0.05 m, L = 0.2 m); see omni3 docs",
+)
+
+#: :data:`REFERENCE_OMNI3` with wheel friction (ASSUMPTION): Coulomb 0.05 N m and viscous
+#: 2e-3 N m s/rad at each wheel shaft (about 1 N of rolling and gear drag at the rim), eps = 0.01 rad/s.
+REFERENCE_OMNI3_WITH_FRICTION = dataclasses.replace(
+    REFERENCE_OMNI3,
+    wheel_viscous_friction=2e-3,
+    wheel_coulomb_friction=0.05,
+    coulomb_smoothing=0.01,
+    source=REFERENCE_OMNI3.source + "; wheel friction assumed",
+)
+
+
+# ---------------------------------------------------------------------------- eq. (7)
+_HALF_PI = 0.5 * np.pi
+_QUARTER_PI = 0.25 * np.pi
+_THREE_EIGHTHS_PI = 0.375 * np.pi
+
+
+@njit(cache=True)
+def _contact_radius_scalar(wheel_angle, inner, outer):
+    """Seed 000 eq. (7) for one wheel: with s = (3 pi/8 - phi) mod pi/2 in [0, pi/2),
+    phi lies in (pi/8 + k pi/2, 3 pi/8 + k pi/2] exactly when s < pi/4."""
+    a = _THREE_EIGHTHS_PI - wheel_angle
+    s = a - _HALF_PI * np.floor(a / _HALF_PI)
+    if s < _QUARTER_PI:
+        return inner
+    return outer
+
+
+def contact_radius(wheel_angle, inner, outer):
+    """L(phi) of seed 000 eq. (7): ``inner`` (D_in) on (pi/8, 3pi/8] + k pi/2, else ``outer`` (D_out).
+
+    Broadcasts over ``wheel_angle``, ``inner`` and ``outer``.
+    """
+    a = _THREE_EIGHTHS_PI - np.asarray(wheel_angle, dtype=float)
+    s = a - _HALF_PI * np.floor(a / _HALF_PI)
+    return np.where(s < _QUARTER_PI, inner, outer)
+
+
+def _batch_shape(params: Omni3Params) -> tuple[int, ...]:
+    n = params.batch_size
+    return () if n is None else (n,)
+
+
+def _field(value, lead: tuple[int, ...]) -> np.ndarray:
+    return np.broadcast_to(np.asarray(value, dtype=float), lead)
+
+
+def contact_radii(params: Omni3Params, wheel_angles=None) -> np.ndarray:
+    """The three contact radii L_i [m], shape (..., 3).
+
+    ``wheel_angles`` (..., 3) gives eq. (7)'s switched radii when ``params.contact_switching``;
+    ``None`` (or switching off) gives the mean radius (D_in + D_out) / 2 for every wheel, the
+    nominal value a model-based controller would use.
+    """
+    inner = np.asarray(params.contact_radius_inner, dtype=float)
+    outer = np.asarray(params.contact_radius_outer, dtype=float)
+    if wheel_angles is None or not params.contact_switching:
+        lead = _batch_shape(params)
+        if wheel_angles is not None:
+            lead = np.broadcast_shapes(lead, np.shape(wheel_angles)[:-1])
+        return np.array(np.broadcast_to(params.base_radius[..., None], lead + (3,)), dtype=float)
+    phi = np.asarray(wheel_angles, dtype=float)
+    if phi.shape[-1:] != (3,):
+        raise ValueError(f"wheel_angles must have shape (..., 3), got {phi.shape}")
+    return contact_radius(phi, inner[..., None], outer[..., None]).astype(float)
+
+
+def kinematic_matrix(radii) -> np.ndarray:
+    """Gamma (..., 3, 3) of seed 000 eqs. (4)-(6): rows [d_i, L_i], with r phi_i' = (Gamma V_M)_i."""
+    radii = np.asarray(radii, dtype=float)
+    gamma = np.empty(radii.shape[:-1] + (3, 3))
+    gamma[..., :, :2] = DRIVE_DIRECTIONS
+    gamma[..., :, 2] = radii
+    return gamma
+
+
+def rotation_matrix(heading) -> np.ndarray:
+    """R(theta) (..., 3, 3), body to world, seed 000 eq. (1)."""
+    th = np.asarray(heading, dtype=float)
+    c, s = np.cos(th), np.sin(th)
+    out = np.zeros(th.shape + (3, 3))
+    out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1] = c, -s, s, c
+    out[..., 2, 2] = 1.0
+    return out
+
+
+def _rotation_transpose_rate(heading, heading_rate) -> np.ndarray:
+    """d R^T / dt = theta' [[-sin, cos, 0], [-cos, -sin, 0], [0, 0, 0]]."""
+    th = np.asarray(heading, dtype=float)
+    w = np.asarray(heading_rate, dtype=float)
+    th, w = np.broadcast_arrays(th, w)
+    c, s = np.cos(th), np.sin(th)
+    out = np.zeros(th.shape + (3, 3))
+    out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1] = -s * w, c * w, -c * w, -s * w
+    return out
+
+
+def _gram(params: Omni3Params, wheel_angles):
+    gamma = kinematic_matrix(contact_radii(params, wheel_angles))
+    return gamma, np.swapaxes(gamma, -1, -2) @ gamma
+
+
+def body_mass_matrix(params: Omni3Params, wheel_angles=None) -> np.ndarray:
+    """M1 = diag(m, m, I_v) + beta0 Gamma^T Gamma, (..., 3, 3), seed 000 eq. (4) corrected."""
+    _, gram = _gram(params, wheel_angles)
+    lead = gram.shape[:-2]
+    m1 = _field(params.beta0, lead)[..., None, None] * gram
+    mass = _field(params.mass, lead)
+    m1[..., 0, 0] += mass
+    m1[..., 1, 1] += mass
+    m1[..., 2, 2] += _field(params.yaw_inertia, lead)
+    return m1
+
+
+def body_coriolis_matrix(params: Omni3Params, heading_rate, wheel_angles=None) -> np.ndarray:
+    """C1 = beta1 Gamma^T Gamma + m theta' [[0, -1, 0], [1, 0, 0], [0, 0, 0]], seed 000 eq. (5) corrected.
+
+    Wheel friction is not in C1 (it enters as a separate generalised force).
+    """
+    _, gram = _gram(params, wheel_angles)
+    lead = np.broadcast_shapes(gram.shape[:-2], np.shape(heading_rate))
+    gram = np.broadcast_to(gram, lead + (3, 3))
+    c1 = _field(params.beta1, lead)[..., None, None] * gram
+    spin = _field(params.mass, lead) * _field(heading_rate, lead)
+    c1[..., 0, 1] -= spin
+    c1[..., 1, 0] += spin
+    return c1
+
+
+def body_input_matrix(params: Omni3Params, wheel_angles=None) -> np.ndarray:
+    """B1 = beta2 Gamma^T, (..., 3, 3), seed 000 eq. (6)."""
+    gamma, _ = _gram(params, wheel_angles)
+    lead = gamma.shape[:-2]
+    return _field(params.beta2, lead)[..., None, None] * np.swapaxes(gamma, -1, -2)
+
+
+def mass_matrix(params: Omni3Params, heading, wheel_angles=None) -> np.ndarray:
+    """World-frame M = M1 R^T (..., 3, 3), seed 000 eq. (10). Not symmetric; M R = M1 is."""
+    return body_mass_matrix(params, wheel_angles) @ np.swapaxes(rotation_matrix(heading), -1, -2)
+
+
+def coriolis_matrix(params: Omni3Params, heading, heading_rate, wheel_angles=None) -> np.ndarray:
+    """World-frame C = M1 dR^T/dt + C1 R^T (..., 3, 3), seed 000 eq. (10)."""
+    m1 = body_mass_matrix(params, wheel_angles)
+    c1 = body_coriolis_matrix(params, heading_rate, wheel_angles)
+    rt = np.swapaxes(rotation_matrix(heading), -1, -2)
+    return m1 @ _rotation_transpose_rate(heading, heading_rate) + c1 @ rt
+
+
+def input_matrix(params: Omni3Params, wheel_angles=None) -> np.ndarray:
+    """World-frame B = B1 (..., 3, 3), seed 000 eq. (10) (independent of the heading)."""
+    return body_input_matrix(params, wheel_angles)
+
+
+def input_gain(params: Omni3Params, heading, wheel_angles=None) -> np.ndarray:
+    """M^-1 B = R M1^-1 B1 (..., 3, 3): world acceleration per volt, the M_d^-1 B0 of seed 000 eq. (21).
+
+    With ``wheel_angles=None`` this is the nominal gain at the mean contact radius.
+    """
+    m1 = body_mass_matrix(params, wheel_angles)
+    b1 = body_input_matrix(params, wheel_angles)
+    m1, b1 = np.broadcast_arrays(m1, b1)
+    return rotation_matrix(heading) @ np.linalg.solve(m1, b1)
+
+
+def body_velocity(state) -> np.ndarray:
+    """V_M = R^T q' (..., 3) from states (..., 9) (seed 000 eqs. (2), (8))."""
+    x = np.asarray(state, dtype=float)
+    c, s = np.cos(x[..., 2]), np.sin(x[..., 2])
+    return np.stack([c * x[..., 3] + s * x[..., 4], -s * x[..., 3] + c * x[..., 4], x[..., 5]], -1)
+
+
+def wheel_speeds(params: Omni3Params, state) -> np.ndarray:
+    """Wheel speeds phi_i' = (Gamma V_M)_i / r [rad/s], (..., 3), with eq. (7)'s radii at the state."""
+    x = np.asarray(state, dtype=float)
+    gamma = kinematic_matrix(contact_radii(params, x[..., 6:9]))
+    rim = np.einsum("...ij,...j->...i", gamma, body_velocity(x))
+    return rim / np.asarray(params.wheel_radius, dtype=float)[..., None]
+
+
+def motor_currents(params: Omni3Params, state, voltages) -> np.ndarray:
+    """Armature currents i = (u - K_e phi') / R_a [A], (..., 3); u clipped to the voltage limit."""
+    mot = params.motor
+    vmax = np.asarray(mot.voltage_limit, dtype=float)[..., None]
+    u = np.clip(np.asarray(voltages, dtype=float), -vmax, vmax)
+    w = wheel_speeds(params, state)
+    return (u - np.asarray(mot.back_emf_constant)[..., None] * w) / np.asarray(mot.resistance)[..., None]
+
+
+def kinetic_energy(params: Omni3Params, state) -> np.ndarray:
+    """T = 1/2 V_M^T M1 V_M [J] (body, plus rotors through beta0), shape (...)."""
+    x = np.asarray(state, dtype=float)
+    v = body_velocity(x)
+    m1 = body_mass_matrix(params, x[..., 6:9])
+    return 0.5 * np.einsum("...i,...ij,...j->...", v, m1, v)
+
+
+# ---------------------------------------------------------------------------- kernel
+@cfunc(DERIV_SIGNATURE, cache=True)
+def omni3_deriv(t, x, u, p, out):
+    """Right-hand side of the full model (module docstring), one run.
+
+    x = [X, Y, theta, X', Y', theta', phi_1, phi_2, phi_3], u = three motor voltages,
+    p = [Omni3Params.vector() | Omni3Disturbance.vector()] (31 columns).
+    Solves M1 z = B1 u - C1 V - M1 (dR^T/dt) q' + Q_f + R^T d for z = R^T q'' (seed 000 eq. (10)).
+    """
+    mass, inertia, r, d_in, d_out, switching = p[0], p[1], p[2], p[3], p[4], p[5]
+    res, kt, ke, visc, rotor, vmax = p[6], p[7], p[8], p[9], p[10], p[11]
+    bw, tc, eps = p[12], p[13], p[14]
+    th, xd, yd, w = x[2], x[3], x[4], x[5]
+    c = np.cos(th)
+    s = np.sin(th)
+    vx = c * xd + s * yd  # V_M = R^T q'
+    vy = -s * xd + c * yd
+    if switching > 0.5:  # eq. (7)
+        l1 = _contact_radius_scalar(x[6], d_in, d_out)
+        l2 = _contact_radius_scalar(x[7], d_in, d_out)
+        l3 = _contact_radius_scalar(x[8], d_in, d_out)
+    else:
+        l1 = 0.5 * (d_in + d_out)
+        l2 = l1
+        l3 = l1
+    beta0 = rotor / (r * r)
+    beta1 = (visc + kt * ke / res) / (r * r)
+    beta2 = kt / (r * res)
+    # Gamma^T Gamma entries (eqs. 4-5 corrected)
+    g13 = -0.5 * (l1 + l2 - 2.0 * l3)
+    g23 = SQRT3_2 * (l1 - l2)
+    g33 = l1 * l1 + l2 * l2 + l3 * l3
+    m11 = 1.5 * beta0 + mass
+    m22 = m11
+    m13 = beta0 * g13
+    m23 = beta0 * g23
+    m33 = beta0 * g33 + inertia
+    # wheel speeds (Gamma V_M / r) and wheel friction
+    w1 = (-0.5 * vx + SQRT3_2 * vy + l1 * w) / r
+    w2 = (-0.5 * vx - SQRT3_2 * vy + l2 * w) / r
+    w3 = (vx + l3 * w) / r
+    f1 = (bw * w1 + tc * np.tanh(w1 / eps)) / r
+    f2 = (bw * w2 + tc * np.tanh(w2 / eps)) / r
+    f3 = (bw * w3 + tc * np.tanh(w3 / eps)) / r
+    # disturbance, world frame
+    on = 1.0 if t >= p[21] else 0.0
+    two_pi_t = 2.0 * np.pi * t
+    dx = p[15] + on * p[18] + p[22] * np.sin(two_pi_t * p[25] + p[28])
+    dy = p[16] + on * p[19] + p[23] * np.sin(two_pi_t * p[26] + p[29])
+    dz = p[17] + on * p[20] + p[24] * np.sin(two_pi_t * p[27] + p[30])
+    u1 = min(max(u[0], -vmax), vmax)
+    u2 = min(max(u[1], -vmax), vmax)
+    u3 = min(max(u[2], -vmax), vmax)
+    # B1 u (eq. 6) + Q_f + R^T d
+    r1 = beta2 * (-0.5 * u1 - 0.5 * u2 + u3) - (-0.5 * f1 - 0.5 * f2 + f3) + (c * dx + s * dy)
+    r2 = beta2 * SQRT3_2 * (u1 - u2) - SQRT3_2 * (f1 - f2) + (-s * dx + c * dy)
+    r3 = beta2 * (l1 * u1 + l2 * u2 + l3 * u3) - (l1 * f1 + l2 * f2 + l3 * f3) + dz
+    # - C1 V (eq. 5 corrected)
+    spin = mass * w
+    r1 -= 1.5 * beta1 * vx - spin * vy + beta1 * g13 * w
+    r2 -= spin * vx + 1.5 * beta1 * vy + beta1 * g23 * w
+    r3 -= beta1 * (g13 * vx + g23 * vy + g33 * w)
+    # - M1 (dR^T/dt) q', with (dR^T/dt) q' = theta' (v_y, -v_x, 0)
+    r1 -= m11 * w * vy
+    r2 += m22 * w * vx
+    r3 -= w * (m13 * vy - m23 * vx)
+    # z = M1^-1 rhs, M1 symmetric with m12 = 0 (adjugate / determinant)
+    a11 = m22 * m33 - m23 * m23
+    a12 = m13 * m23
+    a13 = -m22 * m13
+    a22 = m11 * m33 - m13 * m13
+    a23 = -m11 * m23
+    a33 = m11 * m22
+    det = m11 * a11 + m13 * a13
+    z1 = (a11 * r1 + a12 * r2 + a13 * r3) / det
+    z2 = (a12 * r1 + a22 * r2 + a23 * r3) / det
+    z3 = (a13 * r1 + a23 * r2 + a33 * r3) / det
+    out[0] = xd
+    out[1] = yd
+    out[2] = w
+    out[3] = c * z1 - s * z2  # q'' = R z
+    out[4] = s * z1 + c * z2
+    out[5] = z3
+    out[6] = w1
+    out[7] = w2
+    out[8] = w3
+
+
+class Omni3Plant:
+    """The full Ren & Ma model as an engine plant; input: the three motor voltages [V].
+
+    Parameters
+    ----------
+    params
+        Robot parameters (fields may be per-run arrays).
+    disturbance
+        External world-frame force/torque; default none.
+    initial_pose
+        (X, Y, theta) at t = 0 [m, m, rad], (3,) or (B, 3).
+    initial_velocity
+        (X', Y', theta') at t = 0, world frame [m/s, m/s, rad/s], (3,) or (B, 3).
+    initial_wheel_angles
+        (phi_1, phi_2, phi_3) at t = 0 [rad], (3,) or (B, 3); they set eq. (7)'s starting rows.
+    input_signal
+        Bus signal holding the three voltages.
+    """
+
+    name = "omni3"
+    state_names = STATE_NAMES
+    state_units = STATE_UNITS
+    input_size = 3
+    deriv = omni3_deriv
+
+    def __init__(
+        self,
+        params: Omni3Params = REFERENCE_OMNI3,
+        disturbance: Omni3Disturbance | None = None,
+        initial_pose=(0.0, 0.0, 0.0),
+        initial_velocity=(0.0, 0.0, 0.0),
+        initial_wheel_angles=(0.0, 0.0, 0.0),
+        input_signal: str = "voltage",
+    ) -> None:
+        self.params = params
+        self.disturbance = NO_DISTURBANCE if disturbance is None else disturbance
+        self.initial_pose = np.asarray(initial_pose, dtype=float)
+        self.initial_velocity = np.asarray(initial_velocity, dtype=float)
+        self.initial_wheel_angles = np.asarray(initial_wheel_angles, dtype=float)
+        self.input_signal = input_signal
+
+    def parameter_matrix(self, batch: int) -> np.ndarray:
+        return np.hstack([self.params.vector(batch), self.disturbance.vector(batch)])
+
+    def initial_state(self, batch: int) -> np.ndarray:
+        x0 = np.zeros((batch, 9))
+        x0[:, 0:3] = np.broadcast_to(self.initial_pose, (batch, 3))
+        x0[:, 3:6] = np.broadcast_to(self.initial_velocity, (batch, 3))
+        x0[:, 6:9] = np.broadcast_to(self.initial_wheel_angles, (batch, 3))
+        return x0
+
+
+# ---------------------------------------------------------------------------- eq. (16)
+@dataclass(frozen=True)
+class LumpedCoefficients:
+    """a1, b1, a2, b2, a3, b3 of seed 000 eq. (16), plus the L and r its wheel kinematics use."""
+
+    a1: np.ndarray
+    b1: np.ndarray
+    a2: np.ndarray
+    b2: np.ndarray
+    a3: np.ndarray
+    b3: np.ndarray
+    base_radius: np.ndarray
+    wheel_radius: np.ndarray
+    voltage_limit: np.ndarray
+
+    def vector(self, batch: int) -> np.ndarray:
+        """(B, 9) in the layout :func:`omni3_lumped_deriv` reads."""
+        names = ("a1", "b1", "a2", "b2", "a3", "b3", "base_radius", "wheel_radius", "voltage_limit")
+        return np.column_stack([as_batch(getattr(self, n), batch, n) for n in names])
+
+
+def lumped_coefficients(params: Omni3Params) -> LumpedCoefficients:
+    """Coefficients of eq. (16) from the full model with every L_i = L = (D_in + D_out)/2.
+
+    With equal radii Gamma^T Gamma = diag(3/2, 3/2, 3 L^2), so M1 and the damping part of C1 are
+    diagonal. Rotation: (I_v + 3 L^2 beta0) theta'' = -3 L^2 beta1' theta' + beta2 L sum(u).
+    Translation, in the world frame (R commutes with the isotropic 2x2 blocks):
+    (m + 1.5 beta0) [X'', Y''] = -1.5 beta1' [X', Y'] + beta2 R sum_i d_i u_i + 1.5 beta0 theta' J [X', Y'];
+    eq. (16) drops the last term. beta1' = beta1 + b_w / r^2 (viscous wheel friction included;
+    Coulomb friction and disturbances are not part of eq. (16)). The bracket of eq. (16) is twice
+    the world x (y) component of sum_i d_i u_i, hence b1 = beta2 / (2 (m + 1.5 beta0)).
+    """
+    r = np.asarray(params.wheel_radius, dtype=float)
+    beta0, beta2 = params.beta0, params.beta2
+    beta1 = params.beta1 + np.asarray(params.wheel_viscous_friction) / r**2
+    ell = params.base_radius
+    m_t = np.asarray(params.mass) + 1.5 * beta0
+    i_t = np.asarray(params.yaw_inertia) + 3.0 * ell**2 * beta0
+    a = -1.5 * beta1 / m_t
+    b = beta2 / (2.0 * m_t)
+    return LumpedCoefficients(
+        a1=a, b1=b, a2=a, b2=b,
+        a3=-3.0 * ell**2 * beta1 / i_t, b3=beta2 * ell / i_t,
+        base_radius=ell, wheel_radius=r, voltage_limit=np.asarray(params.motor.voltage_limit, dtype=float),
+    )
+
+
+@cfunc(DERIV_SIGNATURE, cache=True)
+def omni3_lumped_deriv(t, x, u, p, out):
+    """Seed 000 eq. (16) corrected, wheels numbered as Gamma's rows (module docstring), one run.
+
+    x as in :func:`omni3_deriv`; p = LumpedCoefficients.vector(). The wheel angles follow the
+    kinematics r phi_i' = (Gamma V_M)_i at the mean radius L, so encoders work on this plant too.
+    """
+    a1, b1, a2, b2, a3, b3, ell, r, vmax = p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8]
+    th, xd, yd, w = x[2], x[3], x[4], x[5]
+    c = np.cos(th)
+    s = np.sin(th)
+    sq3 = 2.0 * SQRT3_2
+    u1 = min(max(u[0], -vmax), vmax)
+    u2 = min(max(u[1], -vmax), vmax)
+    u3 = min(max(u[2], -vmax), vmax)
+    out[0] = xd
+    out[1] = yd
+    out[2] = w
+    out[3] = a1 * xd + b1 * (-(c + sq3 * s) * u1 + (-c + sq3 * s) * u2 + 2.0 * c * u3)
+    out[4] = a2 * yd + b2 * ((-s + sq3 * c) * u1 + (-s - sq3 * c) * u2 + 2.0 * s * u3)
+    out[5] = a3 * w + b3 * (u1 + u2 + u3)
+    vx = c * xd + s * yd
+    vy = -s * xd + c * yd
+    out[6] = (-0.5 * vx + SQRT3_2 * vy + ell * w) / r
+    out[7] = (-0.5 * vx - SQRT3_2 * vy + ell * w) / r
+    out[8] = (vx + ell * w) / r
+
+
+class Omni3LumpedPlant:
+    """Seed 000 eq. (16), the lumped nominal model, as an engine plant (same state and input as
+    :class:`Omni3Plant`). Coefficients from :func:`lumped_coefficients` of ``params``.
+    """
+
+    name = "omni3_lumped"
+    state_names = STATE_NAMES
+    state_units = STATE_UNITS
+    input_size = 3
+    deriv = omni3_lumped_deriv
+
+    def __init__(
+        self,
+        params: Omni3Params = REFERENCE_OMNI3,
+        initial_pose=(0.0, 0.0, 0.0),
+        initial_velocity=(0.0, 0.0, 0.0),
+        initial_wheel_angles=(0.0, 0.0, 0.0),
+        input_signal: str = "voltage",
+    ) -> None:
+        self.params = params
+        self.coefficients = lumped_coefficients(params)
+        self.initial_pose = np.asarray(initial_pose, dtype=float)
+        self.initial_velocity = np.asarray(initial_velocity, dtype=float)
+        self.initial_wheel_angles = np.asarray(initial_wheel_angles, dtype=float)
+        self.input_signal = input_signal
+
+    def parameter_matrix(self, batch: int) -> np.ndarray:
+        return self.coefficients.vector(batch)
+
+    def initial_state(self, batch: int) -> np.ndarray:
+        return Omni3Plant.initial_state(self, batch)  # same layout
