@@ -1,0 +1,500 @@
+"""Extended-state (ESO) and generalized-proportional-integral (GPI) observers, batched (seed 000 eqs. 27-31).
+
+Model, per channel (seed 000 eqs. 19-21 and 28 as corrected in REFERENCES.md). With the tracking
+error e = q - q_d, the nominal input gain G = M_d^-1 B0 (C x m; the seed's "M0 B0^-1" in eq. 29 is
+M_d^-1 B0) and the applied input u,
+
+    e'' = f + (G u)_c + a_c,
+
+where a is an optional KNOWN acceleration (a = -q_d'' when the controller feeds the reference
+acceleration forward, see :mod:`wheelsim.control.disturbance_rejection`; with a = 0 the lumped
+disturbance f contains -q_d'' itself, as in the seed's eq. 20). f is modelled as a polynomial in
+time of degree p - 1 (eq. 27), so f^(p) = 0 up to the remainder r^(p). With f_1 = f and
+f_{k+1} = f_k' the extended state x = [e, e', f_1, ..., f_p] (n = p + 2 components) obeys (eq. 28)
+
+    x' = A x + B w + E f^(p),    e = C x,    w = (G u)_c + a_c,
+
+A = ones on the first superdiagonal (a chain of integrators), B = unit vector of e', C = unit row
+of e, E = unit vector of f_p.
+
+Continuous observer (eq. 29, corrected), e~ = e - e^:
+
+    e^'   = e'^ + lambda_{p+1} e~
+    e'^'  = w   + f^_1 + lambda_p e~
+    f^_k' = f^_{k+1} + lambda_{p-k} e~     (k = 1 .. p-1)
+    f^_p' = lambda_0 e~,
+
+i.e. x^' = A x^ + B w + L (e - C x^) with L = [lambda_{p+1}, ..., lambda_0]^T. A - L C is a
+companion matrix with characteristic polynomial s^n + lambda_{p+1} s^{n-1} + ... + lambda_0 (eq. 30);
+equating it to (s + omega_0)^n (eq. 31) gives
+
+    lambda_j = C(p+2, j) omega_0^(p+2-j),     j = 0 .. p+1,
+
+one bandwidth omega_0 per channel (and per run). p = 1 is the classical linear ESO ("LESO",
+gains 3 omega_0, 3 omega_0^2, omega_0^3); p >= 2 is the GPI observer. The estimation error
+eps = x - x^ obeys eps' = (A - L C) eps + E f^(p): it decays to zero when f is a polynomial of
+degree <= p - 1 and settles to -(A - L C)^-1 E f^(p) when f^(p) is constant (degree p).
+
+Discrete implementation (sample period T, u and a held over each sample, e sampled). The
+extended model is a chain of integrators, so its zero-order-hold discretisation is exact and
+finite (A is nilpotent):
+
+    x[k+1] = Phi x[k] + Gamma w[k],   Phi_ij = T^(j-i) / (j-i)!  (j >= i),   Gamma = [T^2/2, T, 0, ...]^T,
+
+exactly, whenever f is a polynomial of degree <= p - 1 (then f_p is constant). The observer is the
+"current estimator" on this exact model (Franklin, Powell & Workman, *Digital Control of Dynamic
+Systems*, 3rd ed., sec. 8.2.2):
+
+    predict:  x-[k] = Phi x^[k-1] + Gamma w[k-1]
+    correct:  x^[k] = x-[k] + K (e[k] - C x-[k]),
+
+with the measurement of the same instant used at once. Its errors obey
+eps-[k+1] = (Phi - L C) eps-[k] and eps^[k+1] = (Phi - K C Phi) eps^[k], L = Phi K (similar
+matrices). L is placed by Ackermann's formula so that
+
+    det(z I - Phi + L C) = (z - z_0)^n,   z_0 = exp(-omega_0 T),
+
+i.e. the continuous design's poles s = -omega_0 mapped by z = e^(sT), exactly. To keep this
+well conditioned at small T the design is done in the scaled coordinates x~_i = T^i x_i, where
+Phi~_ij = 1/(j-i)! does not depend on T; there, with delta = 1 - z_0 = -expm1(-omega_0 T),
+
+    L~ = (Phi~ - z_0 I)^n O~^-1 e_{n-1} = sum_k C(n, k) delta^(n-k) (Phi~ - I)^k O~^-1 e_{n-1},
+
+whose rational coefficient vectors are computed once per order in exact arithmetic
+(:mod:`fractions`); then L_i = L~_i / T^i, K = Phi^-1 L.
+
+Why not the zero-order hold of the continuous observer ODE (exp of the augmented matrix
+[[A - L C, B, L], [0, 0, 0]] T)? It keeps the poles e^(sT) as well, but it holds the MEASURED e
+constant between samples, which the true e is not: for a moving error it leaves a bias of order
+T e' in the estimates and lags half a sample. The estimator above is exact for the model class it
+is designed for: with a polynomial f of degree <= p - 1 and a held input its error is exactly
+(Phi - K C Phi)^k eps^[0] (tests/test_eso.py compares the two).
+
+Sign convention: e = q - q_d (seed 000 eq. 19), unlike :mod:`wheelsim.control.pi` (e = r - y).
+With saturation the observer must be fed the APPLIED (saturated) input, never the command: the
+plant only ever sees the applied one, and the difference would be estimated as disturbance.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from fractions import Fraction
+from functools import lru_cache
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from ..sim.engine import SignalSpec
+
+__all__ = [
+    "state_names",
+    "observer_gains",
+    "continuous_matrices",
+    "discrete_matrices",
+    "eso_step",
+    "input_gain_matrix",
+    "ExtendedStateObserver",
+    "ContinuousObserver",
+    "DiscreteObserver",
+]
+
+def state_names(order: int) -> tuple[str, ...]:
+    """Names of the extended state [e, e', f_1, ..., f_p] of one channel."""
+    return ("e", "edot") + tuple(f"f{k}" for k in range(1, order + 1))
+
+
+class ContinuousObserver(NamedTuple):
+    """Continuous-time observer x^' = A x^ + B w + L (e - C x^) of one channel (n = p + 2)."""
+
+    A: np.ndarray  #: (n, n) chain of integrators
+    B: np.ndarray  #: (n, 1) where the known acceleration w enters (the e' row)
+    C: np.ndarray  #: (1, n) measured output e
+    L: np.ndarray  #: (n, 1) output-injection gains [lambda_{p+1}, ..., lambda_0]
+
+
+class DiscreteObserver(NamedTuple):
+    """Sampled observer of one channel: x- = Phi x^ + Gamma w, x^ = x- + K (e - C x-)."""
+
+    Phi: np.ndarray  #: (n, n) exact transition of the extended model over T
+    Gamma: np.ndarray  #: (n, 1) exact held-input gain
+    C: np.ndarray  #: (1, n)
+    L: np.ndarray  #: (n, 1) predictor-form gain, L = Phi K
+    K: np.ndarray  #: (n, 1) current-estimator (correction) gain
+
+
+def _check_order(order) -> int:
+    if isinstance(order, bool) or not float(order).is_integer() or int(order) < 1:
+        raise ValueError(f"observer order p must be an integer >= 1, got {order!r}")
+    return int(order)
+
+
+def _check_bandwidth(bandwidth) -> np.ndarray:
+    w0 = np.asarray(bandwidth, dtype=float)
+    if not np.all(np.isfinite(w0)) or not np.all(w0 > 0):
+        raise ValueError("observer bandwidth omega_0 must be positive and finite")
+    return w0
+
+
+def observer_gains(order: int, bandwidth) -> np.ndarray:
+    """Continuous gains L = [lambda_{p+1}, ..., lambda_0] (seed 000 eqs. 30-31), state order.
+
+    lambda_j = C(p+2, j) omega_0^(p+2-j), so the gain on state i (0 = e, 1 = e', 2 = f_1, ...) is
+    C(n, i+1) omega_0^(i+1). ``bandwidth`` may be an array; the result has shape
+    ``bandwidth.shape + (p + 2,)``.
+    """
+    p = _check_order(order)
+    w0 = _check_bandwidth(bandwidth)
+    n = p + 2
+    return np.stack([math.comb(n, i + 1) * w0 ** (i + 1) for i in range(n)], axis=-1)
+
+
+def _chain(n: int) -> np.ndarray:
+    return np.eye(n, k=1)
+
+
+def continuous_matrices(order: int, bandwidth: float) -> ContinuousObserver:
+    """A, B, C, L of one channel's continuous observer (seed 000 eqs. 28-31), for analysis."""
+    p = _check_order(order)
+    n = p + 2
+    B = np.zeros((n, 1))
+    B[1, 0] = 1.0
+    C = np.zeros((1, n))
+    C[0, 0] = 1.0
+    L = observer_gains(p, float(bandwidth)).reshape(n, 1)
+    return ContinuousObserver(_chain(n), B, C, L)
+
+
+def _transition(n: int, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact ZOH of the chain of integrators: Phi_ij = T^(j-i)/(j-i)!, Gamma = [T^2/2, T, 0...]."""
+    phi = np.zeros((n, n))
+    for i in range(n):
+        for j in range(i, n):
+            phi[i, j] = period ** (j - i) / math.factorial(j - i)
+    gamma = np.zeros(n)
+    gamma[0] = 0.5 * period * period
+    gamma[1] = period
+    return phi, gamma
+
+
+def _solve_fraction(a: list[list[Fraction]], b: list[Fraction]) -> list[Fraction]:
+    """Exact Gauss-Jordan solve of a small rational system."""
+    n = len(b)
+    m = [row[:] + [b[i]] for i, row in enumerate(a)]
+    for col in range(n):
+        piv = next(r for r in range(col, n) if m[r][col] != 0)
+        m[col], m[piv] = m[piv], m[col]
+        pv = m[col][col]
+        m[col] = [v / pv for v in m[col]]
+        for r in range(n):
+            if r != col and m[r][col] != 0:
+                fac = m[r][col]
+                m[r] = [vr - fac * vc for vr, vc in zip(m[r], m[col])]
+    return [m[i][n] for i in range(n)]
+
+
+@lru_cache(maxsize=None)
+def _ackermann_coefficients(order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Rational coefficient vectors of the scaled gains L~(delta) and K~(delta), as floats.
+
+    Returns (WL, WK), each (n, n): L~_i = sum_k WL[k, i] delta^(n-k), K~_i = sum_k WK[k, i] delta^(n-k),
+    with WL[k] = C(n, k) (Phi~ - I)^k O~^-1 e_{n-1} and WK[k] = Phi~^-1 WL[k] (module docstring).
+    """
+    n = order + 2
+    fact = [Fraction(math.factorial(k)) for k in range(n)]
+    # observability matrix of (Phi~, C~): row k is the first row of Phi~^k = exp(k N), i.e. k^j / j!
+    obs = [[Fraction(k**j) / fact[j] for j in range(n)] for k in range(n)]
+    y = _solve_fraction(obs, [Fraction(0)] * (n - 1) + [Fraction(1)])
+    n1 = [[(Fraction(1) / fact[j - i]) if j > i else Fraction(0) for j in range(n)] for i in range(n)]
+    inv_phi = [  # Phi~^-1 = exp(-N)
+        [(Fraction((-1) ** (j - i)) / fact[j - i]) if j >= i else Fraction(0) for j in range(n)] for i in range(n)
+    ]
+    wl = np.zeros((n, n))
+    wk = np.zeros((n, n))
+    vec = y
+    for k in range(n):  # the k = n term vanishes: (Phi~ - I) is nilpotent of index n
+        scaled = [Fraction(math.comb(n, k)) * v for v in vec]
+        wl[k] = [float(v) for v in scaled]
+        wk[k] = [float(sum(inv_phi[i][j] * scaled[j] for j in range(n))) for i in range(n)]
+        vec = [sum(n1[i][j] * vec[j] for j in range(n)) for i in range(n)]
+    return wl, wk
+
+
+@njit(cache=True)
+def _discrete_gains(bandwidth, period, coeff, out):
+    """Scaled Ackermann sum for every entry of ``bandwidth`` (flat, (N,)), into ``out`` (N, n)."""
+    n = coeff.shape[1]
+    for q in range(bandwidth.shape[0]):
+        delta = -math.expm1(-bandwidth[q] * period)
+        for i in range(n):
+            acc = 0.0
+            for k in range(n):
+                pw = 1.0
+                for _ in range(n - k):
+                    pw *= delta
+                acc += coeff[k, i] * pw
+            scale = 1.0
+            for _ in range(i):
+                scale *= period
+            out[q, i] = acc / scale
+
+
+def _gains_array(order: int, bandwidth: np.ndarray, period: float, which: int) -> np.ndarray:
+    coeff = np.ascontiguousarray(_ackermann_coefficients(order)[which])
+    flat = np.ascontiguousarray(bandwidth, dtype=float).reshape(-1)
+    out = np.empty((flat.shape[0], order + 2))
+    _discrete_gains(flat, float(period), coeff, out)
+    return out.reshape(bandwidth.shape + (order + 2,))
+
+
+def discrete_matrices(order: int, bandwidth: float, period: float) -> DiscreteObserver:
+    """Phi, Gamma, C, L, K of one channel's sampled observer (module docstring), for analysis."""
+    p = _check_order(order)
+    w0 = float(_check_bandwidth(bandwidth))
+    if not period > 0:
+        raise ValueError(f"sample period must be positive, got {period!r}")
+    n = p + 2
+    phi, gamma = _transition(n, float(period))
+    C = np.zeros((1, n))
+    C[0, 0] = 1.0
+    L = _gains_array(p, np.asarray(w0), period, 0).reshape(n, 1)
+    K = _gains_array(p, np.asarray(w0), period, 1).reshape(n, 1)
+    return DiscreteObserver(phi, gamma.reshape(n, 1), C, L, K)
+
+
+@njit(cache=True)
+def eso_step(state, error, applied_input, known_acceleration, input_gain, phi, gamma, gain, predict):
+    """One sample of the observer for every run and channel, in place (module docstring).
+
+    state (B, C, n) holds x^[k-1] on entry and x^[k] on exit; error (B, C) is e[k];
+    applied_input (B, m) and known_acceleration (B, C) are u and a held over [k-1, k);
+    input_gain (B, C, m) is G; phi (n, n), gamma (n,) the exact transition; gain (B, C, n) is K.
+    With ``predict`` false only the correction is applied (first sample after a reset).
+    """
+    n_batch, n_chan, n = state.shape
+    n_in = applied_input.shape[1]
+    prior = np.empty(n)
+    for b in range(n_batch):
+        for c in range(n_chan):
+            if predict:
+                w = known_acceleration[b, c]
+                for j in range(n_in):
+                    w += input_gain[b, c, j] * applied_input[b, j]
+                for i in range(n):
+                    acc = gamma[i] * w
+                    for j in range(i, n):
+                        acc += phi[i, j] * state[b, c, j]
+                    prior[i] = acc
+            else:
+                for i in range(n):
+                    prior[i] = state[b, c, i]
+            innovation = error[b, c] - prior[0]
+            for i in range(n):
+                state[b, c, i] = prior[i] + gain[b, c, i] * innovation
+
+
+def _per_run_channel(value, batch: int, n_chan: int, what: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    try:
+        return np.ascontiguousarray(np.broadcast_to(arr, (batch, n_chan)))
+    except ValueError:
+        raise ValueError(
+            f"{what} has shape {arr.shape}; expected a scalar, ({n_chan},) or ({batch}, {n_chan})"
+        ) from None
+
+
+def input_gain_matrix(input_gain, batch: int, n_chan: int) -> np.ndarray:
+    """Broadcast an input gain to (B, C, m): (C,) is a diagonal, (C, m) shared, (B, C, m) per run."""
+    g = np.asarray(input_gain, dtype=float)
+    if g.ndim == 0:
+        g = np.eye(n_chan) * float(g)
+    elif g.ndim == 1:
+        if g.shape[0] != n_chan:
+            raise ValueError(f"a 1-D input gain is the diagonal and needs {n_chan} entries, got {g.shape[0]}")
+        g = np.diag(g)
+    if g.ndim == 2:
+        if g.shape[0] != n_chan:
+            raise ValueError(f"input gain has {g.shape[0]} rows; expected one per channel ({n_chan})")
+        g = np.broadcast_to(g, (batch,) + g.shape)
+    if g.ndim != 3 or g.shape[0] != batch or g.shape[1] != n_chan:
+        raise ValueError(
+            f"input gain has shape {np.shape(input_gain)}; expected (C,), (C, m) or (B, C, m) with C = {n_chan}"
+        )
+    if not np.all(np.isfinite(g)):
+        raise ValueError("input gain must be finite")
+    return np.ascontiguousarray(g)
+
+
+class ExtendedStateObserver:
+    """Batched ESO / GPI observer of order p on C channels; also an engine block.
+
+    Parameters
+    ----------
+    order
+        p >= 1: f is modelled as a polynomial of degree p - 1 (p = 1: LESO; p >= 2: GPI).
+    bandwidth
+        omega_0 [rad/s] (all observer poles at -omega_0); scalar, per channel (C,), or (B, C).
+    input_gain
+        Nominal G = M_d^-1 B0 mapping the applied input to the error acceleration: scalar or (C,)
+        (diagonal), (C, m), or per run (B, C, m). A time-varying gain can be passed to :meth:`step`
+        or read from the bus (``input_gain_signal``).
+    period
+        Sample period T [s].
+    channels
+        Channel labels; their number is C.
+    measurement, reference
+        Bus signals q (measured) and q_d; the block forms e = q - q_d. With ``reference=None`` the
+        measurement is taken to be e itself.
+    input
+        Bus signal with the APPLIED (saturated) input u, shape (m,).
+    reference_acceleration
+        Bus signal with q_d''; the observer then uses the known acceleration a = -q_d'' and f^
+        excludes it. Must be paired with a controller that feeds q_d'' forward (and None with one
+        that does not). None: a = 0.
+    input_gain_signal
+        Optional bus signal (C, m) with a time-varying G, overriding ``input_gain``.
+    output
+        Prefix of the output signals ``{output}_error`` (e^), ``{output}_error_rate`` (e'^),
+        ``{output}_disturbance`` (f^ = f^_1) and ``{output}_state`` (all n components per channel,
+        flattened channel-major).
+    initialize_from_measurement
+        At the first sample set e^ = e (no initial error on e^, much less peaking); otherwise the
+        first sample is a correction of the zero state.
+    """
+
+    def __init__(
+        self,
+        order: int,
+        bandwidth,
+        input_gain,
+        period: float,
+        channels: Sequence[str] = ("x", "y", "theta"),
+        measurement: str = "pose_measured",
+        reference: str | None = "reference",
+        input: str = "voltage",
+        reference_acceleration: str | None = "reference_acceleration",
+        input_gain_signal: str | None = None,
+        output: str = "eso",
+        name: str = "eso",
+        unit: str = "",
+        initialize_from_measurement: bool = True,
+    ) -> None:
+        self.order = _check_order(order)
+        self.n_states = self.order + 2
+        _check_bandwidth(bandwidth)
+        if not period > 0:
+            raise ValueError(f"sample period must be positive, got {period!r}")
+        self.name = name
+        self.period = float(period)
+        self.latency = 0.0
+        self.channels = tuple(channels)
+        self.bandwidth = bandwidth
+        self.input_gain = input_gain
+        n_chan = len(self.channels)
+        g = input_gain_matrix(input_gain, 1, n_chan) if np.ndim(input_gain) < 3 else np.asarray(input_gain)
+        self.n_inputs = int(g.shape[-1])
+        self.measurement, self.reference, self.input = measurement, reference, input
+        self.reference_acceleration, self.input_gain_signal = reference_acceleration, input_gain_signal
+        self.initialize_from_measurement = initialize_from_measurement
+        self.inputs = tuple(
+            s for s in (measurement, reference, input, reference_acceleration, input_gain_signal) if s is not None
+        )
+        rate = f"{unit}/s" if unit else "1/s"
+        accel = f"{unit}/s^2" if unit else "1/s^2"
+        names = state_names(self.order)
+        self._signal = {
+            "error": f"{output}_error",
+            "rate": f"{output}_error_rate",
+            "disturbance": f"{output}_disturbance",
+            "state": f"{output}_state",
+        }
+        self.outputs = {
+            self._signal["error"]: SignalSpec((n_chan,), unit, self.channels),
+            self._signal["rate"]: SignalSpec((n_chan,), rate, self.channels),
+            self._signal["disturbance"]: SignalSpec((n_chan,), accel, self.channels),
+            self._signal["state"]: SignalSpec(
+                (n_chan * self.n_states,), "", tuple(f"{c}.{s}" for c in self.channels for s in names)
+            ),
+        }
+        self._phi, gamma = _transition(self.n_states, self.period)
+        self._gamma = np.ascontiguousarray(gamma)
+        self.state = None
+
+    # ------------------------------------------------------------------ standalone face
+    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
+        """Zero the estimates of ``batch`` runs and compute their gains; return the held outputs."""
+        n_chan = len(self.channels)
+        w0 = _per_run_channel(_check_bandwidth(self.bandwidth), batch, n_chan, "observer bandwidth")
+        self._gain = _gains_array(self.order, w0, self.period, 1)
+        self._input_gain = input_gain_matrix(self.input_gain, batch, n_chan)
+        self.state = np.zeros((batch, n_chan, self.n_states))
+        self._zero_accel = np.zeros((batch, n_chan))
+        self._prev_accel = self._zero_accel
+        self._prev_gain = None
+        self._started = False
+        return self._outputs()
+
+    def initialize(self, error, error_rate=None) -> None:
+        """Set e^ (and optionally e'^) of every run, e.g. from the first measurement."""
+        self.state[:, :, 0] = error
+        if error_rate is not None:
+            self.state[:, :, 1] = error_rate
+
+    def step(self, error, applied_input, known_acceleration=None, input_gain=None, predict: bool = True) -> np.ndarray:
+        """Advance every run by one sample and return the estimates x^[k], shape (B, C, n).
+
+        ``error`` is e[k] (B, C); ``applied_input`` (B, m), ``known_acceleration`` a (B, C) and
+        ``input_gain`` (B, C, m) or (C, m) are the values HELD over the sample that just ended.
+        """
+        batch = self.state.shape[0]
+        e = np.ascontiguousarray(error, dtype=float)
+        u = np.ascontiguousarray(applied_input, dtype=float)
+        if u.shape != (batch, self.n_inputs):
+            raise ValueError(f"applied input has shape {u.shape}; expected ({batch}, {self.n_inputs})")
+        a = self._zero_accel if known_acceleration is None else np.ascontiguousarray(known_acceleration, dtype=float)
+        g = self._input_gain if input_gain is None else input_gain_matrix(input_gain, batch, len(self.channels))
+        eso_step(self.state, e, u, a, g, self._phi, self._gamma, self._gain, predict)
+        return self.state.copy()
+
+    @property
+    def error(self) -> np.ndarray:
+        """e^ (B, C)."""
+        return self.state[:, :, 0].copy()
+
+    @property
+    def error_rate(self) -> np.ndarray:
+        """e'^ (B, C)."""
+        return self.state[:, :, 1].copy()
+
+    @property
+    def disturbance(self) -> np.ndarray:
+        """f^ = f^_1 (B, C)."""
+        return self.state[:, :, 2].copy()
+
+    def _outputs(self) -> dict[str, np.ndarray]:
+        s = self.state
+        return {
+            self._signal["error"]: s[:, :, 0].copy(),
+            self._signal["rate"]: s[:, :, 1].copy(),
+            self._signal["disturbance"]: s[:, :, 2].copy(),
+            self._signal["state"]: s.reshape(s.shape[0], -1).copy(),
+        }
+
+    # ------------------------------------------------------------------ engine face
+    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        e = bus[self.measurement] if self.reference is None else bus[self.measurement] - bus[self.reference]
+        accel = self._zero_accel if self.reference_acceleration is None else -bus[self.reference_acceleration]
+        gain = None if self.input_gain_signal is None else bus[self.input_gain_signal]
+        if not self._started:
+            self._started = True
+            if self.initialize_from_measurement:
+                self.initialize(e)
+            self.step(e, bus[self.input], None, gain, predict=False)
+        else:
+            # u on the bus is still the one applied over the sample that just ended; the reference
+            # acceleration and input gain of that sample were stored at the previous tick
+            self.step(e, bus[self.input], self._prev_accel, self._prev_gain)
+        self._prev_accel = np.array(accel, dtype=float)
+        self._prev_gain = None if gain is None else np.array(gain, dtype=float)
+        return self._outputs()
