@@ -8,32 +8,26 @@ controller is half its manual column while ours is about one.
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from wheelsim.scenario import check_expectations, load_scenario, run_scenario
+from conftest import failed_expectations, metric, run_shipped
 from wheelsim.experiments.displacement_tests import SEED001_TABLE3
 
-CONFIG = Path(__file__).resolve().parents[2] / "configs" / "seed001_displacement_tests.yaml"
 TESTS = ("test1", "test2", "test3", "test4")
 
 
 @pytest.fixture(scope="module")
 def outcome():
-    return run_scenario(load_scenario(CONFIG))
+    return run_shipped("seed001_displacement_tests")
 
 
-def m(outcome, name):
-    return float(outcome.metrics[name][0])
+m = metric
 
 
 def test_every_expectation_passes(outcome):
-    rows = check_expectations(outcome)
-    assert len(rows) >= 15
-    failed = [(r.expectation.metric, r.ours) for r in rows if not r.passed]
-    assert not failed
+    assert not failed_expectations(outcome, at_least=15)
 
 
 @pytest.mark.parametrize("test", TESTS)
@@ -99,6 +93,6 @@ def test_tables_print_the_seed_layout(outcome):
 
 
 def test_same_seed_same_numbers(outcome):
-    again = run_scenario(load_scenario(CONFIG))
+    again = run_shipped("seed001_displacement_tests")
     for name, values in outcome.metrics.items():
         np.testing.assert_array_equal(values, again.metrics[name], err_msg=name)

@@ -8,32 +8,26 @@ paper's Table 2 speeds are one gain times the voltage, ours a constant 0.7 % bel
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from wheelsim.scenario import check_expectations, load_scenario, run_scenario
+from conftest import failed_expectations, metric, run_shipped
 
-CONFIG = Path(__file__).resolve().parents[2] / "configs" / "seed001_motor_identification.yaml"
 TABLE1 = ("pwm25", "pwm75", "pwm150", "pwm225")
 TABLE2 = ("pwm25", "pwm75", "pwm100", "pwm200")
 
 
 @pytest.fixture(scope="module")
 def outcome():
-    return run_scenario(load_scenario(CONFIG))
+    return run_shipped("seed001_motor_identification")
 
 
-def m(outcome, name):
-    return float(outcome.metrics[name][0])
+m = metric
 
 
 def test_every_expectation_passes(outcome):
-    rows = check_expectations(outcome)
-    assert len(rows) >= 25
-    failed = [(r.expectation.metric, r.ours, r.expectation.value) for r in rows if not r.passed]
-    assert not failed
+    assert not failed_expectations(outcome, at_least=25)
 
 
 def test_one_constant_pair_reproduces_table1_B_far_inside_the_tolerance(outcome):

@@ -8,26 +8,23 @@ in steady state flips at a 10 ms sample period, which is the assumption the seed
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from wheelsim.scenario import check_expectations, load_scenario, run_scenario
+from conftest import failed_expectations, run_shipped
 
-CONFIG = Path(__file__).resolve().parents[2] / "configs" / "seed001_signal_filtering.yaml"
+from wheelsim.scenario import run_scenario
+
 
 
 @pytest.fixture(scope="module")
 def outcome():
-    return run_scenario(load_scenario(CONFIG))
+    return run_shipped("seed001_signal_filtering")
 
 
 def test_every_expectation_holds(outcome):
-    rows = check_expectations(outcome)
-    assert len(rows) == len(outcome.scenario.config.expect) >= 8
-    failed = [(r.expectation.metric, r.ours) for r in rows if not r.passed]
-    assert not failed
+    assert not failed_expectations(outcome, at_least=8)
 
 
 def test_steady_state_winner_is_the_filter_with_the_smaller_gain(outcome):
@@ -70,7 +67,7 @@ def test_measurement_variance_is_the_largest_steady_variance_of_the_design_tests
     # 80-sample window catches a part of the aliased ripple's beat, so tests spread around it
     expected = 1.0**2 / 2 + 0.25**2 + (5 / 1024 / 0.066) ** 2 / 12
     assert 0.5 * expected < np.mean(design["current"]["test_variances"]) < 1.5 * expected
-    other = run_scenario(load_scenario(CONFIG, ["seed=2", "monte_carlo.runs=2"]))
+    other = run_shipped("seed001_signal_filtering", ["seed=2", "monte_carlo.runs=2"])
     assert other.results["filtering"].meta["design"]["current"]["measurement_variance"] != design["current"]["measurement_variance"]
     # the seed's sigma_Q^2 is used for current; speed takes the maximum-likelihood value
     assert outcome.metrics["current.process_variance"][0] == 0.05
@@ -103,7 +100,7 @@ def test_current_ordering_in_steady_state_flips_at_10_ms():
     (2.3 A^2 at 10 ms, 0.087 A^2 at 50 ms). Over the whole record the Kalman filter still wins
     through its fast start.
     """
-    out = run_scenario(load_scenario(CONFIG, ["sampling.period=0.01", "monte_carlo.runs=8"]))
+    out = run_shipped("seed001_signal_filtering", ["sampling.period=0.01", "monte_carlo.runs=8"])
     m = out.metrics
     q, r, alpha = 0.05, m["current.measurement_variance"][0], m["current.lowpass_gain"][0]
     assert alpha == pytest.approx(1 - np.exp(-0.01 / 0.0674))

@@ -7,30 +7,24 @@ not clipped; the closed loop slows with T_c; the ramp lowers the peak only where
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from wheelsim.scenario import check_expectations, load_scenario, run_scenario
+from conftest import failed_expectations, metric, run_shipped
 
-CONFIG = Path(__file__).resolve().parents[2] / "configs" / "seed001_speed_loop_tuning.yaml"
 
 
 @pytest.fixture(scope="module")
 def outcome():
-    return run_scenario(load_scenario(CONFIG))
+    return run_shipped("seed001_speed_loop_tuning")
 
 
-def m(outcome, name):
-    return float(outcome.metrics[name][0])
+m = metric
 
 
 def test_every_expectation_passes(outcome):
-    rows = check_expectations(outcome)
-    assert len(rows) >= 15
-    failed = [(r.expectation.metric, r.ours, r.expectation.value) for r in rows if not r.passed]
-    assert not failed
+    assert not failed_expectations(outcome, at_least=15)
 
 
 def test_gains_follow_direct_synthesis_of_the_identified_plant(outcome):
