@@ -15,7 +15,6 @@ from wheelsim.models.omni3 import (
     REFERENCE_OMNI3,
     REFERENCE_OMNI3_WITH_FRICTION,
     Omni3Disturbance,
-    Omni3LumpedPlant,
     Omni3Params,
     Omni3Plant,
     body_coriolis_matrix,
@@ -27,14 +26,13 @@ from wheelsim.models.omni3 import (
     input_gain,
     input_matrix,
     kinetic_energy,
-    lumped_coefficients,
     mass_matrix,
     motor_currents,
     omni3_deriv,
-    omni3_lumped_deriv,
     rotation_matrix,
     wheel_speeds,
 )
+from wheelsim.models.omni3_lumped import Omni3LumpedPlant, lumped_coefficients, omni3_lumped_deriv
 from wheelsim.sim import SignalSpec, Simulator
 from wheelsim.sim.integrators import METHODS, integrate_span
 
