@@ -46,6 +46,9 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _cmd_run(args) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")  # an application choice: figures are written to files, no screen needed
     from .report import check_table, metrics_table
     from .scenario import check_expectations, default_run_folder, load_scenario, resolve_config_path, run_scenario, write_outcome
 

@@ -1,14 +1,15 @@
-"""Figures of tracking runs (matplotlib, Agg backend: no screen needed)."""
+"""Figures of tracking runs.
+
+The library never chooses a matplotlib backend (a notebook keeps its inline one); the command
+line selects Agg, so it runs without a screen.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
 __all__ = ["xy_figure", "series_figure", "save"]
 

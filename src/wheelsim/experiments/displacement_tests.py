@@ -613,9 +613,6 @@ class Loop:
 
     def figures(self, outcome, folder: Path) -> list[Path]:
         """Seed Fig. 8 (paths of the four modes, test 1), Fig. 9 (speeds, test 1), all paths."""
-        import matplotlib
-
-        matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
         from .. import plotting
