@@ -22,6 +22,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
+import numba
 import numpy as np
 
 from ..errors import SimulationDiverged
@@ -75,6 +76,19 @@ class Block(Protocol):
     def reset(self, batch: int, rngs: Sequence[np.random.Generator]) -> dict[str, np.ndarray]: ...
 
     def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]: ...
+
+
+def _compiled_span(args: tuple):
+    """Run ``integrate_span(*args)`` once and return its compiled entry point for these types.
+
+    Calling the entry point skips numba's argument typing, which for the first-class ``deriv``
+    function costs about 8 us per call: most of a call's overhead when a controller runs every
+    plant step. The engine passes the same types every call (float64 C arrays, ints, a float).
+    """
+    integrate_span(*args)
+    signature = tuple(numba.typeof(a) for a in args)
+    overload = integrate_span.overloads.get(signature)
+    return overload.entry_point if overload is not None else integrate_span
 
 
 def steps_of(seconds: float, dt: float, what: str) -> int:
@@ -207,6 +221,7 @@ class Simulator:
         fail = np.full(batch, -1, dtype=np.int64)
         method = METHODS[self.integrator]
         pending: list[tuple[int, dict[str, np.ndarray]]] = []
+        span = None  # the compiled integrator, resolved on the first call
 
         k = 0
         while True:
@@ -235,7 +250,11 @@ class Simulator:
             if k >= n_steps:
                 break
             u = np.ascontiguousarray(bus[plant.input_signal], dtype=float)
-            integrate_span(plant.deriv, method, x, u, p, k, k_next - k, dt, self.bound, state_rec, every, fail)
+            args = (plant.deriv, method, x, u, p, k, k_next - k, dt, self.bound, state_rec, every, fail)
+            if span is None:
+                span = _compiled_span(args)
+            else:
+                span(*args)
             if (fail >= 0).any():
                 self._raise_diverged(fail, x)
             k = k_next
