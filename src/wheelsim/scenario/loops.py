@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from ..experiments import displacement_tests, motor_identification, signal_filtering, speed_loop_tuning
+from ..experiments import seed000_target_tracking
 from .registry import registry
 
 EXPERIMENTS = {
@@ -10,6 +11,7 @@ EXPERIMENTS = {
     "speed_loop_tuning": speed_loop_tuning,
     "signal_filtering": signal_filtering,
     "displacement_tests": displacement_tests,
+    "seed000_target_tracking": seed000_target_tracking,
 }
 
 for _name, _module in EXPERIMENTS.items():

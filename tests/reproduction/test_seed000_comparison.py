@@ -1,0 +1,65 @@
+"""Seed 000 sec. 4: Fig. 5 / Tables 1-2 (three controllers on one 50-robot Monte Carlo batch) and
+Figs. 1-4, 6 (the proposed controller with and without uncertainty).
+
+The seed's numbers are not reproducible (it defines neither the metrics nor the path); what is
+asserted is the shipped configs' expect: blocks (the ordering of the controllers and bounds of ours),
+and the facts the comparison rests on: every controller saw the same robots and the same noise, the
+LKF has the LESO's LQR, and the ablations place the difference where the config's notes say.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import failed_expectations, run_shipped
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def comparison():
+    return run_shipped("seed000_comparison")
+
+
+def test_every_comparison_expectation_holds(comparison):
+    assert not failed_expectations(comparison, at_least=5)
+
+
+def test_ordering_of_mean_tracking_rmse(comparison):
+    m = comparison.metrics
+    mean = {c: float(np.mean(m[f"{c}.tracking_rmse"])) for c in ("proposed", "leso", "lkf")}
+    assert mean["proposed"] < mean["leso"] < mean["lkf"], mean
+    assert len(m["proposed.tracking_rmse"]) == 50
+
+
+def test_same_robots_same_noise_same_lqr(comparison):
+    res = comparison.results
+    cases = list(res)
+    noise0 = res[cases[0]]["pose_measured"] - res[cases[0]]["state"][..., 0:3]
+    for c in cases[1:]:
+        np.testing.assert_allclose(res[c]["pose_measured"] - res[c]["state"][..., 0:3], noise0, atol=1e-14)
+        np.testing.assert_array_equal(res[c]["target_measured"] - res[c]["target_position"], res[cases[0]]["target_measured"] - res[cases[0]]["target_position"])
+    assert res["lkf"].meta["kp"] == res["leso"].meta["kp"] and res["lkf"].meta["kd"] == res["leso"].meta["kd"]
+    assert res["gpi_textbook"].meta["kp"] == res["leso"].meta["kp"]
+    assert res["gpi_textbook"].meta["bandwidth"] == res["leso"].meta["bandwidth"]
+
+
+def test_ablations_place_the_difference_in_the_gains(comparison):
+    """(a) beats (b) by its LQR bandwidth: the observer order alone moves the RMSE by < 10 %."""
+    m = comparison.metrics
+    assert 0.9 < np.mean(m["gpi_textbook_over_leso.tracking_rmse_ratio"]) < 1.0
+    assert np.mean(m["proposed_over_leso.tracking_rmse_ratio"]) < 0.8
+    # with the observer on the tracking error the textbook LESO is the best of all cases
+    best = min(comparison.metrics, key=lambda k: np.mean(m[k]) if k.endswith(".tracking_rmse") else np.inf)
+    assert best == "leso_error.tracking_rmse"
+
+
+def test_figures_config_expectations_hold():
+    outcome = run_shipped("seed000_target_tracking")
+    assert not failed_expectations(outcome, at_least=7)
+    m = outcome.metrics
+    # no uncertainty: the exact-measurement reference is the filter's lag only
+    assert np.mean(m["nominal.target_estimate_rmse"]) < np.mean(m["both.target_estimate_rmse"])
+    # the true lumped disturbance of Fig. 6 is in the result, beside the observer's estimate
+    res = outcome.results["both"]
+    assert res["lumped_disturbance"].shape == res["eso_disturbance"].shape
