@@ -46,8 +46,17 @@ from ..control.kinematic import MartinsTanhController, WheelSpeedReference
 from ..control.pi import PIController
 from ..estimation.odometry import Odometry
 from ..models.differential import DifferentialDrivePlant
-from ..planning.paths import Line, Path as ReferencePath
+from ..planning.paths import Line
+from ..planning.paths import Path as ReferencePath
 from ..report import table
+from ..scenario.components import (
+    DifferentialDriveConfig,
+    HallEncoderConfig,
+    MartinsTanhConfig,
+    PIConfig,
+    pi_gains,
+)
+from ..scenario.schema import CommonConfig, Strict
 from ..sensors.encoder import HallEncoder
 from ..sensors.lidar import (
     CircleTarget,
@@ -62,8 +71,6 @@ from ..sensors.lidar import (
 )
 from ..sim import Result, Simulator, run_generators
 from ..sim.engine import SignalSpec
-from ..scenario.components import DifferentialDriveConfig, HallEncoderConfig, MartinsTanhConfig, PIConfig, pi_gains
-from ..scenario.schema import CommonConfig, Strict
 
 __all__ = [
     "SEED001_TABLE3",

@@ -29,7 +29,12 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..models.motor import SEED001_LEFT_MOTOR, BenchMotorPlant, DCMotorParams, MotorPlant
+from ..models.motor import (
+    SEED001_LEFT_MOTOR,
+    BenchMotorPlant,
+    DCMotorParams,
+    MotorPlant,
+)
 from ..models.motor_identification import (
     RUN_DOWN_METHODS,
     MotorIdentification,

@@ -53,7 +53,12 @@ from ..estimation.kalman import (
 from ..models.motor import SEED001_LEFT_MOTOR, DCMotorParams, MotorPlant
 from ..report import table
 from ..scenario.schema import CommonConfig, Strict
-from ..sensors.current import ARDUINO_MEGA_PWM_FREQUENCY, CurrentSensor, CurrentSensorParams, aliased_frequency
+from ..sensors.current import (
+    ARDUINO_MEGA_PWM_FREQUENCY,
+    CurrentSensor,
+    CurrentSensorParams,
+    aliased_frequency,
+)
 from ..sensors.encoder import HallEncoder
 from ..sim import Result, SignalSpec, Simulator, steps_of
 

@@ -1,0 +1,547 @@
+"""Seed 000 closed loop on the engine: event plant, sensors, target reference, controller wiring.
+
+The blocks of the omni target-tracking loop (see :mod:`wheelsim.experiments.seed000_target_tracking`
+for the experiment, its equations and citations) and :func:`simulate_tracking`, which runs them
+on :class:`~wheelsim.sim.Simulator`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any, Literal
+
+import numpy as np
+from numba import cfunc
+
+from ..control.disturbance_rejection import (
+    DisturbanceRejectionController,
+)
+from ..control.lqr import lqr_gains
+from ..estimation.eso import ExtendedStateObserver
+from ..estimation.kalman import (
+    ConstantVelocityKalmanBlock,
+)
+from ..models.omni3 import (
+    N_DISTURBANCE_PARAMS,
+    N_ROBOT_PARAMS,
+    REFERENCE_OMNI3,
+    Omni3Disturbance,
+    Omni3Params,
+    Omni3Plant,
+    input_gain,
+    omni3_deriv,
+)
+from ..models.signature import DERIV_SIGNATURE
+from ..planning.targets import SEED000_START_POSE, WaypointTarget
+from ..sim import Result, SignalSpec, Simulator
+
+CHANNELS = ("x", "y", "theta")
+
+#: Most force/torque events one run may carry (columns reserved in the parameter matrix).
+MAX_EVENTS = 16
+_BASE = N_ROBOT_PARAMS + N_DISTURBANCE_PARAMS  # 31: the Omni3Plant parameter columns
+_CONST = N_ROBOT_PARAMS  # 15: first column of Omni3Disturbance.constant in that layout
+
+
+# ---------------------------------------------------------------------------------------- plant
+
+@dataclass(frozen=True)
+class DisturbanceEvent:
+    """A force/torque pulse on the robot, world frame, at its centre: on for start <= t < start + duration.
+
+    Parameters
+    ----------
+    start, duration
+        [s]; duration > 0.
+    force
+        (F_X, F_Y) [N] while on.
+    torque
+        tau_z [N m] while on.
+    """
+
+    start: float
+    duration: float
+    force: tuple[float, float] = (0.0, 0.0)
+    torque: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.start) and self.start >= 0):
+            raise ValueError("event start must be finite and >= 0")
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise ValueError("event duration must be positive")
+        if len(self.force) != 2 or not np.all(np.isfinite(self.force)) or not np.isfinite(self.torque):
+            raise ValueError("event force must be (F_X, F_Y) and torque a finite number")
+        object.__setattr__(self, "force", (float(self.force[0]), float(self.force[1])))
+
+    @property
+    def end(self) -> float:
+        return self.start + self.duration
+
+    def active(self, t) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        return (t >= self.start) & (t < self.end)
+
+    def value(self, t) -> np.ndarray:
+        """[F_X, F_Y, tau_z] at t, shape ``t.shape + (3,)``."""
+        on = self.active(t).astype(float)[..., None]
+        return on * np.array([self.force[0], self.force[1], self.torque])
+
+
+def _event_deriv_source(t, x, u, p, out):
+    """:func:`~wheelsim.models.omni3.omni3_deriv` with force/torque pulses added to its constant disturbance.
+
+    p = [omni3 layout (31) | constant d (3) | number of events | (start, duration, F_X, F_Y, tau_z) x MAX_EVENTS].
+    The constant columns 15-17 of the omni3 layout are a scratch area: every call rewrites them with
+    constant + the events on at t, then evaluates the unchanged omni3 model.
+    """
+    dx = p[_BASE]
+    dy = p[_BASE + 1]
+    dz = p[_BASE + 2]
+    n = int(p[_BASE + 3])
+    for j in range(n):
+        k = _BASE + 4 + 5 * j
+        if t >= p[k] and t < p[k] + p[k + 1]:
+            dx += p[k + 2]
+            dy += p[k + 3]
+            dz += p[k + 4]
+    p[_CONST] = dx
+    p[_CONST + 1] = dy
+    p[_CONST + 2] = dz
+    omni3_deriv(t, x, u, p[:_BASE], out)
+
+
+@lru_cache(maxsize=None)
+def omni3_event_deriv():
+    """The compiled kernel of :func:`_event_deriv_source` (a numba cfunc with DERIV_SIGNATURE).
+
+    Compiled on first use, not at import (it calls the omni3 cfunc, so numba cannot cache it on disk).
+    """
+    return cfunc(DERIV_SIGNATURE)(_event_deriv_source)
+
+
+class Omni3EventPlant(Omni3Plant):
+    """:class:`~wheelsim.models.omni3.Omni3Plant` plus force/torque pulses (:class:`DisturbanceEvent`).
+
+    Without events it is the plain plant (same kernel, same parameter matrix).
+    """
+
+    name = "omni3_events"
+
+    def __init__(self, params: Omni3Params = REFERENCE_OMNI3, disturbance: Omni3Disturbance | None = None,
+                 events: Sequence[DisturbanceEvent] = (), **kwargs) -> None:
+        super().__init__(params, disturbance, **kwargs)
+        self.events = tuple(events)
+        if len(self.events) > MAX_EVENTS:
+            raise ValueError(f"at most {MAX_EVENTS} disturbance events, got {len(self.events)}")
+        self.deriv = omni3_event_deriv() if self.events else omni3_deriv
+
+    def parameter_matrix(self, batch: int) -> np.ndarray:
+        base = super().parameter_matrix(batch)
+        if not self.events:
+            return base
+        extra = np.zeros((batch, 4 + 5 * MAX_EVENTS))
+        extra[:, 0:3] = base[:, _CONST:_CONST + 3]
+        extra[:, 3] = len(self.events)
+        for j, ev in enumerate(self.events):
+            extra[:, 4 + 5 * j:9 + 5 * j] = [ev.start, ev.duration, ev.force[0], ev.force[1], ev.torque]
+        return np.ascontiguousarray(np.hstack([base, extra]))
+
+    def external_force(self, time, batch: int) -> np.ndarray:
+        """d(t) = Omni3Disturbance + events, (B, T, 3) [N, N, N m], world frame."""
+        t = np.asarray(time, dtype=float)
+        v = self.disturbance.vector(batch)
+        on = (t[None, :] >= v[:, 6:7]).astype(float)[..., None]
+        d = v[:, None, 0:3] + on * v[:, None, 3:6] + v[:, None, 7:10] * np.sin(
+            2.0 * np.pi * v[:, None, 10:13] * t[None, :, None] + v[:, None, 13:16]
+        )
+        for ev in self.events:
+            d = d + ev.value(t)[None]
+        return d
+
+    def events_active(self, time) -> np.ndarray:
+        """(T,) bool: some event is on at t."""
+        t = np.asarray(time, dtype=float)
+        out = np.zeros(t.shape, dtype=bool)
+        for ev in self.events:
+            out |= ev.active(t)
+        return out
+
+
+# ---------------------------------------------------------------------------------------- blocks
+class _ChunkedNormal:
+    """Standard normals (shape per draw ``shape``) for every run, from its own Generator, drawn
+    ``chunk`` samples at a time. Chunk boundaries do not depend on the batch, so run i draws the
+    same numbers alone or in any batch."""
+
+    def __init__(self, rngs, shape: tuple[int, ...], chunk: int = 1000) -> None:
+        self.rngs = list(rngs)
+        self.shape = tuple(shape)
+        self.chunk = int(chunk)
+        self._buf = None
+        self._i = self.chunk
+
+    def next(self) -> np.ndarray:
+        if self._i >= self.chunk:
+            self._buf = np.stack([g.standard_normal((self.chunk,) + self.shape) for g in self.rngs], axis=1)
+            self._i = 0
+        out = self._buf[self._i]
+        self._i += 1
+        return out
+
+
+class NoisyPoseSensor:
+    """Pose sensor: [X, Y, theta] of the plant state plus N(0, diag(sigma_p, sigma_p, sigma_theta)^2).
+
+    Parameters
+    ----------
+    period
+        Sample period [s].
+    position_std, heading_std
+        sigma_p [m], sigma_theta [rad]; 0 gives the exact pose (the stream is drawn all the same,
+        so the other components' numbers do not depend on it).
+    """
+
+    inputs = ("state",)
+
+    def __init__(self, period: float, position_std: float, heading_std: float, output: str = "pose_measured",
+                 name: str = "pose_sensor") -> None:
+        if position_std < 0 or heading_std < 0:
+            raise ValueError("sensor standard deviations must be non-negative")
+        self.name = name
+        self.period = float(period)
+        self.latency = 0.0
+        self.output = output
+        self.std = np.array([position_std, position_std, heading_std], dtype=float)
+        self.outputs = {output: SignalSpec((3,), "m, m, rad", CHANNELS)}
+
+    def reset(self, batch: int, rngs) -> dict[str, np.ndarray]:
+        self._noise = _ChunkedNormal(rngs, (3,))
+        return {self.output: np.zeros((batch, 3))}
+
+    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        return {self.output: state[:, 0:3] + self.std * self._noise.next()}
+
+
+class TargetSensor:
+    """Measures the true target position p_T(t) plus N(0, sigma_T^2 I) every ``period``."""
+
+    inputs: tuple[str, ...] = ()
+
+    def __init__(self, target: WaypointTarget, period: float, position_std: float, output: str = "target_measured",
+                 name: str = "target_sensor") -> None:
+        if position_std < 0:
+            raise ValueError("target sensor standard deviation must be non-negative")
+        self.target = target
+        self.name = name
+        self.period = float(period)
+        self.latency = 0.0
+        self.output = output
+        self.std = float(position_std)
+        self.outputs = {output: SignalSpec((2,), "m", ("x", "y"))}
+
+    def reset(self, batch: int, rngs) -> dict[str, np.ndarray]:
+        self._noise = _ChunkedNormal(rngs, (2,), chunk=250)
+        self._batch = batch
+        return {self.output: np.zeros((batch, 2))}
+
+    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        return {self.output: self.target.position(t)[None, :] + self.std * self._noise.next()}
+
+
+class TargetReference:
+    """The reference q_d, q_d', q_d'' (3 channels each) from the target (module docstring, block 3).
+
+    ``mode="filtered"``: a constant-velocity Kalman filter (:class:`ConstantVelocityKalmanBlock`)
+    on the target measurements, predicted every ``period`` and corrected every
+    ``measurement_period``; q_d = [p^, theta_d], q_d' = [v^, 0], q_d'' = 0.
+    ``mode="exact"``: q_d = [p_T(t), theta_d], q_d' = [p_T'(t), 0], q_d'' = [p_T''(t), 0].
+    """
+
+    def __init__(self, target: WaypointTarget, period: float, heading: float, mode: str = "filtered",
+                 measurement: str = "target_measured", measurement_period: float = 0.02,
+                 acceleration_noise=0.5, measurement_std=0.005, noise_model: str = "continuous",
+                 initial_velocity_std: float = 1.0, name: str = "target_filter") -> None:
+        if mode not in ("filtered", "exact"):
+            raise ValueError(f"reference mode must be 'filtered' or 'exact', got {mode!r}")
+        self.target = target
+        self.mode = mode
+        self.name = name
+        self.period = float(period)
+        self.latency = 0.0
+        self.heading = float(heading)
+        if mode == "filtered":
+            self._kf = ConstantVelocityKalmanBlock(
+                measurement, period, acceleration_noise, measurement_std, axes=("x", "y"),
+                measurement_period=measurement_period, noise_model=noise_model,
+                initial_velocity=0.0, initial_velocity_var=initial_velocity_std**2, output="target_kf", name=name,
+            )
+            self.inputs = (measurement,)
+        else:
+            self.inputs = ()
+        self.outputs = {
+            "reference": SignalSpec((3,), "m, m, rad", CHANNELS),
+            "reference_velocity": SignalSpec((3,), "m/s, m/s, rad/s", CHANNELS),
+            "reference_acceleration": SignalSpec((3,), "m/s^2, m/s^2, rad/s^2", CHANNELS),
+        }
+
+    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
+        self._q = np.zeros((batch, 3))
+        self._v = np.zeros((batch, 3))
+        self._a = np.zeros((batch, 3))
+        self._q[:, 2] = self.heading
+        if self.mode == "filtered":
+            self._kf.reset(batch)
+        return self._outputs()
+
+    def _outputs(self) -> dict[str, np.ndarray]:
+        return {"reference": self._q.copy(), "reference_velocity": self._v.copy(), "reference_acceleration": self._a.copy()}
+
+    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        if self.mode == "filtered":
+            out = self._kf.update(t, state, bus)
+            self._q[:, 0:2] = out["target_kf_position"]
+            self._v[:, 0:2] = out["target_kf_velocity"]
+        else:
+            self._q[:, 0:2] = self.target.position(t)
+            self._v[:, 0:2] = self.target.velocity(t)
+            self._a[:, 0:2] = self.target.acceleration(t)
+        return self._outputs()
+
+
+# ---------------------------------------------------------------------------------------- settings
+@dataclass(frozen=True)
+class ControllerSettings:
+    """One controller variant, every gain scalar-per-channel (3,) or per run (B, 3).
+
+    kind ``"observer"``: ESO/GPI of ``order`` p with ``bandwidth`` omega_0 + the compensated law
+    (variants (a) p = 2 and (b) p = 1); ``observer_input`` ``"pose"`` (default: the observer
+    watches q, module docstring) or ``"error"`` (it watches e = q - q_d, seed 000 eq. (28)
+    literally; the reference acceleration is then its known input, as the library's default
+    pairing). kind ``"lkf"``: the constant-velocity Kalman filter on the
+    measured pose (``acceleration_noise``, ``measurement_std``, ``noise_model``) + the law with
+    f^ = 0 (variant (c)).
+    """
+
+    kind: Literal["observer", "lkf"]
+    kp: Any
+    kd: Any
+    order: int = 2
+    bandwidth: Any = None
+    acceleration_noise: Any = None
+    measurement_std: Any = None
+    noise_model: str = "discrete"
+    observer_input: Literal["pose", "error"] = "pose"
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        if self.observer_input not in ("pose", "error"):
+            raise ValueError(f"observer_input must be 'pose' or 'error', got {self.observer_input!r}")
+        if self.kind == "observer":
+            if self.bandwidth is None:
+                raise ValueError("an observer controller needs a bandwidth omega_0")
+        elif self.kind == "lkf":
+            if self.acceleration_noise is None or self.measurement_std is None:
+                raise ValueError("an lkf controller needs acceleration_noise and measurement_std")
+        else:
+            raise ValueError(f"controller kind must be 'observer' or 'lkf', got {self.kind!r}")
+
+
+def lqr_from_weights(q_p, q_d, r) -> tuple[np.ndarray, np.ndarray]:
+    """(K_p, K_d) per channel (or per run and channel) from LQR weights via python-control.
+
+    Each distinct (q_p, q_d, r) triple is solved once with :func:`~wheelsim.control.lqr.lqr_gains`
+    (seed 000 eqs. 23-24), so a tuner population of B gain sets costs at most 3 B Riccati solves.
+    """
+    qp, qd, rr = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (q_p, q_d, r)))
+    triples = np.stack([qp.ravel(), qd.ravel(), rr.ravel()], axis=-1)
+    unique, inverse = np.unique(triples, axis=0, return_inverse=True)
+    kp_u, kd_u = lqr_gains(unique[:, 0], unique[:, 1], unique[:, 2])
+    inverse = np.asarray(inverse).ravel()
+    return np.asarray(kp_u)[inverse].reshape(qp.shape), np.asarray(kd_u)[inverse].reshape(qp.shape)
+
+
+def bryson_weights(max_error, max_rate, max_acceleration) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Bryson's rule (Bryson & Ho 1975; Franklin, Powell & Emami-Naeini sec. 7.6): q_p = 1/e_max^2,
+    q_d = 1/e'_max^2, r = 1/a_max^2 for the largest acceptable error, error rate and acceleration."""
+    e, de, a = (np.asarray(v, dtype=float) for v in (max_error, max_rate, max_acceleration))
+    if np.any(e <= 0) or np.any(de <= 0) or np.any(a <= 0):
+        raise ValueError("Bryson's rule needs positive maxima")
+    return 1.0 / e**2, 1.0 / de**2, 1.0 / a**2
+
+
+def settings_from_table(table, order: int = 2, observer_input: str = "pose", label: str = "") -> ControllerSettings:
+    """Per-run observer settings from a (B, 12) table [q_p (3), q_d (3), r (3), omega_0 (3)] (a tuner's population)."""
+    table = np.atleast_2d(np.asarray(table, dtype=float))
+    if table.shape[1] != 12:
+        raise ValueError(f"gain table must have 12 columns [q_p, q_d, r, omega0] x 3 channels, got {table.shape}")
+    kp, kd = lqr_from_weights(table[:, 0:3], table[:, 3:6], table[:, 6:9])
+    return ControllerSettings("observer", kp, kd, order=order, bandwidth=table[:, 9:12].copy(),
+                              observer_input=observer_input, label=label)
+
+
+def nominal_input_gain(nominal: Omni3Params, heading: float) -> np.ndarray:
+    """G = M_d^-1 B0 (3, 3): :func:`~wheelsim.models.omni3.input_gain` of the nominal robot at theta_d, mean radius."""
+    if nominal.batch_size is not None:
+        raise ValueError("the nominal robot must have scalar parameters")
+    return np.asarray(input_gain(nominal, heading), dtype=float)
+
+
+@dataclass(frozen=True)
+class TrackingSetup:
+    """Everything of one tracking run but the robot and the controller (module docstring).
+
+    Parameters
+    ----------
+    target
+        The moving target.
+    nominal
+        The robot the controllers believe in (G = M_d^-1 B0, V_max).
+    dt, duration, record_period
+        Plant step, horizon, recording period [s].
+    control_period
+        Period of the observer, the controller and the target filter's predictions [s].
+    pose_period, pose_position_std, pose_heading_std
+        The pose sensor.
+    target_period, target_std
+        The target sensor (target_std = 0: exact measurements).
+    target_filter_std, target_acceleration_noise, target_noise_model, target_initial_velocity_std
+        The target filter's DESIGN: the measurement std it assumes (the sensor's, also in the cases
+        where the sensor is made exact) and its white-acceleration model (continuous by default).
+    reference_mode
+        ``"filtered"`` or ``"exact"`` (:class:`TargetReference`).
+    heading_reference
+        theta_d [rad].
+    initial_pose
+        Start pose of the robot.
+    disturbance, events
+        External force/torque (:class:`Omni3Disturbance`) and pulses (:class:`DisturbanceEvent`).
+    """
+
+    target: WaypointTarget
+    nominal: Omni3Params = REFERENCE_OMNI3
+    dt: float = 0.001
+    duration: float = 20.0
+    record_period: float = 0.01
+    control_period: float = 0.001
+    pose_period: float = 0.001
+    pose_position_std: float = 5e-4
+    pose_heading_std: float = 1e-3
+    target_period: float = 0.02
+    target_std: float = 0.002
+    target_filter_std: float = 0.002
+    target_acceleration_noise: float = 0.1
+    target_noise_model: str = "continuous"
+    target_initial_velocity_std: float = 1.0
+    reference_mode: str = "filtered"
+    heading_reference: float = SEED000_START_POSE[2]
+    initial_pose: tuple[float, float, float] = SEED000_START_POSE
+    disturbance: Omni3Disturbance | None = None
+    events: tuple[DisturbanceEvent, ...] = ()
+    divergence_bound: Any = 1.0e6
+
+    def replace(self, **changes) -> TrackingSetup:
+        return dataclasses.replace(self, **changes)
+
+
+def build_blocks(setup: TrackingSetup, settings: ControllerSettings) -> list:
+    """The five blocks of the loop (module docstring) for one controller variant."""
+    g = nominal_input_gain(setup.nominal, setup.heading_reference)
+    T = setup.control_period
+    blocks: list[Any] = [
+        NoisyPoseSensor(setup.pose_period, setup.pose_position_std, setup.pose_heading_std),
+        TargetSensor(setup.target, setup.target_period, setup.target_std),
+        TargetReference(
+            setup.target, T, setup.heading_reference, setup.reference_mode, measurement_period=setup.target_period,
+            acceleration_noise=setup.target_acceleration_noise, measurement_std=setup.target_filter_std,
+            noise_model=setup.target_noise_model, initial_velocity_std=setup.target_initial_velocity_std,
+        ),
+    ]
+    limit = float(setup.nominal.motor.voltage_limit)
+    if settings.kind == "observer" and settings.observer_input == "pose":
+        # observer of q: q'' = f + G u (known acceleration 0); the controller forms e = q^ - q_d itself
+        blocks.append(ExtendedStateObserver(
+            settings.order, settings.bandwidth, g, T, channels=CHANNELS, measurement="pose_measured",
+            reference=None, input="voltage", reference_acceleration=None, output="eso", name="observer",
+        ))
+        blocks.append(DisturbanceRejectionController(
+            settings.kp, settings.kd, g, T, limit=limit, channels=CHANNELS, error_source="measured", observer="eso",
+            measurement="eso_error", measurement_velocity="eso_error_rate", output="voltage", name="controller",
+        ))
+    elif settings.kind == "observer":
+        # observer of e = q - q_d (seed 000 eq. 28), known acceleration -q_d'' paired with the feed-forward
+        blocks.append(ExtendedStateObserver(
+            settings.order, settings.bandwidth, g, T, channels=CHANNELS, measurement="pose_measured",
+            reference="reference", input="voltage", reference_acceleration="reference_acceleration",
+            output="eso", name="observer",
+        ))
+        blocks.append(DisturbanceRejectionController(
+            settings.kp, settings.kd, g, T, limit=limit, channels=CHANNELS, error_source="observer", observer="eso",
+            reference_acceleration="reference_acceleration", output="voltage", name="controller",
+        ))
+    else:
+        blocks.append(ConstantVelocityKalmanBlock(
+            "pose_measured", T, settings.acceleration_noise, settings.measurement_std, axes=CHANNELS,
+            measurement_period=setup.pose_period, noise_model=settings.noise_model, output="lkf", name="observer",
+        ))
+        blocks.append(DisturbanceRejectionController(
+            settings.kp, settings.kd, g, T, limit=limit, channels=CHANNELS, error_source="measured", observer=None,
+            measurement="lkf_position", measurement_velocity="lkf_velocity", output="voltage", name="controller",
+        ))
+    return blocks
+
+
+def simulate_tracking(robot: Omni3Params, settings: ControllerSettings, setup: TrackingSetup,
+                      run_indices: Sequence[int] | None = None, seed: int = 0, batch: int | None = None) -> Result:
+    """Run the closed loop for a batch of robots (fields of ``robot`` may be (B,)) and controller gains.
+
+    The batch size is ``len(run_indices)`` (default ``batch`` or the robot's/gains' batch size, else 1).
+    The result carries the plant state, every bus signal, and ``target_position``,
+    ``target_velocity`` (B, T, 2) (the true target) and ``external_force`` (B, T, 3).
+    """
+    if run_indices is None:
+        sizes = {s for s in (batch, robot.batch_size, _rows(settings.kp), _rows(settings.bandwidth)) if s}
+        if len(sizes) > 1:
+            raise ValueError(f"batch sizes disagree: {sorted(sizes)}")
+        run_indices = list(range(sizes.pop() if sizes else 1))
+    run_indices = [int(r) for r in run_indices]
+    plant = Omni3EventPlant(robot, setup.disturbance, setup.events, initial_pose=setup.initial_pose)
+    sim = Simulator(plant, build_blocks(setup, settings), dt=setup.dt, duration=setup.duration,
+                    record_period=setup.record_period, divergence_bound=setup.divergence_bound)
+    result = sim.run(batch=len(run_indices), seed=seed, run_indices=run_indices)
+    B = len(run_indices)
+    t = result.time
+    for name, values, unit in (("target_position", setup.target.position(t), "m"), ("target_velocity", setup.target.velocity(t), "m/s")):
+        result.signals[name] = np.broadcast_to(values, (B,) + values.shape).copy()
+        result.units[name] = unit
+        result.labels[name] = ("x", "y")
+    result.signals["external_force"] = plant.external_force(t, B)
+    result.units["external_force"] = "N, N, N m"
+    result.labels["external_force"] = ("F_x", "F_y", "tau_z")
+    observer = settings.kind == "observer"
+    result.meta.update(controller=settings.kind, observer_order=settings.order if observer else None,
+                       observer_input=settings.observer_input if observer else None,
+                       reference_mode=setup.reference_mode, heading_reference=setup.heading_reference,
+                       waypoints=[list(w) for w in setup.target.waypoints], lap_time=setup.target.lap_time)
+    return result
+
+
+def _rows(value) -> int | None:
+    if value is None:
+        return None
+    arr = np.asarray(value)
+    return int(arr.shape[0]) if arr.ndim == 2 else None
+
+
+def _row_mean(x: np.ndarray) -> np.ndarray:
+    """Mean of each run's row, row by row (a run's value does not depend on the batch)."""
+    return np.array([np.mean(row) for row in np.asarray(x, dtype=float)])
+
+
+def tracking_rmse(result, against: str = "target") -> np.ndarray:
+    """sqrt(mean_k |p_k - p_ref,k|^2) per run [m]: ``against`` the true ``"target"`` or the ``"reference"``."""
+    pos = result["state"][..., 0:2]
+    ref = result["target_position"] if against == "target" else result["reference"][..., 0:2]
+    return np.sqrt(_row_mean(np.sum((pos - ref) ** 2, axis=-1)))

@@ -1,0 +1,300 @@
+"""Seed 000 closed loop compiled whole: one numba call runs every step of every run.
+
+:func:`simulate_compiled` reuses the ESO and compensated-law kernels and the plant's cfunc, so it
+is bitwise equal to :func:`~wheelsim.experiments.seed000_closed_loop.simulate_tracking` (tested);
+:func:`simulate` is the tuner's entry point (one batched run, one cost per run).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from ..control.disturbance_rejection import (
+    compensated_law,
+)
+from ..estimation.eso import eso_step
+from ..estimation.kalman import (
+    cv_kalman_predict,
+    cv_kalman_update,
+)
+from ..models.omni3 import (
+    Omni3Params,
+)
+from ..sim.integrators import integrate_span
+from .seed000_closed_loop import (
+    ControllerSettings,
+    Omni3EventPlant,
+    TrackingSetup,
+    _rows,
+    build_blocks,
+    simulate_tracking,
+    tracking_rmse,
+)
+
+
+def simulate(params: Omni3Params, controller_settings_per_run: ControllerSettings, setup: TrackingSetup,
+             run_indices: Sequence[int] | None = None, seed: int = 0, cost: str = "target",
+             method: str = "compiled") -> np.ndarray:
+    """B robots with B gain sets in ONE batched run; returns each run's tracking RMSE [m] (the tuner's cost).
+
+    ``cost``: ``"target"`` (RMSE against the true target) or ``"reference"`` (against q_d).
+    ``method``: ``"compiled"`` (default, :func:`simulate_compiled`) or ``"engine"``
+    (:func:`simulate_tracking`); both give bitwise the same costs. Build per-run settings from a
+    tuner population with :func:`settings_from_table`.
+    """
+    if method == "compiled":
+        result = simulate_compiled(params, controller_settings_per_run, setup, run_indices, seed)
+    elif method == "engine":
+        result = simulate_tracking(params, controller_settings_per_run, setup, run_indices, seed)
+    else:
+        raise ValueError(f"method must be 'compiled' or 'engine', got {method!r}")
+    return tracking_rmse(result, cost)
+
+
+# ---------------------------------------------------------------------------------------- compiled loop
+@dataclass(frozen=True)
+class CompiledRun:
+    """What :func:`simulate_compiled` records: time (T,), state (B, T, 9), reference and voltage (B, T, 3)."""
+
+    time: np.ndarray
+    state: np.ndarray
+    reference: np.ndarray
+    voltage: np.ndarray
+    target_position: np.ndarray
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return getattr(self, name)
+
+
+def _predraw(rngs, shape: tuple[int, ...], chunk: int, n_draws: int) -> np.ndarray:
+    """(B, n_draws, *shape) standard normals drawn exactly as :class:`_ChunkedNormal` draws them."""
+    n_chunks = -(-n_draws // chunk)
+    out = np.empty((len(rngs), n_chunks * chunk) + tuple(shape))
+    for b, g in enumerate(rngs):
+        for c in range(n_chunks):
+            out[b, c * chunk:(c + 1) * chunk] = g.standard_normal((chunk,) + tuple(shape))
+    return np.ascontiguousarray(out[:, :n_draws])
+
+
+@njit(cache=True, parallel=True)
+def _fused_loop(deriv, method, x0, params, n_steps, dt, bound, every,
+                pose_every, pose_noise, pose_std, tgt_every, tgt_pos, tgt_noise, tgt_std,
+                ctrl_every, ctrl_period, ref_mode, heading, ref_pos, ref_vel, ref_acc,
+                kf_every, kf_q, kf_r, kf_p0, kind, phi, gamma, eso_gain, gain, kp, kd, limit,
+                lkf_every, lkf_q, lkf_r, lkf_p0, state_rec, ref_rec, volt_rec, fail):
+    """The five blocks of :func:`build_blocks` and the RK4 plant for every run, run by run (in parallel).
+
+    Each run repeats exactly the operations of the engine path (same kernels: integrate_span,
+    cv_kalman_*, eso_step, compensated_law; same order at a tick), so its numbers are bitwise those
+    of :func:`simulate_tracking`. kind: 0 observer on the pose, 1 observer on the error, 2 LKF.
+    """
+    n_batch = x0.shape[0]
+    n_obs = phi.shape[0]
+    for b in prange(n_batch):
+        x = x0[b:b + 1].copy()
+        p = params[b:b + 1].copy()
+        fb = fail[b:b + 1]
+        rec = state_rec[b:b + 1]
+        volt = np.zeros((1, 3))
+        cmd = np.zeros((1, 3))
+        pose = np.zeros((1, 3))
+        tgt = np.zeros((1, 2))
+        rq = np.zeros((1, 3))
+        rq[0, 2] = heading
+        rv = np.zeros((1, 3))
+        ra = np.zeros((1, 3))
+        kf_s = np.zeros((1, 2, 2))
+        kf_c = np.zeros((1, 2, 3))
+        kf_g = np.zeros((1, 2, 2))
+        for a in range(2):
+            kf_c[0, a, 0] = kf_p0[b, a, 0]
+            kf_c[0, a, 2] = kf_p0[b, a, 1]
+        eso = np.zeros((1, 3, n_obs))
+        prev_acc = np.zeros((1, 3))
+        lk_s = np.zeros((1, 3, 2))
+        lk_c = np.zeros((1, 3, 3))
+        lk_g = np.zeros((1, 3, 2))
+        for a in range(3):
+            lk_c[0, a, 0] = lkf_p0[b, a, 0]
+            lk_c[0, a, 2] = lkf_p0[b, a, 1]
+        e = np.zeros((1, 3))
+        de = np.zeros((1, 3))
+        fh = np.zeros((1, 3))
+        pose_tick = 0
+        tgt_tick = 0
+        tick = 0
+        k = 0
+        while True:
+            if k % pose_every == 0:
+                for i in range(3):
+                    pose[0, i] = x[0, i] + pose_std[i] * pose_noise[b, pose_tick, i]
+                pose_tick += 1
+            if k % tgt_every == 0:
+                for i in range(2):
+                    tgt[0, i] = tgt_pos[tgt_tick, i] + tgt_std * tgt_noise[b, tgt_tick, i]
+                tgt_tick += 1
+            if k % ctrl_every == 0:
+                # target filter -> reference
+                if ref_mode == 0:
+                    if tick == 0:
+                        for a in range(2):
+                            kf_s[0, a, 0] = tgt[0, a]
+                            kf_c[0, a, 0] = kf_r[b, a]
+                            kf_c[0, a, 1] = 0.0
+                    else:
+                        cv_kalman_predict(kf_s, kf_c, ctrl_period, kf_q[b:b + 1])
+                        if tick % kf_every == 0:
+                            cv_kalman_update(tgt, kf_s, kf_c, kf_r[b:b + 1], kf_g)
+                    for a in range(2):
+                        rq[0, a] = kf_s[0, a, 0]
+                        rv[0, a] = kf_s[0, a, 1]
+                else:
+                    for a in range(2):
+                        rq[0, a] = ref_pos[tick, a]
+                        rv[0, a] = ref_vel[tick, a]
+                        ra[0, a] = ref_acc[tick, a]
+                # observer and controller
+                if kind == 2:
+                    if tick == 0:
+                        for a in range(3):
+                            lk_s[0, a, 0] = pose[0, a]
+                            lk_c[0, a, 0] = lkf_r[b, a]
+                            lk_c[0, a, 1] = 0.0
+                    else:
+                        cv_kalman_predict(lk_s, lk_c, ctrl_period, lkf_q[b:b + 1])
+                        if tick % lkf_every == 0:
+                            cv_kalman_update(pose, lk_s, lk_c, lkf_r[b:b + 1], lk_g)
+                    for a in range(3):
+                        e[0, a] = lk_s[0, a, 0] - rq[0, a]
+                        de[0, a] = lk_s[0, a, 1] - rv[0, a]
+                        fh[0, a] = 0.0
+                else:
+                    for a in range(3):
+                        e[0, a] = pose[0, a] if kind == 0 else pose[0, a] - rq[0, a]
+                    if tick == 0:
+                        for a in range(3):
+                            eso[0, a, 0] = e[0, a]
+                        eso_step(eso, e, volt, prev_acc, gain[b:b + 1], phi, gamma, eso_gain[b:b + 1], False)
+                    else:
+                        eso_step(eso, e, volt, prev_acc, gain[b:b + 1], phi, gamma, eso_gain[b:b + 1], True)
+                    if kind == 1:
+                        for a in range(3):
+                            prev_acc[0, a] = -ra[0, a]
+                    for a in range(3):
+                        if kind == 0:
+                            e[0, a] = eso[0, a, 0] - rq[0, a]
+                            de[0, a] = eso[0, a, 1] - rv[0, a]
+                        else:
+                            e[0, a] = eso[0, a, 0]
+                            de[0, a] = eso[0, a, 1]
+                        fh[0, a] = eso[0, a, 2]
+                compensated_law(e, de, fh, ra, kp[b:b + 1], kd[b:b + 1], gain[b:b + 1], limit[b:b + 1], cmd, volt)
+                tick += 1
+            if k % every == 0:
+                r = k // every
+                for i in range(3):
+                    ref_rec[b, r, i] = rq[0, i]
+                    volt_rec[b, r, i] = volt[0, i]
+            if k >= n_steps:
+                break
+            integrate_span(deriv, method, x, volt, p, k, 1, dt, bound, rec, every, fb)
+            if fb[0] >= 0:
+                break
+            k += 1
+
+
+def simulate_compiled(robot: Omni3Params, settings: ControllerSettings, setup: TrackingSetup,
+                      run_indices: Sequence[int] | None = None, seed: int = 0) -> CompiledRun:
+    """:func:`simulate_tracking` as ONE compiled loop over steps (numba, runs in parallel).
+
+    The blocks are built and reset exactly as for the engine (their gains, noise streams and
+    initial states are read from the reset blocks), then :func:`_fused_loop` repeats the engine's
+    operations step by step; the recorded state, reference and voltage are bitwise the engine's
+    (tests/test_seed000_loop.py). It records only those three signals: use it where only costs are
+    needed (a tuner's population), and :func:`simulate_tracking` for figures and metrics.
+    """
+    from ..errors import SimulationDiverged
+    from ..sim import run_generators, steps_of
+    from ..sim.integrators import METHODS
+
+    if run_indices is None:
+        sizes = {s for s in (robot.batch_size, _rows(settings.kp), _rows(settings.bandwidth)) if s}
+        if len(sizes) > 1:
+            raise ValueError(f"batch sizes disagree: {sorted(sizes)}")
+        run_indices = list(range(sizes.pop() if sizes else 1))
+    run_indices = [int(r) for r in run_indices]
+    B = len(run_indices)
+    plant = Omni3EventPlant(robot, setup.disturbance, setup.events, initial_pose=setup.initial_pose)
+    blocks = build_blocks(setup, settings)
+    dt = setup.dt
+    n_steps = steps_of(setup.duration, dt, "duration")
+    every = steps_of(setup.record_period, dt, "record_period")
+    periods = [steps_of(bl.period, dt, f"{bl.name}.period") for bl in blocks]
+    pose_b, tgt_b, ref_b, obs_b, ctl_b = blocks
+    if not (periods[2] == periods[3] == periods[4]):
+        raise ValueError("the compiled loop runs the target filter, observer and controller at one period")
+    for bl in blocks:
+        bl.reset(B, run_generators(seed, run_indices, bl.name))
+    n_pose = n_steps // periods[0] + 1
+    n_tgt = n_steps // periods[1] + 1
+    n_ctrl = n_steps // periods[2] + 1
+    pose_noise = _predraw(run_generators(seed, run_indices, pose_b.name), (3,), pose_b._noise.chunk, n_pose)
+    tgt_noise = _predraw(run_generators(seed, run_indices, tgt_b.name), (2,), tgt_b._noise.chunk, n_tgt)
+    tgt_pos = np.ascontiguousarray(setup.target.position(np.arange(n_tgt) * periods[1] * dt))
+    tc = np.arange(n_ctrl) * periods[2] * dt
+    if setup.reference_mode == "exact":
+        ref_pos, ref_vel, ref_acc = (np.ascontiguousarray(f(tc)) for f in (setup.target.position, setup.target.velocity, setup.target.acceleration))
+        kf = None
+    else:
+        ref_pos = ref_vel = ref_acc = np.zeros((1, 2))
+        kf = ref_b._kf
+    z2 = np.zeros((B, 2, 3))
+    kf_q = z2 if kf is None else kf.filter._q
+    kf_r = np.zeros((B, 2)) if kf is None else kf.filter._r
+    kf_p0 = np.zeros((B, 2, 2)) if kf is None else np.ascontiguousarray(kf.filter.covariance[:, :, [0, 2]])
+    kf_every = 1 if kf is None else kf.measurement_every
+    if settings.kind == "lkf":
+        kind = 2
+        lk = obs_b.filter
+        lkf_q, lkf_r, lkf_p0, lkf_every = lk._q, lk._r, np.ascontiguousarray(lk.covariance[:, :, [0, 2]]), obs_b.measurement_every
+        phi, gamma, eso_gain = np.eye(3), np.zeros(3), np.zeros((B, 3, 3))
+        gain = ctl_b._gain
+    else:
+        kind = 0 if settings.observer_input == "pose" else 1
+        lkf_q, lkf_r, lkf_p0, lkf_every = np.zeros((B, 3, 3)), np.zeros((B, 3)), np.zeros((B, 3, 2)), 1
+        phi, gamma, eso_gain = obs_b._phi, obs_b._gamma, obs_b._gain
+        gain = obs_b._input_gain
+        if not np.array_equal(gain, ctl_b._gain):
+            raise ValueError("observer and controller must use the same input gain")
+    x0 = np.ascontiguousarray(plant.initial_state(B), dtype=float)
+    params = np.ascontiguousarray(plant.parameter_matrix(B), dtype=float)
+    n_rec = n_steps // every + 1
+    state_rec = np.full((B, n_rec, 9), np.nan)
+    state_rec[:, 0] = x0
+    ref_rec = np.full((B, n_rec, 3), np.nan)
+    volt_rec = np.full((B, n_rec, 3), np.nan)
+    fail = np.full(B, -1, dtype=np.int64)
+    bound = np.full(9, float(setup.divergence_bound)) if np.ndim(setup.divergence_bound) == 0 else None
+    if bound is None:
+        raise ValueError("the compiled loop takes one divergence bound for all states")
+    def w(a):  # contiguous, writable float arrays: one compiled signature for every variant
+        return np.require(np.asarray(a, dtype=float), requirements=["C", "W"])
+
+    _fused_loop(plant.deriv, METHODS["rk4"], x0, params, n_steps, dt, bound, every,
+                periods[0], pose_noise, w(pose_b.std), periods[1], tgt_pos, tgt_noise, float(tgt_b.std),
+                periods[2], float(setup.control_period), 0 if setup.reference_mode == "filtered" else 1,
+                float(setup.heading_reference), w(ref_pos), w(ref_vel), w(ref_acc),
+                int(kf_every), w(kf_q), w(kf_r), w(kf_p0), kind, w(phi), w(gamma),
+                w(eso_gain), w(gain), w(ctl_b._kp), w(ctl_b._kd), w(ctl_b._lim),
+                int(lkf_every), w(lkf_q), w(lkf_r), w(lkf_p0), state_rec, ref_rec, volt_rec, fail)
+    if (fail >= 0).any():
+        failed = np.flatnonzero(fail >= 0)
+        b = int(failed[np.argmin(fail[failed])])
+        raise SimulationDiverged(time=float(fail[b] * dt), batch_index=b, variable="state", value=float("nan"), bound=float(bound[0]))
+    time = np.arange(n_rec) * (every * dt)
+    target = setup.target.position(time)
+    return CompiledRun(time, state_rec, ref_rec, volt_rec, np.broadcast_to(target, (B,) + target.shape).copy())
