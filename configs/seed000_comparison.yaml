@@ -175,3 +175,6 @@ expect:
     compare: at_least
     source: ablation (ours)
     note: FINDING - with the observer on the tracking error (seed eq. 28 as printed) the ordering (a) < (b) reverses.
+output:
+  timeseries_runs: 8           # the run folder keeps the series of the first 8 robots (all 50 would be ~100 MB);
+                               # metrics.json and the tables cover all 50

@@ -225,3 +225,15 @@ def test_unicycle_needs_the_true_pose():
     data["trajectory_controller"]["pose_source"] = "truth"
     outcome = run_scenario(scenario_from_dict(data))
     assert outcome.metrics["line.final_position_error"][0] < 0.05
+
+
+def test_output_section_limits_the_saved_series_not_the_metrics(tmp_path):
+    scenario = scenario_from_dict({**mc_config(5), "output": {"timeseries_runs": 2, "timeseries_dtype": "float32"}})
+    outcome = run_scenario(scenario)
+    folder = write_outcome(outcome, tmp_path / "run", plots=False)
+    saved = load_results(folder / "timeseries.npz")["line"]
+    assert saved.batch_size == 2 and saved["state"].dtype == np.float32
+    np.testing.assert_array_equal(saved["state"], outcome.results["line"]["state"][:2].astype(np.float32))
+    doc = json.loads((folder / "metrics.json").read_text())
+    assert len(doc["metrics"]["line.rmse_position_error"]["runs"]) == 5
+    assert doc["timeseries_runs"] == {"line": 2}

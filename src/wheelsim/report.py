@@ -59,5 +59,6 @@ def check_table(rows) -> str:
         else:
             want = ("≤ " if e.compare == "at_most" else "≥ ") + _fmt(e.value)
         rel = f" ({100 * r.error / e.value:+.2f} %)" if e.value else ""
-        out.append([e.metric, want, _fmt(r.ours), _fmt(r.error) + rel, "ok" if r.passed else "FAIL", e.source])
+        name = e.metric if e.statistic == "mean" else f"{e.metric} ({e.statistic})"
+        out.append([name, want, _fmt(r.ours), _fmt(r.error) + rel, "ok" if r.passed else "FAIL", e.source])
     return table(["metric", "paper / required", "ours", "error", "check", "source"], out)

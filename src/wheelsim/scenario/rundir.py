@@ -79,6 +79,19 @@ def write_json(path: Path, data) -> None:
     path.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n")
 
 
+def _kept_series(results: Mapping[str, Result], output) -> dict[str, Result]:
+    """The results as the ``output:`` section asks them saved (first N runs, float32)."""
+    kept = {}
+    for case, res in results.items():
+        if output.timeseries_runs is not None:
+            res = res.select(range(min(output.timeseries_runs, res.batch_size)))
+            res.meta = {**res.meta, "run_indices": res.meta.get("run_indices", [])[: output.timeseries_runs]}
+        if output.timeseries_dtype == "float32":
+            res = Result(res.time, {k: v.astype(np.float32) for k, v in res.signals.items()}, res.units, res.labels, res.meta)
+        kept[case] = res
+    return kept
+
+
 def write_outcome(outcome, folder: str | Path, plots: bool = True, csv: bool = False, check_rows=None) -> Path:
     """The run folder of one scenario run: resolved config, metrics, time series, figures, report."""
     from ..report import check_table, metric_unit, metrics_table
@@ -103,10 +116,12 @@ def write_outcome(outcome, folder: str | Path, plots: bool = True, csv: bool = F
                  "source": r.expectation.source}
                 for r in check_rows
             ]
+        kept = _kept_series(outcome.results, scenario.config.output)
+        doc["timeseries_runs"] = {case: res.batch_size for case, res in kept.items()}
         write_json(tmp / "metrics.json", doc)
-        save_results(tmp / "timeseries.npz", outcome.results)
+        save_results(tmp / "timeseries.npz", kept)
         if csv:
-            for case, res in outcome.results.items():
+            for case, res in kept.items():
                 res.to_csv(tmp / f"timeseries_{case}.csv")
         figures = []
         if plots:

@@ -22,6 +22,7 @@ __all__ = [
     "Perturbation",
     "MonteCarlo",
     "Expectation",
+    "OutputSettings",
     "CommonConfig",
     "validate_section",
 ]
@@ -106,6 +107,17 @@ class Expectation(Strict):
         return self
 
 
+class OutputSettings(Strict):
+    """``output:``: how much of the time series the run folder keeps (metrics always cover every run)."""
+
+    timeseries_runs: int | None = Field(
+        None, ge=0, description="save the time series of the first N runs only (default: every run; 0: none)"
+    )
+    timeseries_dtype: Literal["float64", "float32"] = Field(
+        "float64", description="float32 halves the file; float64 keeps the simulated values bit for bit"
+    )
+
+
 class CommonConfig(Strict):
     """Keys every scenario file has, whatever its loop."""
 
@@ -116,6 +128,7 @@ class CommonConfig(Strict):
     sim: SimSettings = Field(default_factory=SimSettings)
     monte_carlo: MonteCarlo | None = None
     expect: list[Expectation] = Field(default_factory=list)
+    output: OutputSettings = Field(default_factory=OutputSettings)
     notes: str = ""
 
 
