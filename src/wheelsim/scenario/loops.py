@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..experiments import displacement_tests, motor_identification, signal_filtering, speed_loop_tuning
-from ..experiments import seed000_target_tracking
+from ..experiments import seed000_bat_tuning, seed000_target_tracking
 from .registry import registry
 
 EXPERIMENTS = {
@@ -12,6 +12,7 @@ EXPERIMENTS = {
     "signal_filtering": signal_filtering,
     "displacement_tests": displacement_tests,
     "seed000_target_tracking": seed000_target_tracking,
+    "seed000_bat_tuning": seed000_bat_tuning,
 }
 
 for _name, _module in EXPERIMENTS.items():

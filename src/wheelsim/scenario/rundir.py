@@ -123,6 +123,9 @@ def write_outcome(outcome, folder: str | Path, plots: bool = True, csv: bool = F
         if csv:
             for case, res in kept.items():
                 res.to_csv(tmp / f"timeseries_{case}.csv")
+        artifacts = getattr(scenario.loop, "artifacts", None)
+        if artifacts is not None:  # files a loop produces besides figures (tuned gains, ...)
+            artifacts(outcome, tmp)
         figures = []
         if plots:
             (tmp / "figures").mkdir()

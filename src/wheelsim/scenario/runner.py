@@ -65,6 +65,9 @@ class Loop(Protocol):
     def tables(self, outcome: "Outcome") -> list[str]:
         """Extra text tables (the paper's layout) printed by the CLI and put in report.md."""
 
+    # Optional: ``artifacts(outcome, folder) -> list[Path]`` writes files other than figures into
+    # the run folder (always, also with --no-plots), e.g. the bat tuning's tuned gains.
+
 
 @dataclass
 class Scenario:
