@@ -14,10 +14,13 @@ description: >
   constants (the controllers use the nominal robot), switching contact radius (seed 000 eq. 7), sensor noise
   and four force/torque pulses. Every case has the same robots and the same noise streams.
 notes: >
-  FINDINGS (docs/seed000_experiments.md has the numbers). (1) The ordering (a) < (b) < (c) of the mean tracking
-  RMSE holds here, but what makes (a) better than (b) is its higher, hand-chosen LQR bandwidth
-  (omega_n = 25 rad/s against Bryson's 14 rad/s), not the observer order: the ablations gpi_textbook (p = 2 with
-  (b)'s gains) and leso_tuned (p = 1 with (a)'s gains) land next to (b) and (a) respectively. The error is
+  FINDINGS (docs/seed000_experiments.md has the numbers). (0) (a) uses the bat-tuned gains of
+  configs/tuned/seed000_gains.yaml (tuned on other robots and noise, seed 1000); with them the LESO at the same
+  gains (leso_tuned) is 17 % worse than the GPI on every robot: the tuner chose a low omega_0 on x and y where
+  the observer order matters. (1) With the earlier HAND-CHOSEN gains (cases *_hand) the ordering holds too,
+  but there what makes (a) better than (b) is its higher LQR bandwidth (omega_n = 25 rad/s against Bryson's
+  14 rad/s), not the observer order: gpi_textbook (p = 2 with (b)'s gains) and leso_hand (p = 1 with the hand
+  gains) land next to (b) and proposed_hand respectively. The error is
   dominated by the reference: q_d'' = 0 from the constant-velocity target filter leaves e ~ p_T''/K_p, so the
   stiffer loop wins; the GPI's extra order buys little because the lumped disturbance here is nearly
   piecewise constant (damping, pulses) and its ramps are slow. (2) With the observer watching the tracking error
@@ -31,9 +34,9 @@ notes: >
   ASSUMPTIONS, ours, none from the seed: the robot (REFERENCE_OMNI3), the path geometry and timing, the sensor
   rates and noise levels, the perturbation spreads, the events. The target filter's sigma_a = 0.1 m/s^1.5 was
   picked near the minimum of the filter's own position error on a grid 0.05-0.3 (1.8 mm, flat between 0.05
-  and 0.1); it is the same for every controller. The proposed controller's weights and omega_0 are
-  HAND-CHOSEN (no bat tuning yet) from a coarse grid over omega_n, zeta and omega_0 on 8 robots of another
-  seed (1000); set gains_file to the bat tuning's output to use tuned gains instead. The baseline (b) is
+  and 0.1); it is the same for every controller. The hand-chosen weights and omega_0 (proposed_hand,
+  and the bat tuning's starting point) came from a coarse grid over omega_n, zeta and omega_0 on 8 robots of
+  another seed (1000). The baseline (b) is
   Bryson's rule with limits written down before any run (1 cm, 0.1 m/s, 2 m/s^2 for x and y; 0.02 rad,
   0.2 rad/s, 5 rad/s^2 for theta; 2 m/s^2 is about half of what the motors give at rest) and omega_0 = 4 sqrt(K_p),
   the middle of the 3-5x rule (Gao 2003). (c) uses (b)'s LQR and a discrete white-acceleration Kalman filter
@@ -82,10 +85,15 @@ disturbance:
 controllers:
   proposed:
     kind: observer
-    note: hand-chosen omega_n = 25 rad/s, zeta = 0.8 (q_p / r = omega_n^4, q_d / r = omega_n^2 (4 zeta^2 - 2)), omega_0 = 40 rad/s
+    note: BAT-TUNED (configs/seed000_bat_tuning.yaml); the lqr/observer numbers below are the hand-chosen start of the tuning, replaced by gains_file
     lqr: {method: weights, q_p: [390625.0, 390625.0, 390625.0], q_d: [350.0, 350.0, 350.0], r: [1.0, 1.0, 1.0]}
     observer: {order: 2, bandwidth: [40.0, 40.0, 40.0], input: pose}
-    gains_file: null            # set to the bat tuning's YAML {q_p, q_d, r, omega0} to use tuned gains
+    gains_file: tuned/seed000_gains.yaml   # written by `wheelsim run configs/seed000_bat_tuning.yaml`; replaces lqr/observer above
+  proposed_hand:
+    kind: observer
+    note: ablation - (a) with its earlier HAND-CHOSEN gains, omega_n = 25 rad/s, zeta = 0.8 (q_p / r = omega_n^4, q_d / r = omega_n^2 (4 zeta^2 - 2)), omega_0 = 40 rad/s
+    lqr: {method: weights, q_p: [390625.0, 390625.0, 390625.0], q_d: [350.0, 350.0, 350.0], r: [1.0, 1.0, 1.0]}
+    observer: {order: 2, bandwidth: [40.0, 40.0, 40.0], input: pose}
   leso:
     kind: observer
     note: Bryson's rule; omega_0 = 4 x the closed-loop natural frequency sqrt(K_p)
@@ -103,7 +111,13 @@ controllers:
     observer: {order: 2, bandwidth_factor: 4.0, input: pose}
   leso_tuned:
     kind: observer
-    note: ablation - the LESO (p = 1) with proposed's gains and omega_0
+    note: ablation - the LESO (p = 1) with proposed's (bat-tuned) gains and omega_0
+    lqr: {method: weights, q_p: [390625.0, 390625.0, 390625.0], q_d: [350.0, 350.0, 350.0], r: [1.0, 1.0, 1.0]}
+    observer: {order: 1, bandwidth: [40.0, 40.0, 40.0], input: pose}
+    gains_file: tuned/seed000_gains.yaml   # the same gains as proposed
+  leso_hand:
+    kind: observer
+    note: ablation - the LESO (p = 1) with proposed_hand's gains and omega_0
     lqr: {method: weights, q_p: [390625.0, 390625.0, 390625.0], q_d: [350.0, 350.0, 350.0], r: [1.0, 1.0, 1.0]}
     observer: {order: 1, bandwidth: [40.0, 40.0, 40.0], input: pose}
   proposed_error:
@@ -122,6 +136,8 @@ cases:
   lkf: {controller: lkf}
   gpi_textbook: {controller: gpi_textbook}
   leso_tuned: {controller: leso_tuned}
+  proposed_hand: {controller: proposed_hand}
+  leso_hand: {controller: leso_hand}
   proposed_error: {controller: proposed_error}
   leso_error: {controller: leso_error}
 detection:
@@ -138,6 +154,8 @@ ratios:
   - {numerator: leso, denominator: lkf}
   - {numerator: gpi_textbook, denominator: leso}
   - {numerator: leso_tuned, denominator: proposed}
+  - {numerator: proposed_hand, denominator: leso}
+  - {numerator: leso_hand, denominator: proposed_hand}
   - {numerator: proposed_error, denominator: leso_error}
 monte_carlo:
   runs: 50
@@ -167,9 +185,19 @@ expect:
     note: Without a disturbance estimate the LKF is worse on every one of the 50 robots.
   - metric: leso_tuned_over_proposed.tracking_rmse_ratio
     value: 1.0
+    compare: at_least
+    source: ablation (ours)
+    note: FINDING - with the bat-tuned gains (low omega_0 on x, y) the LESO is worse than the GPI on every robot.
+  - metric: proposed_hand_over_leso.tracking_rmse_ratio
+    value: 1.0
+    compare: at_most
+    source: ablation (ours)
+    note: the hand-chosen gains beat the textbook LESO as well
+  - metric: leso_hand_over_proposed_hand.tracking_rmse_ratio
+    value: 1.0
     tolerance: 0.05
     source: ablation (ours)
-    note: FINDING - with (a)'s gains the LESO does as well as the GPI within 5 %; (a)'s edge over (b) is its gains.
+    note: FINDING - with the hand-chosen gains the LESO does as well as the GPI within 5 %; there the edge is the gains.
   - metric: proposed_error_over_leso_error.tracking_rmse_ratio
     value: 1.0
     compare: at_least

@@ -231,6 +231,7 @@ def test_leso_is_the_gpi_code_path_with_order_one():
 def test_gains_file_overrides_the_weights(tmp_path):
     data = _comparison_dict(cases=("proposed",), runs=1, duration=0.5)
     ctrl = data["controllers"]["proposed"]
+    ctrl["gains_file"] = None  # the shipped config reads the tuned gains: start from its inline weights
     gains = {"q_p": ctrl["lqr"]["q_p"], "q_d": ctrl["lqr"]["q_d"], "r": ctrl["lqr"]["r"], "omega0": ctrl["observer"]["bandwidth"]}
     inline = run_scenario(scenario_from_dict(copy.deepcopy(data), file=str(tmp_path / "c.yaml")))
     (tmp_path / "gains.yaml").write_text(yaml.safe_dump({ch: {k: v[i] for k, v in gains.items()} for i, ch in enumerate(("x", "y", "theta"))}))

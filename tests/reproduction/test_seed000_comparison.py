@@ -44,14 +44,18 @@ def test_same_robots_same_noise_same_lqr(comparison):
     assert res["gpi_textbook"].meta["bandwidth"] == res["leso"].meta["bandwidth"]
 
 
-def test_ablations_place_the_difference_in_the_gains(comparison):
-    """(a) beats (b) by its LQR bandwidth: the observer order alone moves the RMSE by < 10 %."""
+def test_ablations_place_the_difference(comparison):
+    """With textbook or hand-chosen gains the observer order moves the RMSE by < 10 %; with the
+    bat-tuned gains it matters, and the tuned (a) is the best case of all."""
     m = comparison.metrics
     assert 0.9 < np.mean(m["gpi_textbook_over_leso.tracking_rmse_ratio"]) < 1.0
     assert np.mean(m["proposed_over_leso.tracking_rmse_ratio"]) < 0.8
-    # with the observer on the tracking error the textbook LESO is the best of all cases
+    assert np.mean(m["leso_tuned_over_proposed.tracking_rmse_ratio"]) > 1.05
     best = min(comparison.metrics, key=lambda k: np.mean(m[k]) if k.endswith(".tracking_rmse") else np.inf)
-    assert best == "leso_error.tracking_rmse"
+    assert best == "proposed.tracking_rmse"
+    # with the observer on the tracking error the textbook LESO beats every hand/textbook pose-observer case
+    for case in ("leso", "gpi_textbook", "proposed_hand", "leso_hand"):
+        assert np.mean(m["leso_error.tracking_rmse"]) < np.mean(m[f"{case}.tracking_rmse"])
 
 
 def test_figures_config_expectations_hold():

@@ -462,10 +462,20 @@ def write_gains_file(path: str | Path, q_p, q_d, r, omega0, comment: str = "") -
 
 
 def _resolve_gains_path(name: str, config_file: str | None) -> Path:
+    """A relative ``gains_file`` is looked for beside the config, then in the shipped configs folder.
+
+    The second place lets a config built in Python (no file), or a copy elsewhere, use the shipped
+    tuned gains; the first one found wins, and a missing file is an error when it is loaded.
+    """
     p = Path(name)
-    if not p.is_absolute() and config_file is not None:
-        p = Path(config_file).resolve().parent / p
-    return p
+    if p.is_absolute():
+        return p
+    from ..scenario import shipped_configs_dirs
+
+    candidates = ([Path(config_file).resolve().parent / p] if config_file is not None else []) + [
+        d / p for d in shipped_configs_dirs()
+    ]
+    return next((c for c in candidates if c.exists()), candidates[0])
 
 
 def controller_settings(spec: ControllerSection, cfg: Config, config_file: str | None = None, label: str = "") -> ControllerSettings:

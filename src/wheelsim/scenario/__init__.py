@@ -26,6 +26,7 @@ __all__ = [
     "save_results",
     "load_results",
     "shipped_configs",
+    "shipped_configs_dirs",
     "resolve_config_path",
 ]
 
@@ -53,7 +54,7 @@ def __getattr__(name: str) -> Any:
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def _config_dirs() -> list[Path]:
+def shipped_configs_dirs() -> list[Path]:
     """Where shipped configs are looked for: ./configs, then the source checkout's configs/."""
     here = Path(__file__).resolve().parents[3] / "configs"
     dirs = [Path.cwd() / "configs", here]
@@ -67,7 +68,7 @@ def _config_dirs() -> list[Path]:
 
 def shipped_configs() -> list[Path]:
     """The YAML files of the project's ``configs/`` folder."""
-    return [p for d in _config_dirs() for p in sorted(d.glob("*.yaml"))]
+    return [p for d in shipped_configs_dirs() for p in sorted(d.glob("*.yaml"))]
 
 
 def resolve_config_path(name: str) -> Path:
@@ -77,7 +78,7 @@ def resolve_config_path(name: str) -> Path:
     path = Path(name)
     if path.exists():
         return path
-    for d in _config_dirs():
+    for d in shipped_configs_dirs():
         for candidate in (d / name, d / f"{name}.yaml"):
             if candidate.exists():
                 return candidate
