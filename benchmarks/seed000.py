@@ -151,7 +151,7 @@ def _objective(robot, setup, run_indices, samples: int, stats: dict):
     def objective(X):
         table = np.repeat(X, samples, axis=0)
         try:
-            cost = simulate(robot, settings_from_table(table), setup, run_indices=run_indices)
+            cost = simulate(robot, settings_from_table(table, closed_form=True), setup, run_indices=run_indices)
         except SimulationDiverged:  # never seen in this box; scored as unusable rather than crash
             stats["diverged_calls"] = stats.get("diverged_calls", 0) + 1
             return np.full(len(X), np.inf)

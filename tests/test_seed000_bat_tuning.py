@@ -6,11 +6,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+
+from wheelsim.control.lqr import double_integrator_gains
 import pytest
 
 from wheelsim.experiments.seed000_bat_tuning import (
     TuningProblem,
-    double_integrator_lqr,
     gains_from_z,
     hand_chosen_gains,
     load_base,
@@ -42,7 +43,7 @@ def test_parameterisation_round_trips_and_closed_form_lqr_matches_python_control
     t = table_from_z(z[None])
     assert t.shape == (1, 12) and t[0, 0] == t[0, 1] and np.all(t[0, 6:9] == 1.0)
     q = np.array([[390625.0, 350.0, 1.0], [1e3, 1.0, 2.0], [1e7, 1e4, 0.5]])
-    for a, b in zip(double_integrator_lqr(*q.T), lqr_from_weights(*q.T)):
+    for a, b in zip(double_integrator_gains(*q.T), lqr_from_weights(*q.T)):
         np.testing.assert_allclose(a, b, rtol=1e-10)
 
 

@@ -50,6 +50,7 @@ from pathlib import Path
 import numpy as np
 from pydantic import Field, model_validator
 
+from ..control.lqr import double_integrator_gains
 from ..scenario.schema import CommonConfig, Strict
 from .seed000_closed_loop import CHANNELS, ControllerSettings, settings_from_table
 
@@ -60,7 +61,6 @@ __all__ = [
     "Loop",
     "TuningProblem",
     "TuningSection",
-    "double_integrator_lqr",
     "hand_chosen_gains",
     "run_tuning",
     "table_from_z",
@@ -162,17 +162,6 @@ def hand_chosen_gains(base_scenario, case: str) -> dict[str, np.ndarray]:
     return {"q_p": q_p, "q_d": q_d, "r": r, "omega0": w0}
 
 
-def double_integrator_lqr(q_p, q_d, r) -> tuple[np.ndarray, np.ndarray]:
-    """Closed-form LQR of e'' = v with Q = diag(q_p, q_d), R = r: K_p = sqrt(q_p/r), K_d = sqrt(q_d/r + 2 K_p).
-
-    The same gains as :func:`~wheelsim.experiments.seed000_closed_loop.lqr_from_weights` (python-control)
-    to rounding (tested), at no cost: the tuner's per-call path.
-    """
-    q_p, q_d, r = (np.asarray(v, dtype=float) for v in (q_p, q_d, r))
-    kp = np.sqrt(q_p / r)
-    return kp, np.sqrt(q_d / r + 2.0 * kp)
-
-
 # ---------------------------------------------------------------------------------------- objective
 class TuningProblem:
     """The batched objective: ``problem(Z)`` with Z (n_bats, 6) -> n_bats costs, ONE simulation per call.
@@ -227,7 +216,7 @@ class TuningProblem:
     def components(self, Z, python_control: bool = False) -> dict[str, np.ndarray]:
         """Per bat: cost and its parts (means over the S robots) plus the per-run terms, (n_bats,) / (n_bats, S).
 
-        The LQR gains come from the closed form :func:`double_integrator_lqr` (a Riccati solve through
+        The LQR gains come from the closed form :func:`wheelsim.control.lqr.double_integrator_gains` (a Riccati solve through
         python-control costs 16 ms, three per bat, more than the simulation); ``python_control=True``
         takes them from :func:`settings_from_table` as the comparison loop does (equal to ~1e-15).
         """
@@ -242,7 +231,7 @@ class TuningProblem:
         if python_control:
             settings = settings_from_table(table, order=self.order, observer_input=self.observer_input, label="bat")
         else:
-            kp, kd = double_integrator_lqr(table[:, 0:3], table[:, 3:6], table[:, 6:9])
+            kp, kd = double_integrator_gains(table[:, 0:3], table[:, 3:6], table[:, 6:9])
             settings = ControllerSettings("observer", kp, kd, order=self.order, bandwidth=table[:, 9:12].copy(),
                                           observer_input=self.observer_input, label="bat")
         robot, runs = self.robot(n), self.run_indices(n)

@@ -19,7 +19,7 @@ from numba import cfunc
 from ..control.disturbance_rejection import (
     DisturbanceRejectionController,
 )
-from ..control.lqr import lqr_gains
+from ..control.lqr import double_integrator_gains, lqr_gains
 from ..estimation.eso import ExtendedStateObserver
 from ..estimation.kalman import (
     ConstantVelocityKalmanBlock,
@@ -372,12 +372,21 @@ def bryson_weights(max_error, max_rate, max_acceleration) -> tuple[np.ndarray, n
     return 1.0 / e**2, 1.0 / de**2, 1.0 / a**2
 
 
-def settings_from_table(table, order: int = 2, observer_input: str = "pose", label: str = "") -> ControllerSettings:
-    """Per-run observer settings from a (B, 12) table [q_p (3), q_d (3), r (3), omega_0 (3)] (a tuner's population)."""
+def settings_from_table(table, order: int = 2, observer_input: str = "pose", label: str = "",
+                        closed_form: bool = False) -> ControllerSettings:
+    """Per-run observer settings from a (B, 12) table [q_p (3), q_d (3), r (3), omega_0 (3)] (a tuner's population).
+
+    ``closed_form=True`` takes the LQR gains from :func:`wheelsim.control.lqr.double_integrator_gains`
+    (equal to python-control's to rounding, tested) instead of one Riccati solve per element: the
+    tuner's per-call path, where python-control's solves cost more than the simulation.
+    """
     table = np.atleast_2d(np.asarray(table, dtype=float))
     if table.shape[1] != 12:
         raise ValueError(f"gain table must have 12 columns [q_p, q_d, r, omega0] x 3 channels, got {table.shape}")
-    kp, kd = lqr_from_weights(table[:, 0:3], table[:, 3:6], table[:, 6:9])
+    if closed_form:
+        kp, kd = double_integrator_gains(table[:, 0:3], table[:, 3:6], table[:, 6:9])
+    else:
+        kp, kd = lqr_from_weights(table[:, 0:3], table[:, 3:6], table[:, 6:9])
     return ControllerSettings("observer", kp, kd, order=order, bandwidth=table[:, 9:12].copy(),
                               observer_input=observer_input, label=label)
 
