@@ -85,10 +85,9 @@ disturbance:
 controllers:
   proposed:
     kind: observer
-    note: BAT-TUNED (configs/seed000_bat_tuning.yaml); the lqr/observer numbers below are the hand-chosen start of the tuning, replaced by gains_file
-    lqr: {method: weights, q_p: [390625.0, 390625.0, 390625.0], q_d: [350.0, 350.0, 350.0], r: [1.0, 1.0, 1.0]}
-    observer: {order: 2, bandwidth: [40.0, 40.0, 40.0], input: pose}
-    gains_file: tuned/seed000_gains.yaml   # written by `wheelsim run configs/seed000_bat_tuning.yaml`; replaces lqr/observer above
+    note: BAT-TUNED by configs/seed000_bat_tuning.yaml (started from proposed_hand's gains)
+    observer: {order: 2, input: pose}
+    gains_file: tuned/seed000_gains.yaml   # q_p, q_d, r, omega0 per channel, written by the bat tuning
   proposed_hand:
     kind: observer
     note: ablation - (a) with its earlier HAND-CHOSEN gains, omega_n = 25 rad/s, zeta = 0.8 (q_p / r = omega_n^4, q_d / r = omega_n^2 (4 zeta^2 - 2)), omega_0 = 40 rad/s
@@ -112,8 +111,7 @@ controllers:
   leso_tuned:
     kind: observer
     note: ablation - the LESO (p = 1) with proposed's (bat-tuned) gains and omega_0
-    lqr: {method: weights, q_p: [390625.0, 390625.0, 390625.0], q_d: [350.0, 350.0, 350.0], r: [1.0, 1.0, 1.0]}
-    observer: {order: 1, bandwidth: [40.0, 40.0, 40.0], input: pose}
+    observer: {order: 1, input: pose}
     gains_file: tuned/seed000_gains.yaml   # the same gains as proposed
   leso_hand:
     kind: observer

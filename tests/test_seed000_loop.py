@@ -230,12 +230,15 @@ def test_leso_is_the_gpi_code_path_with_order_one():
 # ---------------------------------------------------------------------------------------- config
 def test_gains_file_overrides_the_weights(tmp_path):
     data = _comparison_dict(cases=("proposed",), runs=1, duration=0.5)
+    # the shipped proposed case reads the tuned gains: start from the hand-chosen inline weights
+    data["controllers"]["proposed"] = copy.deepcopy(data["controllers"]["proposed_hand"])
     ctrl = data["controllers"]["proposed"]
-    ctrl["gains_file"] = None  # the shipped config reads the tuned gains: start from its inline weights
     gains = {"q_p": ctrl["lqr"]["q_p"], "q_d": ctrl["lqr"]["q_d"], "r": ctrl["lqr"]["r"], "omega0": ctrl["observer"]["bandwidth"]}
     inline = run_scenario(scenario_from_dict(copy.deepcopy(data), file=str(tmp_path / "c.yaml")))
     (tmp_path / "gains.yaml").write_text(yaml.safe_dump({ch: {k: v[i] for k, v in gains.items()} for i, ch in enumerate(("x", "y", "theta"))}))
     data["controllers"]["proposed"]["gains_file"] = "gains.yaml"  # relative to the config's folder
+    del data["controllers"]["proposed"]["lqr"]  # the file gives them instead: both at once is an error
+    del data["controllers"]["proposed"]["observer"]["bandwidth"]
     from_file = run_scenario(scenario_from_dict(copy.deepcopy(data), file=str(tmp_path / "c.yaml")))
     assert from_file.results["proposed"].equals(inline.results["proposed"])
     (tmp_path / "gains.yaml").write_text(yaml.safe_dump({**gains, "omega0": [20.0, 20.0, 20.0]}))
@@ -246,7 +249,10 @@ def test_gains_file_overrides_the_weights(tmp_path):
         run_scenario(scenario_from_dict(copy.deepcopy(data), file=str(tmp_path / "c.yaml")))
     data["controllers"]["proposed"]["gains_file"] = "missing.yaml"
     with pytest.raises(ConfigError, match="does not exist"):
-        run_scenario(scenario_from_dict(data, file=str(tmp_path / "c.yaml")))
+        run_scenario(scenario_from_dict(copy.deepcopy(data), file=str(tmp_path / "c.yaml")))
+    data["controllers"]["proposed"]["lqr"] = copy.deepcopy(data["controllers"]["proposed_hand"]["lqr"])
+    with pytest.raises(ConfigError, match="drop lqr"):
+        scenario_from_dict(data, file=str(tmp_path / "c.yaml"))
 
 
 def test_config_errors_name_the_key():
@@ -257,8 +263,12 @@ def test_config_errors_name_the_key():
         scenario_from_dict(bad)
     assert err.value.key_path == ("cases", "proposed", "controller")
     bad = copy.deepcopy(data)
-    bad["controllers"]["proposed"]["observer"]["bandwidth_factor"] = 4.0
-    with pytest.raises(ConfigError, match="exactly one"):
+    bad["controllers"]["proposed_hand"]["observer"]["bandwidth_factor"] = 4.0  # it has bandwidth already
+    with pytest.raises(ConfigError, match="not both"):
+        scenario_from_dict(bad)
+    bad = copy.deepcopy(data)
+    bad["controllers"]["proposed"]["observer"]["bandwidth_factor"] = 4.0  # the gains file gives omega0
+    with pytest.raises(ConfigError, match="drop observer.bandwidth"):
         scenario_from_dict(bad)
     bad = copy.deepcopy(data)
     bad["monte_carlo"]["perturb"]["robot.motor.torque_constnt"] = {"dist": "normal", "std": 0.1, "relative": True}

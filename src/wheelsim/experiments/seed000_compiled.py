@@ -24,7 +24,7 @@ from ..estimation.kalman import (
 from ..models.omni3 import (
     Omni3Params,
 )
-from ..sim.integrators import integrate_span
+from ..sim.integrators import integrate_span_work
 from .seed000_closed_loop import (
     ControllerSettings,
     Omni3EventPlant,
@@ -124,6 +124,7 @@ def _fused_loop(deriv, method, x0, params, n_steps, dt, bound, every,
         e = np.zeros((1, 3))
         de = np.zeros((1, 3))
         fh = np.zeros((1, 3))
+        work = np.empty((5, x.shape[1]))  # RK4 stage vectors, allocated once per run
         pose_tick = 0
         tgt_tick = 0
         tick = 0
@@ -201,7 +202,7 @@ def _fused_loop(deriv, method, x0, params, n_steps, dt, bound, every,
                     volt_rec[b, r, i] = volt[0, i]
             if k >= n_steps:
                 break
-            integrate_span(deriv, method, x, volt, p, k, 1, dt, bound, rec, every, fb)
+            integrate_span_work(deriv, method, x, volt, p, k, 1, dt, bound, rec, every, fb, work)
             if fb[0] >= 0:
                 break
             k += 1

@@ -309,8 +309,8 @@ class ObserverSection(Strict):
 
     @model_validator(mode="after")
     def _check(self):
-        if (self.bandwidth is None) == (self.bandwidth_factor is None):
-            raise ValueError("give exactly one of bandwidth and bandwidth_factor")
+        if self.bandwidth is not None and self.bandwidth_factor is not None:
+            raise ValueError("give one of bandwidth and bandwidth_factor, not both")
         if self.bandwidth is not None and min(self.bandwidth) <= 0:
             raise ValueError("observer bandwidths must be positive")
         return self
@@ -328,12 +328,12 @@ class ControllerSection(Strict):
     """One controller variant under ``controllers:``."""
 
     kind: Literal["observer", "lkf"]
-    lqr: LQRSection
+    lqr: LQRSection | None = None
     observer: ObserverSection | None = None
     kalman: KalmanSection | None = None
     gains_file: str | None = Field(
-        None, description="YAML with q_p, q_d, r, omega0 per channel (e.g. written by the bat tuning); overrides lqr "
-        "and observer.bandwidth. Relative paths are relative to this config file's folder")
+        None, description="YAML with q_p, q_d, r, omega0 per channel (e.g. written by the bat tuning), given INSTEAD "
+        "of lqr and observer.bandwidth. Relative paths: beside this config, then in the shipped configs folder")
     note: str = ""
 
     @model_validator(mode="after")
@@ -342,6 +342,16 @@ class ControllerSection(Strict):
             raise ValueError("kind: observer needs an observer section (and no kalman section)")
         if self.kind == "lkf" and (self.kalman is None or self.observer is not None or self.gains_file is not None):
             raise ValueError("kind: lkf needs a kalman section (and no observer section or gains_file)")
+        if self.gains_file is not None:
+            if self.lqr is not None:
+                raise ValueError("gains_file gives the LQR weights: drop lqr (nothing is overridden silently)")
+            if self.observer.bandwidth is not None or self.observer.bandwidth_factor is not None:
+                raise ValueError("gains_file gives omega0: drop observer.bandwidth / bandwidth_factor")
+        else:
+            if self.lqr is None:
+                raise ValueError("give lqr (weights or Bryson limits) or a gains_file")
+            if self.kind == "observer" and self.observer.bandwidth is None and self.observer.bandwidth_factor is None:
+                raise ValueError("give observer.bandwidth or observer.bandwidth_factor (or a gains_file)")
         return self
 
 
