@@ -27,6 +27,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _common import table, versions, write_json
+
 HERE = Path(__file__).resolve().parent
 DEFAULT_OUTPUT = HERE / "results.json"
 
@@ -188,47 +190,6 @@ def measure_peer(peers, name: str, batch: int, horizon: float, repeats: int) -> 
 
 
 # ---------------------------------------------------------------------------------------- report
-def _table(headers: list[str], rows: list[list[str]]) -> str:
-    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(headers)]
-    line = lambda cells: "| " + " | ".join(c.ljust(w) for c, w in zip(cells, widths)) + " |"  # noqa: E731
-    sep = "|" + "|".join("-" * (w + 2) for w in widths) + "|"
-    return "\n".join([line(headers), sep] + [line(r) for r in rows])
-
-
-def _versions() -> dict:
-    import numba
-    import numpy
-
-    v = {"python": platform.python_version(), "numpy": numpy.__version__, "numba": numba.__version__}
-    try:
-        import control
-
-        v["control"] = control.__version__
-    except ImportError:  # pragma: no cover
-        v["control"] = None
-    try:
-        import scipy
-
-        v["scipy"] = scipy.__version__
-    except ImportError:  # pragma: no cover
-        v["scipy"] = None
-    return v
-
-
-def _write_json(path: Path, data: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=str(path.parent))
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh, indent=2)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="shorter horizons, fewer repeats (< 1 min)")
@@ -325,9 +286,9 @@ def main(argv: list[str] | None = None) -> int:
     ]
 
     print()
-    print(_table(["case", "value", "target", "met?"], rows))
+    print(table(["case", "value", "target", "met?"], rows))
     print()
-    print(_table(["peer", "B", "horizon", "peer us/run-step", "wheelsim us/run-step", "peer / wheelsim",
+    print(table(["peer", "B", "horizon", "peer us/run-step", "wheelsim us/run-step", "peer / wheelsim",
                   "max |state - wheelsim|"], ratio_rows))
     total = time.perf_counter() - started
     print(f"\n{'quick' if quick else 'full'} benchmark took {total:.1f} s; results in {args.output}")
@@ -336,7 +297,7 @@ def main(argv: list[str] | None = None) -> int:
         "mode": "quick" if quick else "full",
         "timestamp": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count()},
-        "versions": _versions(),
+        "versions": versions(),
         "loop": "seed 001 tracking: Hall encoder, odometry, Martins tanh, wheel-speed inversion, PI (T_s = 10 ms); "
         "motor-driven differential drive, RK4 dt = 1 ms",
         "cases": cases,
@@ -346,7 +307,7 @@ def main(argv: list[str] | None = None) -> int:
         "peers": peer_results,
         "total_s": total,
     }
-    _write_json(args.output, data)
+    write_json(args.output, data)
     return 0
 
 

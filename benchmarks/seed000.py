@@ -27,6 +27,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from _common import table, versions, write_json
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 CONFIG = ROOT / "configs" / "seed000_comparison.yaml"
@@ -240,41 +242,6 @@ def measure_peer(scenario_by_horizon, peers, batch: int, horizon: float, repeats
 
 
 # ---------------------------------------------------------------------------------------- report
-def _table(headers: list[str], rows: list[list[str]]) -> str:
-    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(headers)]
-    line = lambda cells: "| " + " | ".join(c.ljust(w) for c, w in zip(cells, widths)) + " |"  # noqa: E731
-    sep = "|" + "|".join("-" * (w + 2) for w in widths) + "|"
-    return "\n".join([line(headers), sep] + [line(r) for r in rows])
-
-
-def _versions() -> dict:
-    import numba
-    import numpy
-
-    v = {"python": platform.python_version(), "numpy": numpy.__version__, "numba": numba.__version__}
-    try:
-        import control
-
-        v["control"] = control.__version__
-    except ImportError:  # pragma: no cover
-        v["control"] = None
-    return v
-
-
-def _write_json(path: Path, data: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=str(path.parent))
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh, indent=2)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="robust tuning on 4 iterations (extrapolated), shorter peers")
@@ -378,11 +345,11 @@ def main(argv: list[str] | None = None) -> int:
                   f"{r['max_abs_state_difference']:.1e}"] for r in peer_results]
 
     print()
-    print(_table(["case", "value", "target", "met?"], rows))
+    print(table(["case", "value", "target", "met?"], rows))
     print()
-    print(_table(["path", "B", "horizon", "wall (median)", "us/run-step"], step_rows))
+    print(table(["path", "B", "horizon", "wall (median)", "us/run-step"], step_rows))
     print()
-    print(_table(["peer", "B", "horizon", "peer us/run-step", "compiled us/run-step", "peer / compiled",
+    print(table(["peer", "B", "horizon", "peer us/run-step", "compiled us/run-step", "peer / compiled",
                   "max |state - compiled|"], peer_rows))
     total = time.perf_counter() - started
     print(f"\n{'quick' if quick else 'full'} benchmark took {total:.1f} s; results in {args.output}")
@@ -391,7 +358,7 @@ def main(argv: list[str] | None = None) -> int:
         "mode": "quick" if quick else "full",
         "timestamp": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count()},
-        "versions": _versions(),
+        "versions": versions(),
         "loop": f"seed 000 {CASE} case of {CONFIG.name}, {DURATION:g} s at dt = 1 ms: omni3 + pulses + eq. (7) "
         "switching on RK4, pose and target sensors, CV Kalman target filter, GPI observer (p = 2), compensated law",
         "bat_box": {"lower": BOX_LOWER, "upper": BOX_UPPER, "robust_cost": f"mean + {ROBUST_SPREAD:g} std over {N_ROBUST} robots"},
@@ -404,7 +371,7 @@ def main(argv: list[str] | None = None) -> int:
         "peers": peer_results,
         "total_s": total,
     }
-    _write_json(args.output, data)
+    write_json(args.output, data)
     return 0
 
 
