@@ -43,3 +43,49 @@ def write_json(path: Path, data: dict) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+def median_time(fn, repeats: int) -> tuple[float, list[float]]:
+    """Median wall time of ``repeats`` calls of ``fn`` (garbage collected before each), and all times."""
+    import gc
+    import statistics
+    import time
+
+    times = []
+    for _ in range(repeats):
+        gc.collect()
+        start = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times), times
+
+
+def run_child_twice(script: Path, repeats: int, cwd: Path | None = None) -> dict:
+    """Run ``script --child`` with an empty numba cache ("cold"), then again on it ("cached").
+
+    Each child prints one JSON line of its own timings; this adds its process wall time and, at the
+    end, how many cache files the first run wrote. The temporary cache is removed afterwards.
+    """
+    import shutil
+    import subprocess
+    import sys
+    import time
+
+    cache = tempfile.mkdtemp(prefix="wheelsim-numba-cache-")
+    env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+    out: dict = {}
+    try:
+        for label in ("cold", "cached"):
+            start = time.perf_counter()
+            proc = subprocess.run(
+                [sys.executable, str(script), "--child", "--child-repeats", str(repeats)],
+                env=env, capture_output=True, text=True, check=False, cwd=None if cwd is None else str(cwd),
+            )
+            wall = time.perf_counter() - start
+            if proc.returncode != 0:
+                raise RuntimeError(f"{label} child failed:\n{proc.stderr}")
+            out[label] = {**json.loads(proc.stdout.strip().splitlines()[-1]), "process_wall_s": wall}
+        out["cache_files"] = sum(len(files) for _, _, files in os.walk(cache))
+    finally:
+        shutil.rmtree(cache, ignore_errors=True)
+    return out

@@ -19,15 +19,12 @@ import argparse
 import json
 import os
 import platform
-import shutil
 import statistics
-import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
-from _common import table, versions, write_json
+from _common import median_time, run_child_twice, table, versions, write_json
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_OUTPUT = HERE / "results.json"
@@ -75,47 +72,16 @@ def _child(repeats: int) -> None:
 
 def measure_compile(repeats: int) -> dict:
     """Cold (empty numba cache) and cached first-call cost, each in a fresh child process."""
-    cache = tempfile.mkdtemp(prefix="wheelsim-numba-cache-")
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-    out = {}
-    try:
-        for label in ("cold", "cached"):
-            start = time.perf_counter()
-            proc = subprocess.run(
-                [sys.executable, str(Path(__file__).resolve()), "--child", "--child-repeats", str(repeats)],
-                env=env,
-                capture_output=True,
-                text=True,
-                check=False,
-            )
-            wall = time.perf_counter() - start
-            if proc.returncode != 0:
-                raise RuntimeError(f"{label} child failed:\n{proc.stderr}")
-            r = json.loads(proc.stdout.strip().splitlines()[-1])
-            r["process_wall_s"] = wall
-            # import (dependencies included) + first 10 s run, minus what a warm run costs
-            r["overhead_s"] = r["import_dependencies_s"] + r["import_wheelsim_s"] + r["first_run_s"] - r["warm_run_s"]
-            r["overhead_wheelsim_only_s"] = r["import_wheelsim_s"] + r["first_run_s"] - r["warm_run_s"]
-            out[label] = r
-        out["cache_files"] = sum(len(files) for _, _, files in os.walk(cache))
-    finally:
-        shutil.rmtree(cache, ignore_errors=True)
+    out = run_child_twice(Path(__file__).resolve(), repeats)
+    for label in ("cold", "cached"):
+        r = out[label]
+        # import (dependencies included) + first 10 s run, minus what a warm run costs
+        r["overhead_s"] = r["import_dependencies_s"] + r["import_wheelsim_s"] + r["first_run_s"] - r["warm_run_s"]
+        r["overhead_wheelsim_only_s"] = r["import_wheelsim_s"] + r["first_run_s"] - r["warm_run_s"]
     return out
 
 
 # ------------------------------------------------------------------------------------ in-process
-def _median_time(fn, repeats: int) -> tuple[float, list[float]]:
-    import gc
-
-    times = []
-    for _ in range(repeats):
-        gc.collect()
-        s = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - s)
-    return statistics.median(times), times
-
-
 def measure_wheelsim(peers, horizons: dict[int, float], repeats: dict[int, int]) -> dict[int, dict]:
     """Wall time of ``Simulator.run`` (construction excluded) per batch size."""
     out = {}
@@ -123,7 +89,7 @@ def measure_wheelsim(peers, horizons: dict[int, float], repeats: dict[int, int])
         loop = peers.seed001_loop(horizon)
         sim = peers.build_wheelsim(loop)
         sim.run(batch=batch)  # warm-up (compiled already; first allocation of this size)
-        med, times = _median_time(lambda: sim.run(batch=batch), repeats[batch])
+        med, times = median_time(lambda: sim.run(batch=batch), repeats[batch])
         out[batch] = {
             "horizon_s": horizon,
             "repeats": repeats[batch],
@@ -158,7 +124,7 @@ def measure_kernel(peers, batch: int, horizon: float, repeats: int) -> dict:
         integrate_span(plant.deriv, METHODS["rk4"], x, u, p, 0, n, loop.dt, bound, record, loop.record_every, fail)
 
     once()
-    med, _ = _median_time(once, repeats)
+    med, _ = median_time(once, repeats)
     return {"horizon_s": horizon, "wall_s": med, "us_per_run_step": med / (batch * n) * 1e6}
 
 
@@ -177,7 +143,7 @@ def measure_peer(peers, name: str, batch: int, horizon: float, repeats: int) -> 
         raise ValueError(name)
     _, state = fn()  # warm-up, and the trajectory for the agreement check
     reference = peers.build_wheelsim(loop).run(batch=batch)["state"]
-    med, times = _median_time(fn, repeats)
+    med, times = median_time(fn, repeats)
     return {
         "batch": batch,
         "horizon_s": horizon,

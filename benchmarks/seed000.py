@@ -19,15 +19,12 @@ import argparse
 import json
 import os
 import platform
-import shutil
 import statistics
-import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
-from _common import table, versions, write_json
+from _common import median_time, run_child_twice, table, versions, write_json
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -89,44 +86,16 @@ def _child(repeats: int) -> None:
 
 def measure_compile(repeats: int) -> dict:
     """Cold (empty numba cache) and cached first call of the compiled loop, each in a fresh child."""
-    cache = tempfile.mkdtemp(prefix="wheelsim-numba-cache-")
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache)
-    out = {}
-    try:
-        for label in ("cold", "cached"):
-            start = time.perf_counter()
-            proc = subprocess.run(
-                [sys.executable, str(Path(__file__).resolve()), "--child", "--child-repeats", str(repeats)],
-                env=env, capture_output=True, text=True, check=False, cwd=str(ROOT),
-            )
-            wall = time.perf_counter() - start
-            if proc.returncode != 0:
-                raise RuntimeError(f"{label} child failed:\n{proc.stderr}")
-            r = json.loads(proc.stdout.strip().splitlines()[-1])
-            r["process_wall_s"] = wall
-            # first 10 s run minus a warm one: the compile (or cache load) of the loop
-            r["first_call_overhead_s"] = r["first_run_s"] - r["warm_run_s"]
-            r["import_wheelsim_plus_overhead_s"] = r["import_wheelsim_s"] + r["first_call_overhead_s"]
-            out[label] = r
-        out["cache_files"] = sum(len(files) for _, _, files in os.walk(cache))
-    finally:
-        shutil.rmtree(cache, ignore_errors=True)
+    out = run_child_twice(Path(__file__).resolve(), repeats, cwd=ROOT)
+    for label in ("cold", "cached"):
+        r = out[label]
+        # first 10 s run minus a warm one: the compile (or cache load) of the loop
+        r["first_call_overhead_s"] = r["first_run_s"] - r["warm_run_s"]
+        r["import_wheelsim_plus_overhead_s"] = r["import_wheelsim_s"] + r["first_call_overhead_s"]
     return out
 
 
 # ------------------------------------------------------------------------------------ in-process
-def _median_time(fn, repeats: int) -> tuple[float, list[float]]:
-    import gc
-
-    times = []
-    for _ in range(repeats):
-        gc.collect()
-        s = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - s)
-    return statistics.median(times), times
-
-
 def _tile_params(params, reps: int):
     """Omni3Params with every per-run field tiled ``reps`` times (run j of copy i = run j)."""
     import dataclasses
@@ -219,7 +188,7 @@ def measure_per_step(scenario_by_horizon, path: str, batch: int, horizon: float,
 
     robot, setup, settings = case_inputs(scenario_by_horizon(horizon), CASE, range(batch))
     fn = simulate_compiled if path == "compiled" else simulate_tracking
-    med, times = _median_time(lambda: fn(robot, settings, setup, range(batch)), repeats)
+    med, times = median_time(lambda: fn(robot, settings, setup, range(batch)), repeats)
     n = round(setup.duration / setup.dt)
     return {"path": path, "batch": batch, "horizon_s": horizon, "repeats": repeats, "wall_s": med, "all_s": times,
             "us_per_run_step": med / (batch * n) * 1e6}
@@ -234,7 +203,7 @@ def measure_peer(scenario_by_horizon, peers, batch: int, horizon: float, repeats
     robot, setup, settings = case_inputs(scenario_by_horizon(horizon), CASE, range(batch))
     run = peers.naive_numpy(robot, settings, setup, range(batch))  # warm-up and the agreement check
     ref = simulate_compiled(robot, settings, setup, range(batch))
-    med, times = _median_time(lambda: peers.naive_numpy(robot, settings, setup, range(batch)), repeats)
+    med, times = median_time(lambda: peers.naive_numpy(robot, settings, setup, range(batch)), repeats)
     n = round(setup.duration / setup.dt)
     return {"name": "naive_numpy", "batch": batch, "horizon_s": horizon, "repeats": repeats, "wall_s": med,
             "all_s": times, "us_per_run_step": med / (batch * n) * 1e6,
