@@ -42,7 +42,7 @@ from numba import njit
 
 from ..sim.engine import SignalSpec
 
-__all__ = ["compensated_law", "DisturbanceRejectionController"]
+__all__ = ["compensated_law", "compensated_law_run", "DisturbanceRejectionController"]
 
 
 @njit(cache=True)
@@ -90,21 +90,30 @@ def compensated_law(
     error, error_rate, disturbance, reference_acceleration, kp, kd: (B, C); input_gain (B, C, C);
     limit (B, C); command receives u_c and applied the clipped u, both (B, C).
     """
-    n_batch, n_chan = error.shape
+    n_chan = error.shape[1]
     mat = np.empty((n_chan, n_chan))
     rhs = np.empty(n_chan)
-    for b in range(n_batch):
-        for c in range(n_chan):
-            rhs[c] = (
-                reference_acceleration[b, c] - disturbance[b, c] - kp[b, c] * error[b, c] - kd[b, c] * error_rate[b, c]
-            )
-            for j in range(n_chan):
-                mat[c, j] = input_gain[b, c, j]
-        _solve_in_place(mat, rhs)
+    for b in range(error.shape[0]):
+        compensated_law_run(error[b], error_rate[b], disturbance[b], reference_acceleration[b], kp[b], kd[b],
+                            input_gain[b], limit[b], command[b], applied[b], mat, rhs)
+
+
+@njit(cache=True)
+def compensated_law_run(
+    error, error_rate, disturbance, reference_acceleration, kp, kd, input_gain, limit, command, applied, mat, rhs
+):
+    """:func:`compensated_law` for ONE run: the (C,) rows and input_gain (C, C); ``mat`` (C, C) and
+    ``rhs`` (C,) are scratch, so a compiled loop over runs allocates nothing per sample."""
+    n_chan = error.shape[0]
+    for c in range(n_chan):
+        rhs[c] = reference_acceleration[c] - disturbance[c] - kp[c] * error[c] - kd[c] * error_rate[c]
         for j in range(n_chan):
-            command[b, j] = rhs[j]
-            lim = limit[b, j]
-            applied[b, j] = min(max(rhs[j], -lim), lim)
+            mat[c, j] = input_gain[c, j]
+    _solve_in_place(mat, rhs)
+    for j in range(n_chan):
+        command[j] = rhs[j]
+        lim = limit[j]
+        applied[j] = min(max(rhs[j], -lim), lim)
 
 
 def _per_run(value, batch: int, n: int, what: str) -> np.ndarray:

@@ -94,6 +94,7 @@ __all__ = [
     "continuous_matrices",
     "discrete_matrices",
     "eso_step",
+    "eso_step_run",
     "input_gain_matrix",
     "ExtendedStateObserver",
     "ContinuousObserver",
@@ -272,26 +273,35 @@ def eso_step(state, error, applied_input, known_acceleration, input_gain, phi, g
     input_gain (B, C, m) is G; phi (n, n), gamma (n,) the exact transition; gain (B, C, n) is K.
     With ``predict`` false only the correction is applied (first sample after a reset).
     """
-    n_batch, n_chan, n = state.shape
-    n_in = applied_input.shape[1]
-    prior = np.empty(n)
-    for b in range(n_batch):
-        for c in range(n_chan):
-            if predict:
-                w = known_acceleration[b, c]
-                for j in range(n_in):
-                    w += input_gain[b, c, j] * applied_input[b, j]
-                for i in range(n):
-                    acc = gamma[i] * w
-                    for j in range(i, n):
-                        acc += phi[i, j] * state[b, c, j]
-                    prior[i] = acc
-            else:
-                for i in range(n):
-                    prior[i] = state[b, c, i]
-            innovation = error[b, c] - prior[0]
+    prior = np.empty(state.shape[2])
+    for b in range(state.shape[0]):
+        eso_step_run(state[b], error[b], applied_input[b], known_acceleration[b], input_gain[b], phi, gamma,
+                     gain[b], predict, prior)
+
+
+@njit(cache=True)
+def eso_step_run(state, error, applied_input, known_acceleration, input_gain, phi, gamma, gain, predict, prior):
+    """:func:`eso_step` for ONE run: state (C, n), error (C,), applied_input (m,), known_acceleration (C,),
+    input_gain (C, m), gain (C, n); ``prior`` (n,) is scratch. A compiled loop over runs calls this
+    with its own scratch, so nothing is allocated per sample."""
+    n_chan, n = state.shape
+    n_in = applied_input.shape[0]
+    for c in range(n_chan):
+        if predict:
+            w = known_acceleration[c]
+            for j in range(n_in):
+                w += input_gain[c, j] * applied_input[j]
             for i in range(n):
-                state[b, c, i] = prior[i] + gain[b, c, i] * innovation
+                acc = gamma[i] * w
+                for j in range(i, n):
+                    acc += phi[i, j] * state[c, j]
+                prior[i] = acc
+        else:
+            for i in range(n):
+                prior[i] = state[c, i]
+        innovation = error[c] - prior[0]
+        for i in range(n):
+            state[c, i] = prior[i] + gain[c, i] * innovation
 
 
 def _per_run_channel(value, batch: int, n_chan: int, what: str) -> np.ndarray:

@@ -10,11 +10,10 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import Any, Literal
 
 import numpy as np
-from numba import cfunc
+from numba import cfunc, njit
 
 from ..control.disturbance_rejection import (
     DisturbanceRejectionController,
@@ -33,6 +32,7 @@ from ..models.omni3 import (
     Omni3Plant,
     input_gain,
     omni3_deriv,
+    omni3_rhs,
 )
 from ..models.signature import DERIV_SIGNATURE
 from ..planning.targets import SEED000_START_POSE, WaypointTarget
@@ -90,12 +90,13 @@ class DisturbanceEvent:
         return on * np.array([self.force[0], self.force[1], self.torque])
 
 
-def _event_deriv_source(t, x, u, p, out):
-    """:func:`~wheelsim.models.omni3.omni3_deriv` with force/torque pulses added to its constant disturbance.
+@njit(cache=True, inline="always")
+def omni3_event_rhs(t, x, u, p, out):
+    """:func:`~wheelsim.models.omni3.omni3_rhs` with force/torque pulses added to its constant disturbance.
 
     p = [omni3 layout (31) | constant d (3) | number of events | (start, duration, F_X, F_Y, tau_z) x MAX_EVENTS].
-    The constant columns 15-17 of the omni3 layout are a scratch area: every call rewrites them with
-    constant + the events on at t, then evaluates the unchanged omni3 model.
+    The pulses on at t are summed onto the constant d of columns 31-33 and handed to the unchanged
+    omni3 model (its own constant columns 15-17 are not read). Compiled loops call it directly.
     """
     dx = p[_BASE]
     dy = p[_BASE + 1]
@@ -107,19 +108,13 @@ def _event_deriv_source(t, x, u, p, out):
             dx += p[k + 2]
             dy += p[k + 3]
             dz += p[k + 4]
-    p[_CONST] = dx
-    p[_CONST + 1] = dy
-    p[_CONST + 2] = dz
-    omni3_deriv(t, x, u, p[:_BASE], out)
+    omni3_rhs(t, x, u, p, dx, dy, dz, out)
 
 
-@lru_cache(maxsize=None)
-def omni3_event_deriv():
-    """The compiled kernel of :func:`_event_deriv_source` (a numba cfunc with DERIV_SIGNATURE).
-
-    Compiled on first use, not at import (it calls the omni3 cfunc, so numba cannot cache it on disk).
-    """
-    return cfunc(DERIV_SIGNATURE)(_event_deriv_source)
+@cfunc(DERIV_SIGNATURE, cache=True)
+def omni3_event_deriv(t, x, u, p, out):
+    """The engine's kernel (DERIV_SIGNATURE) for :func:`omni3_event_rhs`; disk-cached like omni3's."""
+    omni3_event_rhs(t, x, u, p, out)
 
 
 class Omni3EventPlant(Omni3Plant):
@@ -136,12 +131,17 @@ class Omni3EventPlant(Omni3Plant):
         self.events = tuple(events)
         if len(self.events) > MAX_EVENTS:
             raise ValueError(f"at most {MAX_EVENTS} disturbance events, got {len(self.events)}")
-        self.deriv = omni3_event_deriv() if self.events else omni3_deriv
+        self.deriv = omni3_event_deriv if self.events else omni3_deriv
 
     def parameter_matrix(self, batch: int) -> np.ndarray:
-        base = super().parameter_matrix(batch)
+        """The plain omni3 matrix without events; the :func:`omni3_event_rhs` layout with them."""
         if not self.events:
-            return base
+            return super().parameter_matrix(batch)
+        return self.event_parameter_matrix(batch)
+
+    def event_parameter_matrix(self, batch: int) -> np.ndarray:
+        """(B, 31 + 4 + 5 MAX_EVENTS) in the :func:`omni3_event_rhs` layout, even with no events."""
+        base = super().parameter_matrix(batch)
         extra = np.zeros((batch, 4 + 5 * MAX_EVENTS))
         extra[:, 0:3] = base[:, _CONST:_CONST + 3]
         extra[:, 3] = len(self.events)

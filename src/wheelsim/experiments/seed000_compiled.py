@@ -13,10 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from ..control.disturbance_rejection import (
-    compensated_law,
-)
-from ..estimation.eso import eso_step
+from ..control.disturbance_rejection import compensated_law_run
+from ..estimation.eso import eso_step_run
 from ..estimation.kalman import (
     cv_kalman_predict,
     cv_kalman_update,
@@ -24,13 +22,13 @@ from ..estimation.kalman import (
 from ..models.omni3 import (
     Omni3Params,
 )
-from ..sim.integrators import integrate_span_work
 from .seed000_closed_loop import (
     ControllerSettings,
     Omni3EventPlant,
     TrackingSetup,
     _rows,
     build_blocks,
+    omni3_event_rhs,
     simulate_tracking,
     tracking_rmse,
 )
@@ -80,51 +78,81 @@ def _predraw(rngs, shape: tuple[int, ...], chunk: int, n_draws: int) -> np.ndarr
     return np.ascontiguousarray(out[:, :n_draws])
 
 
+@njit(cache=True)
+def _rk4_step(t, x, u, p, dt, k1, k2, k3, k4, tmp):
+    """One classical RK4 step of :func:`omni3_event_rhs` in place: the arithmetic of
+    :func:`~wheelsim.sim.integrators.integrate_span_work` (method 1) term for term, with the
+    right-hand side called directly instead of through a function pointer."""
+    n = x.shape[0]
+    omni3_event_rhs(t, x, u, p, k1)
+    for i in range(n):
+        tmp[i] = x[i] + 0.5 * dt * k1[i]
+    omni3_event_rhs(t + 0.5 * dt, tmp, u, p, k2)
+    for i in range(n):
+        tmp[i] = x[i] + 0.5 * dt * k2[i]
+    omni3_event_rhs(t + 0.5 * dt, tmp, u, p, k3)
+    for i in range(n):
+        tmp[i] = x[i] + dt * k3[i]
+    omni3_event_rhs(t + dt, tmp, u, p, k4)
+    for i in range(n):
+        x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
 @njit(cache=True, parallel=True)
-def _fused_loop(deriv, method, x0, params, n_steps, dt, bound, every,
+def _fused_loop(x0, params, n_steps, dt, bound, every,
                 pose_every, pose_noise, pose_std, tgt_every, tgt_pos, tgt_noise, tgt_std,
                 ctrl_every, ctrl_period, ref_mode, heading, ref_pos, ref_vel, ref_acc,
                 kf_every, kf_q, kf_r, kf_p0, kind, phi, gamma, eso_gain, gain, kp, kd, limit,
                 lkf_every, lkf_q, lkf_r, lkf_p0, state_rec, ref_rec, volt_rec, fail):
     """The five blocks of :func:`build_blocks` and the RK4 plant for every run, run by run (in parallel).
 
-    Each run repeats exactly the operations of the engine path (same kernels: integrate_span,
-    cv_kalman_*, eso_step, compensated_law; same order at a tick), so its numbers are bitwise those
-    of :func:`simulate_tracking`. kind: 0 observer on the pose, 1 observer on the error, 2 LKF.
+    Each run repeats exactly the operations of the engine path (same kernels: the omni3 event model,
+    cv_kalman_*, eso_step_run, compensated_law_run; same order at a tick; RK4 and the divergence
+    check as integrate_span), so its numbers are bitwise those of :func:`simulate_tracking`.
+    kind: 0 observer on the pose, 1 observer on the error, 2 LKF. Every scratch array is allocated
+    once per run, none per step.
     """
-    n_batch = x0.shape[0]
+    n_batch, n = x0.shape
     n_obs = phi.shape[0]
     for b in prange(n_batch):
-        x = x0[b:b + 1].copy()
-        p = params[b:b + 1].copy()
-        fb = fail[b:b + 1]
-        rec = state_rec[b:b + 1]
-        volt = np.zeros((1, 3))
-        cmd = np.zeros((1, 3))
+        x = x0[b].copy()
+        p = params[b]
+        rec = state_rec[b]
+        volt = np.zeros(3)
+        cmd = np.zeros(3)
         pose = np.zeros((1, 3))
         tgt = np.zeros((1, 2))
-        rq = np.zeros((1, 3))
-        rq[0, 2] = heading
-        rv = np.zeros((1, 3))
-        ra = np.zeros((1, 3))
+        rq = np.zeros(3)
+        rq[2] = heading
+        rv = np.zeros(3)
+        ra = np.zeros(3)
         kf_s = np.zeros((1, 2, 2))
         kf_c = np.zeros((1, 2, 3))
         kf_g = np.zeros((1, 2, 2))
         for a in range(2):
             kf_c[0, a, 0] = kf_p0[b, a, 0]
             kf_c[0, a, 2] = kf_p0[b, a, 1]
-        eso = np.zeros((1, 3, n_obs))
-        prev_acc = np.zeros((1, 3))
+        eso = np.zeros((3, n_obs))
+        prior = np.zeros(n_obs)
+        prev_acc = np.zeros(3)
         lk_s = np.zeros((1, 3, 2))
         lk_c = np.zeros((1, 3, 3))
         lk_g = np.zeros((1, 3, 2))
         for a in range(3):
             lk_c[0, a, 0] = lkf_p0[b, a, 0]
             lk_c[0, a, 2] = lkf_p0[b, a, 1]
-        e = np.zeros((1, 3))
-        de = np.zeros((1, 3))
-        fh = np.zeros((1, 3))
-        work = np.empty((5, x.shape[1]))  # RK4 stage vectors, allocated once per run
+        e = np.zeros(3)
+        de = np.zeros(3)
+        fh = np.zeros(3)
+        mat = np.zeros((3, 3))
+        rhs = np.zeros(3)
+        k1 = np.empty(n)
+        k2 = np.empty(n)
+        k3 = np.empty(n)
+        k4 = np.empty(n)
+        tmp = np.empty(n)
+        gain_b = gain[b]
+        eso_gain_b = eso_gain[b]
         pose_tick = 0
         tgt_tick = 0
         tick = 0
@@ -132,7 +160,7 @@ def _fused_loop(deriv, method, x0, params, n_steps, dt, bound, every,
         while True:
             if k % pose_every == 0:
                 for i in range(3):
-                    pose[0, i] = x[0, i] + pose_std[i] * pose_noise[b, pose_tick, i]
+                    pose[0, i] = x[i] + pose_std[i] * pose_noise[b, pose_tick, i]
                 pose_tick += 1
             if k % tgt_every == 0:
                 for i in range(2):
@@ -151,13 +179,13 @@ def _fused_loop(deriv, method, x0, params, n_steps, dt, bound, every,
                         if tick % kf_every == 0:
                             cv_kalman_update(tgt, kf_s, kf_c, kf_r[b:b + 1], kf_g)
                     for a in range(2):
-                        rq[0, a] = kf_s[0, a, 0]
-                        rv[0, a] = kf_s[0, a, 1]
+                        rq[a] = kf_s[0, a, 0]
+                        rv[a] = kf_s[0, a, 1]
                 else:
                     for a in range(2):
-                        rq[0, a] = ref_pos[tick, a]
-                        rv[0, a] = ref_vel[tick, a]
-                        ra[0, a] = ref_acc[tick, a]
+                        rq[a] = ref_pos[tick, a]
+                        rv[a] = ref_vel[tick, a]
+                        ra[a] = ref_acc[tick, a]
                 # observer and controller
                 if kind == 2:
                     if tick == 0:
@@ -170,41 +198,50 @@ def _fused_loop(deriv, method, x0, params, n_steps, dt, bound, every,
                         if tick % lkf_every == 0:
                             cv_kalman_update(pose, lk_s, lk_c, lkf_r[b:b + 1], lk_g)
                     for a in range(3):
-                        e[0, a] = lk_s[0, a, 0] - rq[0, a]
-                        de[0, a] = lk_s[0, a, 1] - rv[0, a]
-                        fh[0, a] = 0.0
+                        e[a] = lk_s[0, a, 0] - rq[a]
+                        de[a] = lk_s[0, a, 1] - rv[a]
+                        fh[a] = 0.0
                 else:
                     for a in range(3):
-                        e[0, a] = pose[0, a] if kind == 0 else pose[0, a] - rq[0, a]
+                        e[a] = pose[0, a] if kind == 0 else pose[0, a] - rq[a]
                     if tick == 0:
                         for a in range(3):
-                            eso[0, a, 0] = e[0, a]
-                        eso_step(eso, e, volt, prev_acc, gain[b:b + 1], phi, gamma, eso_gain[b:b + 1], False)
+                            eso[a, 0] = e[a]
+                        eso_step_run(eso, e, volt, prev_acc, gain_b, phi, gamma, eso_gain_b, False, prior)
                     else:
-                        eso_step(eso, e, volt, prev_acc, gain[b:b + 1], phi, gamma, eso_gain[b:b + 1], True)
+                        eso_step_run(eso, e, volt, prev_acc, gain_b, phi, gamma, eso_gain_b, True, prior)
                     if kind == 1:
                         for a in range(3):
-                            prev_acc[0, a] = -ra[0, a]
+                            prev_acc[a] = -ra[a]
                     for a in range(3):
                         if kind == 0:
-                            e[0, a] = eso[0, a, 0] - rq[0, a]
-                            de[0, a] = eso[0, a, 1] - rv[0, a]
+                            e[a] = eso[a, 0] - rq[a]
+                            de[a] = eso[a, 1] - rv[a]
                         else:
-                            e[0, a] = eso[0, a, 0]
-                            de[0, a] = eso[0, a, 1]
-                        fh[0, a] = eso[0, a, 2]
-                compensated_law(e, de, fh, ra, kp[b:b + 1], kd[b:b + 1], gain[b:b + 1], limit[b:b + 1], cmd, volt)
+                            e[a] = eso[a, 0]
+                            de[a] = eso[a, 1]
+                        fh[a] = eso[a, 2]
+                compensated_law_run(e, de, fh, ra, kp[b], kd[b], gain_b, limit[b], cmd, volt, mat, rhs)
                 tick += 1
             if k % every == 0:
                 r = k // every
                 for i in range(3):
-                    ref_rec[b, r, i] = rq[0, i]
-                    volt_rec[b, r, i] = volt[0, i]
+                    ref_rec[b, r, i] = rq[i]
+                    volt_rec[b, r, i] = volt[i]
             if k >= n_steps:
                 break
-            integrate_span_work(deriv, method, x, volt, p, k, 1, dt, bound, rec, every, fb, work)
-            if fb[0] >= 0:
+            _rk4_step(k * dt, x, volt, p, dt, k1, k2, k3, k4, tmp)
+            bad = False
+            for i in range(n):
+                if not np.isfinite(x[i]) or abs(x[i]) > bound[i]:
+                    bad = True
+            if bad:
+                fail[b] = k + 1
                 break
+            if (k + 1) % every == 0:
+                r = (k + 1) // every
+                for i in range(n):
+                    rec[r, i] = x[i]
             k += 1
 
 
@@ -220,7 +257,6 @@ def simulate_compiled(robot: Omni3Params, settings: ControllerSettings, setup: T
     """
     from ..errors import SimulationDiverged
     from ..sim import run_generators, steps_of
-    from ..sim.integrators import METHODS
 
     if run_indices is None:
         sizes = {s for s in (robot.batch_size, _rows(settings.kp), _rows(settings.bandwidth)) if s}
@@ -272,7 +308,7 @@ def simulate_compiled(robot: Omni3Params, settings: ControllerSettings, setup: T
         if not np.array_equal(gain, ctl_b._gain):
             raise ValueError("observer and controller must use the same input gain")
     x0 = np.ascontiguousarray(plant.initial_state(B), dtype=float)
-    params = np.ascontiguousarray(plant.parameter_matrix(B), dtype=float)
+    params = np.ascontiguousarray(plant.event_parameter_matrix(B), dtype=float)
     n_rec = n_steps // every + 1
     state_rec = np.full((B, n_rec, 9), np.nan)
     state_rec[:, 0] = x0
@@ -285,7 +321,7 @@ def simulate_compiled(robot: Omni3Params, settings: ControllerSettings, setup: T
     def w(a):  # contiguous, writable float arrays: one compiled signature for every variant
         return np.require(np.asarray(a, dtype=float), requirements=["C", "W"])
 
-    _fused_loop(plant.deriv, METHODS["rk4"], x0, params, n_steps, dt, bound, every,
+    _fused_loop(x0, params, n_steps, dt, bound, every,
                 periods[0], pose_noise, w(pose_b.std), periods[1], tgt_pos, tgt_noise, float(tgt_b.std),
                 periods[2], float(setup.control_period), 0 if setup.reference_mode == "filtered" else 1,
                 float(setup.heading_reference), w(ref_pos), w(ref_vel), w(ref_acc),

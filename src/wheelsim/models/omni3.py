@@ -137,6 +137,7 @@ __all__ = [
     "motor_currents",
     "kinetic_energy",
     "omni3_deriv",
+    "omni3_rhs",
 ]
 
 SQRT3_2 = np.sqrt(3.0) / 2.0
@@ -591,13 +592,17 @@ def kinetic_energy(params: Omni3Params, state) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- kernel
-@cfunc(DERIV_SIGNATURE, cache=True)
-def omni3_deriv(t, x, u, p, out):
-    """Right-hand side of the full model (module docstring), one run.
+@njit(cache=True, inline="always")
+def omni3_rhs(t, x, u, p, const_x, const_y, const_z, out):
+    """Right-hand side of the full model (module docstring), one run, as a plain compiled function.
 
     x = [X, Y, theta, X', Y', theta', phi_1, phi_2, phi_3], u = three motor voltages,
-    p = [Omni3Params.vector() | Omni3Disturbance.vector()] (31 columns).
-    Solves M1 z = B1 u - C1 V - M1 (dR^T/dt) q' + Q_f + R^T d for z = R^T q'' (seed 000 eq. (10)).
+    p = [Omni3Params.vector() | Omni3Disturbance.vector()] (31 columns; more are ignored).
+    (const_x, const_y, const_z) is the constant part of the world-frame disturbance d, which
+    :func:`omni3_deriv` reads from p[15:18]; a caller that adds its own forces (seed 000's pulses)
+    passes its sum instead. Solves M1 z = B1 u - C1 V - M1 (dR^T/dt) q' + Q_f + R^T d for
+    z = R^T q'' (seed 000 eq. (10)). Compiled loops call it directly (no function pointer), so
+    numba can inline it; :func:`omni3_deriv` is the engine's cfunc around it.
     """
     mass, inertia, r, d_in, d_out, switching = p[0], p[1], p[2], p[3], p[4], p[5]
     res, kt, ke, visc, rotor, vmax = p[6], p[7], p[8], p[9], p[10], p[11]
@@ -631,15 +636,28 @@ def omni3_deriv(t, x, u, p, out):
     w1 = (-0.5 * vx + SQRT3_2 * vy + l1 * w) / r
     w2 = (-0.5 * vx - SQRT3_2 * vy + l2 * w) / r
     w3 = (vx + l3 * w) / r
-    f1 = (bw * w1 + tc * np.tanh(w1 / eps)) / r
-    f2 = (bw * w2 + tc * np.tanh(w2 / eps)) / r
-    f3 = (bw * w3 + tc * np.tanh(w3 / eps)) / r
+    # (a term whose coefficient is zero is skipped, not evaluated: it saves the tanh and sin calls,
+    # a third of the kernel's cost, and adds exactly 0 otherwise)
+    if tc != 0.0:
+        f1 = (bw * w1 + tc * np.tanh(w1 / eps)) / r
+        f2 = (bw * w2 + tc * np.tanh(w2 / eps)) / r
+        f3 = (bw * w3 + tc * np.tanh(w3 / eps)) / r
+    else:
+        f1 = bw * w1 / r
+        f2 = bw * w2 / r
+        f3 = bw * w3 / r
     # disturbance, world frame
     on = 1.0 if t >= p[21] else 0.0
     two_pi_t = 2.0 * np.pi * t
-    dx = p[15] + on * p[18] + p[22] * np.sin(two_pi_t * p[25] + p[28])
-    dy = p[16] + on * p[19] + p[23] * np.sin(two_pi_t * p[26] + p[29])
-    dz = p[17] + on * p[20] + p[24] * np.sin(two_pi_t * p[27] + p[30])
+    dx = const_x + on * p[18]
+    dy = const_y + on * p[19]
+    dz = const_z + on * p[20]
+    if p[22] != 0.0:
+        dx += p[22] * np.sin(two_pi_t * p[25] + p[28])
+    if p[23] != 0.0:
+        dy += p[23] * np.sin(two_pi_t * p[26] + p[29])
+    if p[24] != 0.0:
+        dz += p[24] * np.sin(two_pi_t * p[27] + p[30])
     u1 = min(max(u[0], -vmax), vmax)
     u2 = min(max(u[1], -vmax), vmax)
     u3 = min(max(u[2], -vmax), vmax)
@@ -677,6 +695,12 @@ def omni3_deriv(t, x, u, p, out):
     out[7] = w2
     out[8] = w3
 
+
+
+@cfunc(DERIV_SIGNATURE, cache=True)
+def omni3_deriv(t, x, u, p, out):
+    """The engine's kernel (DERIV_SIGNATURE): :func:`omni3_rhs` with the constant disturbance p[15:18]."""
+    omni3_rhs(t, x, u, p, p[15], p[16], p[17], out)
 
 class Omni3Plant:
     """The full Ren & Ma model as an engine plant; input: the three motor voltages [V].
