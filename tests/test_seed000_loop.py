@@ -190,13 +190,17 @@ def test_simulate_runs_b_gain_sets_in_one_batch_equal_to_single_runs():
     assert len(set(costs.tolist())) == 3
 
 
-@pytest.mark.parametrize("variant", ["gpi_pose", "leso_error", "lkf", "gpi_exact"])
+@pytest.mark.parametrize("variant", ["gpi_pose", "leso_error", "lkf", "gpi_exact", "no_events"])
 def test_compiled_loop_equals_the_engine_bitwise(variant):
-    """simulate_compiled repeats the engine's operations: same state, reference and voltage records."""
+    """simulate_compiled repeats the engine's operations: same state, reference and voltage records.
+
+    Without events the engine runs the plain omni3 kernel and the compiled loop the event kernel
+    with zero events: still the same numbers. The 1.2 s horizon draws 1201 pose samples, across
+    the engine's 1000-sample noise chunks."""
     rows = np.array([[4e5] * 3 + [350.0] * 3 + [1.0] * 3 + [40.0] * 3, [4e4] * 3 + [100.0] * 3 + [1.0] * 3 + [60.0] * 3])
     mode = "exact" if variant == "gpi_exact" else "filtered"
-    setup = TrackingSetup(TARGET, duration=1.2, record_period=0.002, reference_mode=mode,
-                          events=(DisturbanceEvent(0.4, 0.3, (8.0, -2.0), 0.3),),
+    events = () if variant == "no_events" else (DisturbanceEvent(0.4, 0.3, (8.0, -2.0), 0.3),)
+    setup = TrackingSetup(TARGET, duration=1.2, record_period=0.002, reference_mode=mode, events=events,
                           disturbance=Omni3Disturbance(constant=(0.5, 0.0, 0.0)))
     if variant == "lkf":
         settings = ControllerSettings("lkf", KP, KD, acceleration_noise=[2.0, 2.0, 5.0], measurement_std=[5e-4, 5e-4, 1e-3])
@@ -209,6 +213,19 @@ def test_compiled_loop_equals_the_engine_bitwise(variant):
     for name in ("state", "reference", "voltage", "target_position"):
         assert np.array_equal(fast[name], slow[name], equal_nan=True), name
     np.testing.assert_array_equal(simulate(robot, settings, setup, [3, 5], 2), simulate(robot, settings, setup, [3, 5], 2, method="engine"))
+
+
+def test_compiled_loop_with_repeated_run_indices_repeats_their_rows():
+    """A tuner's common random numbers: run index 3 twice gets the same noise (drawn once) both times."""
+    setup = TrackingSetup(TARGET, duration=0.6, events=(DisturbanceEvent(0.2, 0.2, (5.0, 0.0), 0.0),))
+    rows = np.array([[4e5] * 3 + [350.0] * 3 + [1.0] * 3 + [40.0] * 3, [4e4] * 3 + [100.0] * 3 + [1.0] * 3 + [60.0] * 3,
+                     [4e5] * 3 + [350.0] * 3 + [1.0] * 3 + [40.0] * 3])
+    both = simulate_compiled(REFERENCE_OMNI3, settings_from_table(rows), setup, run_indices=[3, 1, 3], seed=9)
+    first = simulate_compiled(REFERENCE_OMNI3, settings_from_table(rows[:1]), setup, run_indices=[3], seed=9)
+    assert np.array_equal(both.state[0], both.state[2]) and np.array_equal(both.state[0], first.state[0])
+    one = simulate_compiled(REFERENCE_OMNI3, settings_from_table(rows[1:2]), setup, run_indices=[1], seed=9)
+    assert np.array_equal(both.state[1], one.state[0])
+    assert not np.array_equal(both.state[0], both.state[1])
 
 
 def test_leso_is_the_gpi_code_path_with_order_one():

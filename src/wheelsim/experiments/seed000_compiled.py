@@ -68,14 +68,35 @@ class CompiledRun:
         return getattr(self, name)
 
 
-def _predraw(rngs, shape: tuple[int, ...], chunk: int, n_draws: int) -> np.ndarray:
-    """(B, n_draws, *shape) standard normals drawn exactly as :class:`_ChunkedNormal` draws them."""
-    n_chunks = -(-n_draws // chunk)
-    out = np.empty((len(rngs), n_chunks * chunk) + tuple(shape))
-    for b, g in enumerate(rngs):
-        for c in range(n_chunks):
-            out[b, c * chunk:(c + 1) * chunk] = g.standard_normal((chunk,) + tuple(shape))
-    return np.ascontiguousarray(out[:, :n_draws])
+def _predraw(seed: int, run_indices: Sequence[int], block: str, shape: tuple[int, ...], n_draws: int) -> np.ndarray:
+    """(B, n_draws, *shape) standard normals: the numbers :class:`_ChunkedNormal` gives ``block``.
+
+    A Generator's ``standard_normal`` yields the same sequence whether drawn in chunks or in one
+    call (tested), so each run's stream is drawn in one call, on numba's threads (numpy releases
+    the GIL while it fills an array); a run index that occurs several times (a tuner's common
+    random numbers) is drawn once and copied.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    from numba import get_num_threads
+
+    from ..sim import run_generators
+
+    unique, where = np.unique(np.asarray(run_indices, dtype=np.int64), return_inverse=True)
+    drawn = np.empty((len(unique), n_draws) + tuple(shape))
+    rngs = run_generators(seed, [int(r) for r in unique], block)
+
+    def fill(i: int) -> None:
+        rngs[i].standard_normal(out=drawn[i])
+
+    workers = max(1, min(get_num_threads(), len(unique)))
+    if workers == 1:
+        for i in range(len(unique)):
+            fill(i)
+    else:
+        with ThreadPoolExecutor(workers) as pool:
+            list(pool.map(fill, range(len(unique))))
+    return drawn if np.array_equal(where, np.arange(len(run_indices))) else drawn[where]
 
 
 @njit(cache=True)
@@ -153,20 +174,40 @@ def _fused_loop(x0, params, n_steps, dt, bound, every,
         tmp = np.empty(n)
         gain_b = gain[b]
         eso_gain_b = eso_gain[b]
+        # "k % period == 0" tests kept as next-due step counters (an integer division per test and
+        # step was a tenth of the loop's cost); they fire at exactly the same steps.
         pose_tick = 0
         tgt_tick = 0
         tick = 0
+        next_pose = 0
+        next_tgt = 0
+        next_ctrl = 0
+        next_kf = 0
+        next_lkf = 0
+        next_out = 0  # reference/voltage record of row out_row at step k
+        out_row = 0
+        next_rec = every  # state record of row rec_row after the step into k + 1
+        rec_row = 1
         k = 0
         while True:
-            if k % pose_every == 0:
+            if k == next_pose:
+                next_pose += pose_every
                 for i in range(3):
                     pose[0, i] = x[i] + pose_std[i] * pose_noise[b, pose_tick, i]
                 pose_tick += 1
-            if k % tgt_every == 0:
+            if k == next_tgt:
+                next_tgt += tgt_every
                 for i in range(2):
                     tgt[0, i] = tgt_pos[tgt_tick, i] + tgt_std * tgt_noise[b, tgt_tick, i]
                 tgt_tick += 1
-            if k % ctrl_every == 0:
+            if k == next_ctrl:
+                next_ctrl += ctrl_every
+                kf_due = tick == next_kf
+                if kf_due:
+                    next_kf += kf_every
+                lkf_due = tick == next_lkf
+                if lkf_due:
+                    next_lkf += lkf_every
                 # target filter -> reference
                 if ref_mode == 0:
                     if tick == 0:
@@ -176,7 +217,7 @@ def _fused_loop(x0, params, n_steps, dt, bound, every,
                             kf_c[0, a, 1] = 0.0
                     else:
                         cv_kalman_predict(kf_s, kf_c, ctrl_period, kf_q[b:b + 1])
-                        if tick % kf_every == 0:
+                        if kf_due:
                             cv_kalman_update(tgt, kf_s, kf_c, kf_r[b:b + 1], kf_g)
                     for a in range(2):
                         rq[a] = kf_s[0, a, 0]
@@ -195,7 +236,7 @@ def _fused_loop(x0, params, n_steps, dt, bound, every,
                             lk_c[0, a, 1] = 0.0
                     else:
                         cv_kalman_predict(lk_s, lk_c, ctrl_period, lkf_q[b:b + 1])
-                        if tick % lkf_every == 0:
+                        if lkf_due:
                             cv_kalman_update(pose, lk_s, lk_c, lkf_r[b:b + 1], lk_g)
                     for a in range(3):
                         e[a] = lk_s[0, a, 0] - rq[a]
@@ -223,11 +264,12 @@ def _fused_loop(x0, params, n_steps, dt, bound, every,
                         fh[a] = eso[a, 2]
                 compensated_law_run(e, de, fh, ra, kp[b], kd[b], gain_b, limit[b], cmd, volt, mat, rhs)
                 tick += 1
-            if k % every == 0:
-                r = k // every
+            if k == next_out:
+                next_out += every
                 for i in range(3):
-                    ref_rec[b, r, i] = rq[i]
-                    volt_rec[b, r, i] = volt[i]
+                    ref_rec[b, out_row, i] = rq[i]
+                    volt_rec[b, out_row, i] = volt[i]
+                out_row += 1
             if k >= n_steps:
                 break
             _rk4_step(k * dt, x, volt, p, dt, k1, k2, k3, k4, tmp)
@@ -238,10 +280,11 @@ def _fused_loop(x0, params, n_steps, dt, bound, every,
             if bad:
                 fail[b] = k + 1
                 break
-            if (k + 1) % every == 0:
-                r = (k + 1) // every
+            if k + 1 == next_rec:
+                next_rec += every
                 for i in range(n):
-                    rec[r, i] = x[i]
+                    rec[rec_row, i] = x[i]
+                rec_row += 1
             k += 1
 
 
@@ -279,8 +322,8 @@ def simulate_compiled(robot: Omni3Params, settings: ControllerSettings, setup: T
     n_pose = n_steps // periods[0] + 1
     n_tgt = n_steps // periods[1] + 1
     n_ctrl = n_steps // periods[2] + 1
-    pose_noise = _predraw(run_generators(seed, run_indices, pose_b.name), (3,), pose_b._noise.chunk, n_pose)
-    tgt_noise = _predraw(run_generators(seed, run_indices, tgt_b.name), (2,), tgt_b._noise.chunk, n_tgt)
+    pose_noise = _predraw(seed, run_indices, pose_b.name, (3,), n_pose)
+    tgt_noise = _predraw(seed, run_indices, tgt_b.name, (2,), n_tgt)
     tgt_pos = np.ascontiguousarray(setup.target.position(np.arange(n_tgt) * periods[1] * dt))
     tc = np.arange(n_ctrl) * periods[2] * dt
     if setup.reference_mode == "exact":
