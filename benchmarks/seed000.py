@@ -182,16 +182,26 @@ def measure_monte_carlo(scenario, n_runs: int) -> dict:
             "mean_rmse_m": float(np.mean(cost)), "max_rmse_m": float(np.max(cost))}
 
 
-def measure_per_step(scenario_by_horizon, path: str, batch: int, horizon: float, repeats: int) -> dict:
+def measure_per_step(scenario_by_horizon, path: str, batch: int, horizon: float, repeats: int,
+                     threads: int | None = None) -> dict:
+    """Median wall time of one path on ``batch`` runs; ``threads`` caps numba's threads (None: all)."""
+    import numba
+
     from wheelsim.experiments.seed000_compiled import simulate_compiled
     from wheelsim.experiments.seed000_target_tracking import case_inputs, simulate_tracking
 
     robot, setup, settings = case_inputs(scenario_by_horizon(horizon), CASE, range(batch))
     fn = simulate_compiled if path == "compiled" else simulate_tracking
-    med, times = median_time(lambda: fn(robot, settings, setup, range(batch)), repeats)
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads or before)
+    try:
+        med, times = median_time(lambda: fn(robot, settings, setup, range(batch)), repeats)
+    finally:
+        numba.set_num_threads(before)
     n = round(setup.duration / setup.dt)
-    return {"path": path, "batch": batch, "horizon_s": horizon, "repeats": repeats, "wall_s": med, "all_s": times,
-            "us_per_run_step": med / (batch * n) * 1e6}
+    label = path if threads is None else f"{path}, {threads} thread{'s' if threads > 1 else ''}"
+    return {"path": label, "batch": batch, "horizon_s": horizon, "repeats": repeats, "threads": threads or before,
+            "wall_s": med, "all_s": times, "us_per_run_step": med / (batch * n) * 1e6}
 
 
 def measure_peer(scenario_by_horizon, peers, batch: int, horizon: float, repeats: int) -> dict:
@@ -260,6 +270,9 @@ def main(argv: list[str] | None = None) -> int:
     per_step = []
     for b in batches:
         per_step.append(measure_per_step(scenario_by_horizon, "compiled", b, DURATION, 1 if (quick or b == 1000) else 3))
+    # one core, for the issue's reference figure (a compiled C loop: about 0.28 us per step on one core)
+    per_step.append(measure_per_step(scenario_by_horizon, "compiled", 240, 2.0 if quick else DURATION, 1 if quick else 3,
+                                     threads=1))
     for b in batches:
         h = 2.0 if (quick and b in (1, 1000)) else DURATION
         per_step.append(measure_per_step(scenario_by_horizon, "engine", b, h, 1 if (quick or b >= 240) else 3))

@@ -102,7 +102,7 @@ def _predraw(seed: int, run_indices: Sequence[int], block: str, shape: tuple[int
 @njit(cache=True)
 def _rk4_step(t, x, u, p, dt, k1, k2, k3, k4, tmp):
     """One classical RK4 step of :func:`omni3_event_rhs` in place: the arithmetic of
-    :func:`~wheelsim.sim.integrators.integrate_span_work` (method 1) term for term, with the
+    :func:`~wheelsim.sim.integrators.integrate_span` (method 1) term for term, with the
     right-hand side called directly instead of through a function pointer."""
     n = x.shape[0]
     omni3_event_rhs(t, x, u, p, k1)

@@ -24,7 +24,7 @@ from numba import njit
 
 from ..models.signature import DERIV_SIGNATURE
 
-__all__ = ["DERIV_SIGNATURE", "METHODS", "integrate_span", "integrate_span_work"]
+__all__ = ["DERIV_SIGNATURE", "METHODS", "integrate_span"]
 
 #: Integrator names accepted by the engine, mapped to the code :func:`integrate_span` takes.
 METHODS = {"euler": 0, "rk4": 1}
@@ -54,18 +54,8 @@ def integrate_span(deriv, method, x, u, p, k0, n_steps, dt, bound, record, recor
         Set to the first global step at which a run diverged; runs that stay finite keep -1.
         A diverged run stops advancing.
     """
-    work = np.empty((5, x.shape[1]))
-    return integrate_span_work(deriv, method, x, u, p, k0, n_steps, dt, bound, record, record_every, fail_step, work)
-
-
-@njit(cache=True)
-def integrate_span_work(deriv, method, x, u, p, k0, n_steps, dt, bound, record, record_every, fail_step, work):
-    """:func:`integrate_span` with its stage vectors in ``work`` (5, n), allocated by the caller.
-
-    A compiled loop that advances one step at a time (a controller every plant step) allocates
-    ``work`` once instead of at every call; the arithmetic is the same, so the results are too.
-    """
     n_batch, n = x.shape
+    work = np.empty((5, n))
     k1 = work[0]
     k2 = work[1]
     k3 = work[2]
