@@ -98,7 +98,7 @@ def compensated_law(
                             input_gain[b], limit[b], command[b], applied[b], mat, rhs)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def compensated_law_run(
     error, error_rate, disturbance, reference_acceleration, kp, kd, input_gain, limit, command, applied, mat, rhs
 ):

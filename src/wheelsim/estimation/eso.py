@@ -279,7 +279,7 @@ def eso_step(state, error, applied_input, known_acceleration, input_gain, phi, g
                      gain[b], predict, prior)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def eso_step_run(state, error, applied_input, known_acceleration, input_gain, phi, gamma, gain, predict, prior):
     """:func:`eso_step` for ONE run: state (C, n), error (C,), applied_input (m,), known_acceleration (C,),
     input_gain (C, m), gain (C, n); ``prior`` (n,) is scratch. A compiled loop over runs calls this
