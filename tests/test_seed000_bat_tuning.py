@@ -91,6 +91,19 @@ def test_tuned_gains_file_round_trips(tiny_run):
     assert text.startswith("# seed 000 bat-tuned gains") and "bat seed 0" in text and "date " in text and "command:" in text
 
 
+def test_gains_file_left_alone_and_said_so_when_the_gains_are_the_same(tmp_path):
+    scenario = tiny(tmp_path)
+    loop = scenario.loop
+    first = run_scenario(scenario)
+    text = (tmp_path / "gains.yaml").read_text()
+    assert first.results["tuning"].meta["gains_file_changed"] is True
+    assert "tuned gains written to" in loop.tables(first)[-1]
+    second = run_scenario(tiny(tmp_path))
+    assert second.results["tuning"].meta["gains_file_changed"] is False
+    assert "left unchanged" in loop.tables(second)[-1]
+    assert (tmp_path / "gains.yaml").read_text() == text  # header (date, command) not rewritten
+
+
 def test_tuned_cost_not_above_hand_chosen_on_same_robots(tmp_path, tiny_run):
     """The hand-chosen cost is recomputed here from the comparison config's own controller section."""
     _, outcome = tiny_run

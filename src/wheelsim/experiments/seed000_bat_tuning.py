@@ -405,6 +405,7 @@ class Loop:
             "tuning.matlab_wall_time": SEED_MATLAB_WALL_TIME, "tuning.speedup_vs_matlab": SEED_MATLAB_WALL_TIME / wall,
         })
         gains_written = None
+        gains_changed = False
         header = (f"seed 000 bat-tuned gains (loop seed000_bat_tuning, config {scenario.name}, bat seed {seed})\n"
                   f"{cfg.tuning.n_bats} bats x {cfg.tuning.n_iterations} iterations, {problem.S} robot(s) per bat, "
                   f"kappa {cfg.tuning.kappa:g}, effort weights {dict(w)}\n"
@@ -414,7 +415,7 @@ class Loop:
                   f"date {date.today().isoformat()}; command: {_command(scenario.file)}")
         if cfg.tuning.gains_output is not None:
             gains_written = _resolve(cfg.tuning.gains_output, scenario.file)
-            write_tuned_gains(gains_written, tuned, header)
+            gains_changed = write_tuned_gains(gains_written, tuned, header)
         T = res.n_calls
         result = Result(
             time=np.arange(T, dtype=float),
@@ -426,6 +427,7 @@ class Loop:
                   "initial_positions": x0.tolist(), "tuned_gains": {k: v.tolist() for k, v in tuned.items()},
                   "hand_gains": {k: np.asarray(v).tolist() for k, v in hand.items()},
                   "gains_header": header, "gains_file": None if gains_written is None else str(gains_written),
+                  "gains_file_changed": gains_changed,
                   "channels": list(CHANNELS)},
         )
         return {"tuning": result}, {k: np.array([v]) for k, v in metrics.items()}
@@ -448,10 +450,14 @@ class Loop:
                      f"{m['tuning.robots_per_bat']:.0f}", f"{m['tuning.evaluations']:.0f}", f"{wall:.2f}",
                      f"{m['tuning.per_run_step']:.3g}"],
                     ["seed 000 (MATLAB, whole experiment)", "?", "?", "?", f"{SEED_MATLAB_WALL_TIME:.2f}", "?"]])
-        gfile = outcome.results["tuning"].meta.get("gains_file")
+        meta = outcome.results["tuning"].meta
+        gfile = meta.get("gains_file")
+        if gfile:
+            gfile = (f"\n\ntuned gains written to {gfile}" if meta.get("gains_file_changed", True)
+                     else f"\n\n{gfile} already holds these gains: left unchanged")
         return [f"Tuned against hand-chosen gains (same robots, same noise)\n{t1}",
                 f"Wall time of the tuning beside the seed's MATLAB run (ours / MATLAB = {wall / SEED_MATLAB_WALL_TIME:.3g})\n{t2}"
-                + (f"\n\ntuned gains written to {gfile}" if gfile else "")]
+                + (gfile or "")]
 
     def figures(self, outcome, folder: Path) -> list[Path]:
         import matplotlib.pyplot as plt
