@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/seed000.py            # full run, a few minutes (the robust tuning is ~90 s)
+    python benchmarks/seed000.py            # full run, about 2 min (the robust tuning is ~45 s)
     python benchmarks/seed000.py --quick    # robust tuning on 4 iterations, extrapolated; shorter peers
 
 Everything is measured in this one invocation (the compile-time cases in two child processes it
