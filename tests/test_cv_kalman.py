@@ -8,7 +8,7 @@ import pytest
 from filterpy.common import Q_continuous_white_noise, Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 
-from wheelsim.estimation.kalman import (
+from wheelsim.estimation.cv_kalman import (
     ConstantVelocityKalman,
     ConstantVelocityKalmanBlock,
     cv_process_noise,

@@ -20,7 +20,7 @@ from ..control.disturbance_rejection import (
 )
 from ..control.lqr import double_integrator_gains, lqr_gains
 from ..estimation.eso import ExtendedStateObserver
-from ..estimation.kalman import (
+from ..estimation.cv_kalman import (
     ConstantVelocityKalmanBlock,
 )
 from ..models.omni3 import (

@@ -1,7 +1,7 @@
 """Seed 000 closed loop compiled whole: one numba call runs every step of every run.
 
-:func:`simulate_compiled` reuses the ESO and compensated-law kernels and the plant's cfunc, so it
-is bitwise equal to :func:`~wheelsim.experiments.seed000_closed_loop.simulate_tracking` (tested);
+:func:`simulate_compiled` calls the same kernels as the engine (the omni3 event model the engine's
+cfunc wraps, the CV Kalman, ESO and compensated-law kernels), inlined, so it is bitwise equal to :func:`~wheelsim.experiments.seed000_closed_loop.simulate_tracking` (tested);
 :func:`simulate` is the tuner's entry point (one batched run, one cost per run).
 """
 
@@ -15,7 +15,7 @@ from numba import njit, prange
 
 from ..control.disturbance_rejection import compensated_law_run
 from ..estimation.eso import eso_step_run
-from ..estimation.kalman import (
+from ..estimation.cv_kalman import (
     cv_kalman_predict,
     cv_kalman_update,
 )
@@ -72,9 +72,9 @@ def _predraw(seed: int, run_indices: Sequence[int], block: str, shape: tuple[int
     """(B, n_draws, *shape) standard normals: the numbers :class:`_ChunkedNormal` gives ``block``.
 
     A Generator's ``standard_normal`` yields the same sequence whether drawn in chunks or in one
-    call (tested), so each run's stream is drawn in one call, on numba's threads (numpy releases
-    the GIL while it fills an array); a run index that occurs several times (a tuner's common
-    random numbers) is drawn once and copied.
+    call (tested), so each run's stream is drawn in one call, on as many threads as numba uses
+    (numpy releases the GIL while it fills an array); a run index that occurs several times (a
+    tuner's common random numbers) is drawn once and copied.
     """
     from concurrent.futures import ThreadPoolExecutor
 
