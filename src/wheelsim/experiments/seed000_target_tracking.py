@@ -12,7 +12,7 @@ Blocks, in the order they run at a tick:
 2. ``target_sensor`` (50 Hz): the TRUE target position p_T(t) (:mod:`wheelsim.planning.targets`)
    plus white noise sigma_T.
 3. ``target_filter`` (1 kHz): the constant-velocity Kalman filter of
-   :mod:`wheelsim.estimation.kalman` on the target measurements: it predicts every millisecond and
+   :mod:`wheelsim.estimation.cv_kalman` on the target measurements: it predicts every millisecond and
    corrects at 50 Hz. Its estimate is the reference: q_d = [p^_T, theta_d], q_d' = [v^_T, 0],
    q_d'' = 0 (the CV model has no acceleration). theta_d is constant (the start heading pi/2 by
    default): an omni robot need not turn to translate. A case may use the ``exact`` reference
@@ -57,29 +57,21 @@ costs; by default through :func:`simulate_compiled`, one numba loop over steps t
 kernels in the same order as the engine (bitwise equal, tested) and runs the batch on all cores.
 
 Metrics (Table 1), the tables and the figures are in :mod:`wheelsim.experiments.seed000_metrics`;
-the definitions in docs/seed000_experiments.md.
+the definitions in docs/seed000_experiments.md. The YAML schema (:class:`Config` and its sections)
+is in :mod:`wheelsim.experiments.seed000_schema`; the ``robot: {type: omni3}`` component is
+registered in :mod:`wheelsim.scenario.components`.
 """
 from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Literal
 
 import numpy as np
-from pydantic import Field, model_validator
 
-from ..models.motor import DCMotorParams
-from ..models.omni3 import (
-    REFERENCE_OMNI3,
-    REFERENCE_OMNI3_WITH_FRICTION,
-    Omni3Disturbance,
-    Omni3Params,
-)
-from ..planning.targets import SEED000_START_POSE, WaypointTarget, ten_targets
-from ..scenario.registry import did_you_mean, registry
-from ..scenario.schema import CommonConfig, Strict
-from ..scenario.tracking import ComponentSpec
+from ..models.omni3 import Omni3Params
+from ..scenario.components import Omni3MotorSection, Omni3RobotConfig
+from ..scenario.registry import did_you_mean
 from .seed000_closed_loop import (
     CHANNELS,
     MAX_EVENTS,
@@ -100,6 +92,7 @@ from .seed000_closed_loop import (
     tracking_rmse,
 )
 from .seed000_compiled import CompiledRun, simulate, simulate_compiled
+from .seed000_schema import CaseSection, Config, ControllerSection
 
 __all__ = [
     "MAX_EVENTS",
@@ -132,287 +125,6 @@ __all__ = [
     "Config",
     "Loop",
 ]
-
-
-# ---------------------------------------------------------------------------------------- schema
-Vec2 = tuple[float, float]
-Vec3 = tuple[float, float, float]
-_ROBOT_PRESETS = {"reference": REFERENCE_OMNI3, "reference_with_friction": REFERENCE_OMNI3_WITH_FRICTION}
-_ROBOT_FIELDS = ("mass", "yaw_inertia", "wheel_radius", "contact_radius_inner", "contact_radius_outer",
-                 "wheel_viscous_friction", "wheel_coulomb_friction", "coulomb_smoothing")
-_MOTOR_FIELDS = ("resistance", "torque_constant", "viscous_friction", "inertia", "gear_ratio", "voltage_limit")
-
-class Omni3MotorSection(Strict):
-    """``robot.motor:``: the drive motor, constants at the WHEEL shaft (:class:`DCMotorParams`); null = preset."""
-
-    resistance: float | None = Field(None, gt=0, description="armature resistance R_a [ohm]")
-    torque_constant: float | None = Field(None, gt=0, description="K_t = n k_t at the wheel [N m/A]")
-    back_emf_constant: float | None = Field(
-        None, gt=0, description="K_e = n k_b at the wheel [V s/rad]; null: equal to torque_constant (an SI-ideal motor, "
-        "as the preset's), so a perturbed K_t perturbs K_e with it")
-    viscous_friction: float | None = Field(None, ge=0, description="B = n^2 b0 [N m s/rad]")
-    inertia: float | None = Field(None, gt=0, description="J = n^2 I0 [kg m^2]")
-    gear_ratio: float | None = Field(None, gt=0, description="n (informational; the constants are at the wheel)")
-    voltage_limit: float | None = Field(None, gt=0, description="V_max [V]")
-
-
-class Omni3RobotConfig(Strict):
-    """``robot: {type: omni3}``: the seed 000 robot; numbers left out come from ``preset``."""
-
-    preset: Literal["reference", "reference_with_friction"] = Field(
-        "reference", description="REFERENCE_OMNI3 (an assumed 10 kg robot, docs/omni3_model.md) or the same with wheel friction")
-    mass: float | None = Field(None, gt=0, description="m [kg]")
-    yaw_inertia: float | None = Field(None, gt=0, description="I_v [kg m^2], rotors excluded")
-    wheel_radius: float | None = Field(None, gt=0, description="r [m]")
-    contact_radius_inner: float | None = Field(None, gt=0, description="D_in [m] (seed 000 eq. 7)")
-    contact_radius_outer: float | None = Field(None, gt=0, description="D_out [m]")
-    contact_switching: bool | None = Field(None, description="eq. (7) switching on (null: preset, on)")
-    wheel_viscous_friction: float | None = Field(None, ge=0, description="b_w [N m s/rad]")
-    wheel_coulomb_friction: float | None = Field(None, ge=0, description="tau_c [N m]")
-    coulomb_smoothing: float | None = Field(None, gt=0, description="eps [rad/s]")
-    motor: Omni3MotorSection = Field(default_factory=Omni3MotorSection)
-    initial_pose: Vec3 = Field(SEED000_START_POSE, description="start pose [m, m, rad]; seed 000: q = [1; 0; pi/2]")
-
-    @model_validator(mode="after")
-    def _fill_from_preset(self):
-        base = _ROBOT_PRESETS[self.preset]
-        for name in _ROBOT_FIELDS:
-            if getattr(self, name) is None:
-                object.__setattr__(self, name, float(getattr(base, name)))
-        if self.contact_switching is None:
-            object.__setattr__(self, "contact_switching", bool(base.contact_switching))
-        motor = self.motor
-        for name in _MOTOR_FIELDS:
-            if getattr(motor, name) is None:
-                object.__setattr__(motor, name, float(getattr(base.motor, name)))
-        return self
-
-    def params(self) -> Omni3Params:
-        """The robot as an :class:`Omni3Params` (fields may be per-run arrays after a perturbation)."""
-        m = self.motor
-        kt = m.torque_constant
-        motor = DCMotorParams(resistance=m.resistance, torque_constant=kt,
-                              back_emf_constant=kt if m.back_emf_constant is None else m.back_emf_constant,
-                              viscous_friction=m.viscous_friction, inertia=m.inertia, gear_ratio=m.gear_ratio,
-                              voltage_limit=m.voltage_limit, source=f"config, preset {self.preset}")
-        return Omni3Params(**{n: getattr(self, n) for n in _ROBOT_FIELDS}, motor=motor,
-                           contact_switching=bool(self.contact_switching), source=f"config, preset {self.preset}")
-
-
-@registry("robot").register("omni3", Omni3RobotConfig)
-def build_omni3(cfg: Omni3RobotConfig) -> Omni3Params:
-    """Three-wheel omni robot of seed 000 (Ren & Ma model); used by loop seed000_target_tracking."""
-    return cfg.params()
-
-
-class TargetSection(Strict):
-    """``target:``: the ten targets (:func:`wheelsim.planning.targets.ten_targets`)."""
-
-    center: Vec2 = (0.0, 0.0)
-    radius: float = Field(1.0, gt=0, description="distance of the even waypoints from the centre [m]")
-    zigzag: float = Field(0.2, ge=0, description="odd waypoints sit this much closer to the centre [m]")
-    leg_time: float = Field(2.0, gt=0, description="time between consecutive waypoints [s]")
-    start_angle: float = Field(0.0, description="polar angle of waypoint 0 [rad]")
-    count: int = Field(10, ge=4, description="number of targets (even); seed 000: 10")
-
-    def build(self) -> WaypointTarget:
-        return ten_targets(tuple(self.center), self.radius, self.zigzag, self.leg_time, self.start_angle, self.count)
-
-
-class PoseSensorSection(Strict):
-    """``pose_sensor:``: noisy pose measurement."""
-
-    period: float = Field(0.001, gt=0, description="[s]")
-    position_std: float = Field(5e-4, ge=0, description="sigma_p on X and Y [m]")
-    heading_std: float = Field(1e-3, ge=0, description="sigma_theta [rad]")
-
-
-class TargetSensorSection(Strict):
-    """``target_sensor:``: noisy target position measurement."""
-
-    period: float = Field(0.02, gt=0, description="[s]; 50 Hz")
-    position_std: float = Field(0.002, gt=0, description="sigma_T [m]")
-
-
-class TargetFilterSection(Strict):
-    """``target_filter:``: the constant-velocity Kalman filter that makes the reference."""
-
-    acceleration_noise: float = Field(0.1, gt=0, description="sigma_a (continuous: q = sigma_a^2 [m^2/s^3])")
-    noise_model: Literal["continuous", "discrete"] = "continuous"
-    initial_velocity_std: float = Field(1.0, gt=0, description="prior std of the target velocity [m/s]")
-
-
-class EventSection(Strict):
-    """One force/torque pulse (:class:`DisturbanceEvent`)."""
-
-    start: float = Field(..., ge=0, description="[s]")
-    duration: float = Field(..., gt=0, description="[s]")
-    force: Vec2 = Field((0.0, 0.0), description="(F_X, F_Y) world frame [N]")
-    torque: float = Field(0.0, description="tau_z [N m]")
-
-
-class DisturbanceSection(Strict):
-    """``disturbance:``: external force/torque, world frame (Omni3Disturbance + events)."""
-
-    constant: Vec3 = (0.0, 0.0, 0.0)
-    sine_amplitude: Vec3 = (0.0, 0.0, 0.0)
-    sine_frequency: Vec3 = Field((0.0, 0.0, 0.0), description="[Hz]")
-    sine_phase: Vec3 = (0.0, 0.0, 0.0)
-    events: list[EventSection] = Field(default_factory=list)
-
-    def build(self) -> tuple[Omni3Disturbance, tuple[DisturbanceEvent, ...]]:
-        dist = Omni3Disturbance(constant=self.constant, sine_amplitude=self.sine_amplitude,
-                                sine_frequency=self.sine_frequency, sine_phase=self.sine_phase)
-        return dist, tuple(DisturbanceEvent(e.start, e.duration, tuple(e.force), e.torque) for e in self.events)
-
-
-class LQRSection(Strict):
-    """``lqr:``: the weights of the per-channel double-integrator LQR (seed 000 eqs. 23-24)."""
-
-    method: Literal["weights", "bryson"] = "weights"
-    q_p: Vec3 | None = Field(None, description="position weights (x, y, theta)")
-    q_d: Vec3 | None = Field(None, description="velocity weights")
-    r: Vec3 | None = Field(None, description="input (acceleration) weights")
-    max_error: Vec3 | None = Field(None, description="Bryson: largest acceptable error [m, m, rad]")
-    max_rate: Vec3 | None = Field(None, description="Bryson: largest acceptable error rate [m/s, m/s, rad/s]")
-    max_acceleration: Vec3 | None = Field(None, description="Bryson: largest acceptable v = e'' [m/s^2, m/s^2, rad/s^2]")
-
-    @model_validator(mode="after")
-    def _check(self):
-        direct = (self.q_p, self.q_d, self.r)
-        bryson = (self.max_error, self.max_rate, self.max_acceleration)
-        if self.method == "weights":
-            if any(v is None for v in direct) or any(v is not None for v in bryson):
-                raise ValueError("method: weights takes q_p, q_d and r (and no Bryson maxima)")
-            if min(self.q_p) <= 0 or min(self.r) <= 0 or min(self.q_d) < 0:
-                raise ValueError("need q_p > 0, q_d >= 0, r > 0")
-        else:
-            if any(v is None for v in bryson) or any(v is not None for v in direct):
-                raise ValueError("method: bryson takes max_error, max_rate and max_acceleration (and no weights)")
-            if min(min(v) for v in bryson) <= 0:
-                raise ValueError("Bryson maxima must be positive")
-        return self
-
-    def weights(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        if self.method == "weights":
-            return np.asarray(self.q_p, float), np.asarray(self.q_d, float), np.asarray(self.r, float)
-        return bryson_weights(self.max_error, self.max_rate, self.max_acceleration)
-
-
-class ObserverSection(Strict):
-    """``observer:``: the ESO/GPI (seed 000 eqs. 27-31)."""
-
-    order: int = Field(..., ge=1, le=6, description="p: 1 LESO, 2 GPI (proposed)")
-    bandwidth: Vec3 | None = Field(None, description="omega_0 per channel [rad/s]")
-    bandwidth_factor: float | None = Field(None, gt=0, description="omega_0 = factor * sqrt(K_p) per channel (the 3-5x rule)")
-    input: Literal["pose", "error"] = Field("pose", description="what the observer watches: q (default) or e = q - q_d (eq. 28)")
-
-    @model_validator(mode="after")
-    def _check(self):
-        if self.bandwidth is not None and self.bandwidth_factor is not None:
-            raise ValueError("give one of bandwidth and bandwidth_factor, not both")
-        if self.bandwidth is not None and min(self.bandwidth) <= 0:
-            raise ValueError("observer bandwidths must be positive")
-        return self
-
-
-class KalmanSection(Strict):
-    """``kalman:``: the LKF baseline's constant-velocity filter on the measured pose."""
-
-    acceleration_noise: Vec3 = Field(..., description="sigma_a per channel (discrete model: std of the acceleration)")
-    noise_model: Literal["continuous", "discrete"] = "discrete"
-    measurement_std: Vec3 | None = Field(None, description="sigma_z per channel; null: the pose sensor's stds")
-
-
-class ControllerSection(Strict):
-    """One controller variant under ``controllers:``."""
-
-    kind: Literal["observer", "lkf"]
-    lqr: LQRSection | None = None
-    observer: ObserverSection | None = None
-    kalman: KalmanSection | None = None
-    gains_file: str | None = Field(
-        None, description="YAML with q_p, q_d, r, omega0 per channel (e.g. written by the bat tuning), given INSTEAD "
-        "of lqr and observer.bandwidth. Relative paths: beside this config, then in the shipped configs folder")
-    note: str = ""
-
-    @model_validator(mode="after")
-    def _check(self):
-        if self.kind == "observer" and (self.observer is None or self.kalman is not None):
-            raise ValueError("kind: observer needs an observer section (and no kalman section)")
-        if self.kind == "lkf" and (self.kalman is None or self.observer is not None or self.gains_file is not None):
-            raise ValueError("kind: lkf needs a kalman section (and no observer section or gains_file)")
-        if self.gains_file is not None:
-            if self.lqr is not None:
-                raise ValueError("gains_file gives the LQR weights: drop lqr (nothing is overridden silently)")
-            if self.observer.bandwidth is not None or self.observer.bandwidth_factor is not None:
-                raise ValueError("gains_file gives omega0: drop observer.bandwidth / bandwidth_factor")
-        else:
-            if self.lqr is None:
-                raise ValueError("give lqr (weights or Bryson limits) or a gains_file")
-            if self.kind == "observer" and self.observer.bandwidth is None and self.observer.bandwidth_factor is None:
-                raise ValueError("give observer.bandwidth or observer.bandwidth_factor (or a gains_file)")
-        return self
-
-
-class CaseSection(Strict):
-    """One case under ``cases:``: a controller and which uncertainties are on."""
-
-    controller: str = Field(..., description="a key of controllers:")
-    parametric_uncertainty: bool = Field(True, description="use the monte_carlo-perturbed robot (else the nominal one)")
-    sensor_noise: bool = Field(True, description="noise on the pose and target sensors")
-    disturbance: bool = Field(True, description="the disturbance section (constant, sine, events) is applied")
-    contact_switching: bool | None = Field(None, description="override the robot's eq. (7) switching (null: the robot's)")
-    reference: Literal["filtered", "exact"] = "filtered"
-    duration: float | None = Field(None, gt=0, description="overrides sim.duration [s]")
-
-
-class DetectionSection(Strict):
-    """``detection:``: thresholds for detecting the disturbance events from the observer's estimate."""
-
-    force_threshold: float = Field(5.0, gt=0, description="|d^_xy| threshold [N]")
-    torque_threshold: float = Field(0.25, gt=0, description="|d^_theta| threshold [N m]")
-    margin: float = Field(0.15, ge=0, description="samples this long after an event edge are not scored [s]")
-    window: float = Field(0.1, ge=0, description="causal averaging window of the estimate before thresholding [s]; 0: none")
-
-
-class MetricsSection(Strict):
-    """``metrics:``: the accuracy threshold."""
-
-    accuracy_threshold: float = Field(0.005, gt=0, description="|e| at or below this counts as accurate [m]")
-
-
-class FiguresSection(Strict):
-    """``figures:``: which cases get their own xy / error / disturbance figures (the comparison figure is always drawn)."""
-
-    cases: list[str] | None = Field(None, description="case names; null: every case")
-
-
-class RatioSection(Strict):
-    """One per-run ratio metric ``<numerator>_over_<denominator>.<metric>_ratio``."""
-
-    numerator: str
-    denominator: str
-    metric: str = "tracking_rmse"
-
-
-class Config(CommonConfig):
-    """Schema of a ``loop: seed000_target_tracking`` scenario."""
-
-    robot: ComponentSpec = Field(default_factory=lambda: ComponentSpec(type="omni3"))
-    heading_reference: float | None = Field(None, description="theta_d [rad]; null: the start heading")
-    control_period: float = Field(0.001, gt=0, description="observer, controller and target-filter period [s]")
-    target: TargetSection = Field(default_factory=TargetSection)
-    pose_sensor: PoseSensorSection = Field(default_factory=PoseSensorSection)
-    target_sensor: TargetSensorSection = Field(default_factory=TargetSensorSection)
-    target_filter: TargetFilterSection = Field(default_factory=TargetFilterSection)
-    disturbance: DisturbanceSection = Field(default_factory=DisturbanceSection)
-    controllers: dict[str, ControllerSection] = Field(..., min_length=1)
-    cases: dict[str, CaseSection] = Field(..., min_length=1)
-    detection: DetectionSection = Field(default_factory=DetectionSection)
-    metrics: MetricsSection = Field(default_factory=MetricsSection)
-    ratios: list[RatioSection] = Field(default_factory=list)
-    figures: FiguresSection = Field(default_factory=FiguresSection)
 
 
 # ---------------------------------------------------------------------------------------- config -> library

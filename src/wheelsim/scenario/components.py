@@ -16,7 +16,9 @@ from ..control.kinematic import MartinsTanhController
 from ..control.pi import direct_synthesis
 from ..models.differential import SEED001_ROBOT, DifferentialDriveParams, DifferentialDrivePlant, UnicyclePlant
 from ..models.motor import DCMotorParams
+from ..models.omni3 import REFERENCE_OMNI3, REFERENCE_OMNI3_WITH_FRICTION, Omni3Params
 from ..planning.paths import Circle, FigureEight, Line
+from ..planning.targets import SEED000_START_POSE
 from ..sensors.encoder import HallEncoder
 from .registry import registry
 from .schema import Strict
@@ -25,6 +27,8 @@ __all__ = [
     "MotorConfig",
     "DifferentialDriveConfig",
     "UnicycleConfig",
+    "Omni3MotorSection",
+    "Omni3RobotConfig",
     "HallEncoderConfig",
     "PIConfig",
     "MartinsTanhConfig",
@@ -128,6 +132,75 @@ class UnicycleConfig(Strict):
 def build_unicycle(cfg: UnicycleConfig) -> UnicyclePlant:
     """Kinematic unicycle (no dynamics), for testing trajectory controllers."""
     return UnicyclePlant(initial_pose=cfg.initial_pose)
+
+
+_OMNI3_PRESETS = {"reference": REFERENCE_OMNI3, "reference_with_friction": REFERENCE_OMNI3_WITH_FRICTION}
+_OMNI3_FIELDS = ("mass", "yaw_inertia", "wheel_radius", "contact_radius_inner", "contact_radius_outer",
+                 "wheel_viscous_friction", "wheel_coulomb_friction", "coulomb_smoothing")
+_OMNI3_MOTOR_FIELDS = ("resistance", "torque_constant", "viscous_friction", "inertia", "gear_ratio", "voltage_limit")
+
+
+class Omni3MotorSection(Strict):
+    """``robot.motor:``: the drive motor, constants at the WHEEL shaft (:class:`DCMotorParams`); null = preset."""
+
+    resistance: float | None = Field(None, gt=0, description="armature resistance R_a [ohm]")
+    torque_constant: float | None = Field(None, gt=0, description="K_t = n k_t at the wheel [N m/A]")
+    back_emf_constant: float | None = Field(
+        None, gt=0, description="K_e = n k_b at the wheel [V s/rad]; null: equal to torque_constant (an SI-ideal motor, "
+        "as the preset's), so a perturbed K_t perturbs K_e with it")
+    viscous_friction: float | None = Field(None, ge=0, description="B = n^2 b0 [N m s/rad]")
+    inertia: float | None = Field(None, gt=0, description="J = n^2 I0 [kg m^2]")
+    gear_ratio: float | None = Field(None, gt=0, description="n (informational; the constants are at the wheel)")
+    voltage_limit: float | None = Field(None, gt=0, description="V_max [V]")
+
+
+class Omni3RobotConfig(Strict):
+    """``robot: {type: omni3}``: the seed 000 robot; numbers left out come from ``preset``."""
+
+    preset: Literal["reference", "reference_with_friction"] = Field(
+        "reference", description="REFERENCE_OMNI3 (an assumed 10 kg robot, docs/omni3_model.md) or the same with wheel friction")
+    mass: float | None = Field(None, gt=0, description="m [kg]")
+    yaw_inertia: float | None = Field(None, gt=0, description="I_v [kg m^2], rotors excluded")
+    wheel_radius: float | None = Field(None, gt=0, description="r [m]")
+    contact_radius_inner: float | None = Field(None, gt=0, description="D_in [m] (seed 000 eq. 7)")
+    contact_radius_outer: float | None = Field(None, gt=0, description="D_out [m]")
+    contact_switching: bool | None = Field(None, description="eq. (7) switching on (null: preset, on)")
+    wheel_viscous_friction: float | None = Field(None, ge=0, description="b_w [N m s/rad]")
+    wheel_coulomb_friction: float | None = Field(None, ge=0, description="tau_c [N m]")
+    coulomb_smoothing: float | None = Field(None, gt=0, description="eps [rad/s]")
+    motor: Omni3MotorSection = Field(default_factory=Omni3MotorSection)
+    initial_pose: tuple[float, float, float] = Field(SEED000_START_POSE, description="start pose [m, m, rad]; seed 000: q = [1; 0; pi/2]")
+
+    @model_validator(mode="after")
+    def _fill_from_preset(self):
+        base = _OMNI3_PRESETS[self.preset]
+        for name in _OMNI3_FIELDS:
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, float(getattr(base, name)))
+        if self.contact_switching is None:
+            object.__setattr__(self, "contact_switching", bool(base.contact_switching))
+        motor = self.motor
+        for name in _OMNI3_MOTOR_FIELDS:
+            if getattr(motor, name) is None:
+                object.__setattr__(motor, name, float(getattr(base.motor, name)))
+        return self
+
+    def params(self) -> Omni3Params:
+        """The robot as an :class:`Omni3Params` (fields may be per-run arrays after a perturbation)."""
+        m = self.motor
+        kt = m.torque_constant
+        motor = DCMotorParams(resistance=m.resistance, torque_constant=kt,
+                              back_emf_constant=kt if m.back_emf_constant is None else m.back_emf_constant,
+                              viscous_friction=m.viscous_friction, inertia=m.inertia, gear_ratio=m.gear_ratio,
+                              voltage_limit=m.voltage_limit, source=f"config, preset {self.preset}")
+        return Omni3Params(**{n: getattr(self, n) for n in _OMNI3_FIELDS}, motor=motor,
+                           contact_switching=bool(self.contact_switching), source=f"config, preset {self.preset}")
+
+
+@ROBOTS.register("omni3", Omni3RobotConfig)
+def build_omni3(cfg: Omni3RobotConfig) -> Omni3Params:
+    """Three-wheel omni robot of seed 000 (Ren & Ma model); used by loop seed000_target_tracking."""
+    return cfg.params()
 
 
 # ---------------------------------------------------------------------------------------- sensors

@@ -1,0 +1,257 @@
+"""YAML schema of loop ``seed000_target_tracking``: the sections of its scenario file.
+
+Each section is a strict pydantic model (an unknown key is an error); :class:`Config` is the whole
+file. The ``robot:`` section is a registered component (``type: omni3``,
+:class:`~wheelsim.scenario.components.Omni3RobotConfig`). The loop, and the functions that turn
+these sections into library objects, are in :mod:`wheelsim.experiments.seed000_target_tracking`.
+
+See Also
+--------
+configs/seed000_target_tracking.yaml, configs/seed000_comparison.yaml : the shipped scenarios.
+"""
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from ..models.omni3 import Omni3Disturbance
+from ..planning.targets import WaypointTarget, ten_targets
+from ..scenario.schema import CommonConfig, Strict
+from ..scenario.tracking import ComponentSpec
+from .seed000_closed_loop import DisturbanceEvent, bryson_weights
+
+__all__ = [
+    "Vec2",
+    "Vec3",
+    "TargetSection",
+    "PoseSensorSection",
+    "TargetSensorSection",
+    "TargetFilterSection",
+    "EventSection",
+    "DisturbanceSection",
+    "LQRSection",
+    "ObserverSection",
+    "KalmanSection",
+    "ControllerSection",
+    "CaseSection",
+    "DetectionSection",
+    "MetricsSection",
+    "FiguresSection",
+    "RatioSection",
+    "Config",
+]
+
+Vec2 = tuple[float, float]
+Vec3 = tuple[float, float, float]
+
+
+class TargetSection(Strict):
+    """``target:``: the ten targets (:func:`wheelsim.planning.targets.ten_targets`)."""
+
+    center: Vec2 = (0.0, 0.0)
+    radius: float = Field(1.0, gt=0, description="distance of the even waypoints from the centre [m]")
+    zigzag: float = Field(0.2, ge=0, description="odd waypoints sit this much closer to the centre [m]")
+    leg_time: float = Field(2.0, gt=0, description="time between consecutive waypoints [s]")
+    start_angle: float = Field(0.0, description="polar angle of waypoint 0 [rad]")
+    count: int = Field(10, ge=4, description="number of targets (even); seed 000: 10")
+
+    def build(self) -> WaypointTarget:
+        return ten_targets(tuple(self.center), self.radius, self.zigzag, self.leg_time, self.start_angle, self.count)
+
+
+class PoseSensorSection(Strict):
+    """``pose_sensor:``: noisy pose measurement."""
+
+    period: float = Field(0.001, gt=0, description="[s]")
+    position_std: float = Field(5e-4, ge=0, description="sigma_p on X and Y [m]")
+    heading_std: float = Field(1e-3, ge=0, description="sigma_theta [rad]")
+
+
+class TargetSensorSection(Strict):
+    """``target_sensor:``: noisy target position measurement."""
+
+    period: float = Field(0.02, gt=0, description="[s]; 50 Hz")
+    position_std: float = Field(0.002, gt=0, description="sigma_T [m]")
+
+
+class TargetFilterSection(Strict):
+    """``target_filter:``: the constant-velocity Kalman filter that makes the reference."""
+
+    acceleration_noise: float = Field(0.1, gt=0, description="sigma_a (continuous: q = sigma_a^2 [m^2/s^3])")
+    noise_model: Literal["continuous", "discrete"] = "continuous"
+    initial_velocity_std: float = Field(1.0, gt=0, description="prior std of the target velocity [m/s]")
+
+
+class EventSection(Strict):
+    """One force/torque pulse (:class:`DisturbanceEvent`)."""
+
+    start: float = Field(..., ge=0, description="[s]")
+    duration: float = Field(..., gt=0, description="[s]")
+    force: Vec2 = Field((0.0, 0.0), description="(F_X, F_Y) world frame [N]")
+    torque: float = Field(0.0, description="tau_z [N m]")
+
+
+class DisturbanceSection(Strict):
+    """``disturbance:``: external force/torque, world frame (Omni3Disturbance + events)."""
+
+    constant: Vec3 = (0.0, 0.0, 0.0)
+    sine_amplitude: Vec3 = (0.0, 0.0, 0.0)
+    sine_frequency: Vec3 = Field((0.0, 0.0, 0.0), description="[Hz]")
+    sine_phase: Vec3 = (0.0, 0.0, 0.0)
+    events: list[EventSection] = Field(default_factory=list)
+
+    def build(self) -> tuple[Omni3Disturbance, tuple[DisturbanceEvent, ...]]:
+        dist = Omni3Disturbance(constant=self.constant, sine_amplitude=self.sine_amplitude,
+                                sine_frequency=self.sine_frequency, sine_phase=self.sine_phase)
+        return dist, tuple(DisturbanceEvent(e.start, e.duration, tuple(e.force), e.torque) for e in self.events)
+
+
+class LQRSection(Strict):
+    """``lqr:``: the weights of the per-channel double-integrator LQR (seed 000 eqs. 23-24)."""
+
+    method: Literal["weights", "bryson"] = "weights"
+    q_p: Vec3 | None = Field(None, description="position weights (x, y, theta)")
+    q_d: Vec3 | None = Field(None, description="velocity weights")
+    r: Vec3 | None = Field(None, description="input (acceleration) weights")
+    max_error: Vec3 | None = Field(None, description="Bryson: largest acceptable error [m, m, rad]")
+    max_rate: Vec3 | None = Field(None, description="Bryson: largest acceptable error rate [m/s, m/s, rad/s]")
+    max_acceleration: Vec3 | None = Field(None, description="Bryson: largest acceptable v = e'' [m/s^2, m/s^2, rad/s^2]")
+
+    @model_validator(mode="after")
+    def _check(self):
+        direct = (self.q_p, self.q_d, self.r)
+        bryson = (self.max_error, self.max_rate, self.max_acceleration)
+        if self.method == "weights":
+            if any(v is None for v in direct) or any(v is not None for v in bryson):
+                raise ValueError("method: weights takes q_p, q_d and r (and no Bryson maxima)")
+            if min(self.q_p) <= 0 or min(self.r) <= 0 or min(self.q_d) < 0:
+                raise ValueError("need q_p > 0, q_d >= 0, r > 0")
+        else:
+            if any(v is None for v in bryson) or any(v is not None for v in direct):
+                raise ValueError("method: bryson takes max_error, max_rate and max_acceleration (and no weights)")
+            if min(min(v) for v in bryson) <= 0:
+                raise ValueError("Bryson maxima must be positive")
+        return self
+
+    def weights(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self.method == "weights":
+            return np.asarray(self.q_p, float), np.asarray(self.q_d, float), np.asarray(self.r, float)
+        return bryson_weights(self.max_error, self.max_rate, self.max_acceleration)
+
+
+class ObserverSection(Strict):
+    """``observer:``: the ESO/GPI (seed 000 eqs. 27-31)."""
+
+    order: int = Field(..., ge=1, le=6, description="p: 1 LESO, 2 GPI (proposed)")
+    bandwidth: Vec3 | None = Field(None, description="omega_0 per channel [rad/s]")
+    bandwidth_factor: float | None = Field(None, gt=0, description="omega_0 = factor * sqrt(K_p) per channel (the 3-5x rule)")
+    input: Literal["pose", "error"] = Field("pose", description="what the observer watches: q (default) or e = q - q_d (eq. 28)")
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.bandwidth is not None and self.bandwidth_factor is not None:
+            raise ValueError("give one of bandwidth and bandwidth_factor, not both")
+        if self.bandwidth is not None and min(self.bandwidth) <= 0:
+            raise ValueError("observer bandwidths must be positive")
+        return self
+
+
+class KalmanSection(Strict):
+    """``kalman:``: the LKF baseline's constant-velocity filter on the measured pose."""
+
+    acceleration_noise: Vec3 = Field(..., description="sigma_a per channel (discrete model: std of the acceleration)")
+    noise_model: Literal["continuous", "discrete"] = "discrete"
+    measurement_std: Vec3 | None = Field(None, description="sigma_z per channel; null: the pose sensor's stds")
+
+
+class ControllerSection(Strict):
+    """One controller variant under ``controllers:``."""
+
+    kind: Literal["observer", "lkf"]
+    lqr: LQRSection | None = None
+    observer: ObserverSection | None = None
+    kalman: KalmanSection | None = None
+    gains_file: str | None = Field(
+        None, description="YAML with q_p, q_d, r, omega0 per channel (e.g. written by the bat tuning), given INSTEAD "
+        "of lqr and observer.bandwidth. Relative paths: beside this config, then in the shipped configs folder")
+    note: str = ""
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.kind == "observer" and (self.observer is None or self.kalman is not None):
+            raise ValueError("kind: observer needs an observer section (and no kalman section)")
+        if self.kind == "lkf" and (self.kalman is None or self.observer is not None or self.gains_file is not None):
+            raise ValueError("kind: lkf needs a kalman section (and no observer section or gains_file)")
+        if self.gains_file is not None:
+            if self.lqr is not None:
+                raise ValueError("gains_file gives the LQR weights: drop lqr (nothing is overridden silently)")
+            if self.observer.bandwidth is not None or self.observer.bandwidth_factor is not None:
+                raise ValueError("gains_file gives omega0: drop observer.bandwidth / bandwidth_factor")
+        else:
+            if self.lqr is None:
+                raise ValueError("give lqr (weights or Bryson limits) or a gains_file")
+            if self.kind == "observer" and self.observer.bandwidth is None and self.observer.bandwidth_factor is None:
+                raise ValueError("give observer.bandwidth or observer.bandwidth_factor (or a gains_file)")
+        return self
+
+
+class CaseSection(Strict):
+    """One case under ``cases:``: a controller and which uncertainties are on."""
+
+    controller: str = Field(..., description="a key of controllers:")
+    parametric_uncertainty: bool = Field(True, description="use the monte_carlo-perturbed robot (else the nominal one)")
+    sensor_noise: bool = Field(True, description="noise on the pose and target sensors")
+    disturbance: bool = Field(True, description="the disturbance section (constant, sine, events) is applied")
+    contact_switching: bool | None = Field(None, description="override the robot's eq. (7) switching (null: the robot's)")
+    reference: Literal["filtered", "exact"] = "filtered"
+    duration: float | None = Field(None, gt=0, description="overrides sim.duration [s]")
+
+
+class DetectionSection(Strict):
+    """``detection:``: thresholds for detecting the disturbance events from the observer's estimate."""
+
+    force_threshold: float = Field(5.0, gt=0, description="|d^_xy| threshold [N]")
+    torque_threshold: float = Field(0.25, gt=0, description="|d^_theta| threshold [N m]")
+    margin: float = Field(0.15, ge=0, description="samples this long after an event edge are not scored [s]")
+    window: float = Field(0.1, ge=0, description="causal averaging window of the estimate before thresholding [s]; 0: none")
+
+
+class MetricsSection(Strict):
+    """``metrics:``: the accuracy threshold."""
+
+    accuracy_threshold: float = Field(0.005, gt=0, description="|e| at or below this counts as accurate [m]")
+
+
+class FiguresSection(Strict):
+    """``figures:``: which cases get their own xy / error / disturbance figures (the comparison figure is always drawn)."""
+
+    cases: list[str] | None = Field(None, description="case names; null: every case")
+
+
+class RatioSection(Strict):
+    """One per-run ratio metric ``<numerator>_over_<denominator>.<metric>_ratio``."""
+
+    numerator: str
+    denominator: str
+    metric: str = "tracking_rmse"
+
+
+class Config(CommonConfig):
+    """Schema of a ``loop: seed000_target_tracking`` scenario."""
+
+    robot: ComponentSpec = Field(default_factory=lambda: ComponentSpec(type="omni3"))
+    heading_reference: float | None = Field(None, description="theta_d [rad]; null: the start heading")
+    control_period: float = Field(0.001, gt=0, description="observer, controller and target-filter period [s]")
+    target: TargetSection = Field(default_factory=TargetSection)
+    pose_sensor: PoseSensorSection = Field(default_factory=PoseSensorSection)
+    target_sensor: TargetSensorSection = Field(default_factory=TargetSensorSection)
+    target_filter: TargetFilterSection = Field(default_factory=TargetFilterSection)
+    disturbance: DisturbanceSection = Field(default_factory=DisturbanceSection)
+    controllers: dict[str, ControllerSection] = Field(..., min_length=1)
+    cases: dict[str, CaseSection] = Field(..., min_length=1)
+    detection: DetectionSection = Field(default_factory=DetectionSection)
+    metrics: MetricsSection = Field(default_factory=MetricsSection)
+    ratios: list[RatioSection] = Field(default_factory=list)
+    figures: FiguresSection = Field(default_factory=FiguresSection)
