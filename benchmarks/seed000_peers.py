@@ -49,7 +49,7 @@ def contact_radius(phi, inner, outer):
 
 def omni3_event_deriv(t, x, u, p, n_events):
     """(B, 9) derivative of the omni3 model with pulses: the cfunc's equations, column by column."""
-    # the event pulses are summed into the constant disturbance (wheelsim's _event_deriv_source)
+    # the event pulses are summed into the constant disturbance (wheelsim's omni3_event_rhs)
     dxc = p[:, _BASE]
     dyc = p[:, _BASE + 1]
     dzc = p[:, _BASE + 2]

@@ -696,11 +696,11 @@ def omni3_rhs(t, x, u, p, const_x, const_y, const_z, out):
     out[8] = w3
 
 
-
 @cfunc(DERIV_SIGNATURE, cache=True)
 def omni3_deriv(t, x, u, p, out):
     """The engine's kernel (DERIV_SIGNATURE): :func:`omni3_rhs` with the constant disturbance p[15:18]."""
     omni3_rhs(t, x, u, p, p[15], p[16], p[17], out)
+
 
 class Omni3Plant:
     """The full Ren & Ma model as an engine plant; input: the three motor voltages [V].
