@@ -7,6 +7,7 @@ readable lines, which is what the command line prints.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import partial
 
 __all__ = ["WheelsimError", "ConfigError", "ModelError", "SimulationDiverged", "format_key_path"]
 
@@ -55,6 +56,10 @@ class ConfigError(WheelsimError):
         self.line = line
         super().__init__(str(self))
 
+    def __reduce__(self):
+        # keyword-only fields: the default reduction (cls(*args)) would lose them across processes
+        return partial(type(self), self.message, file=self.file, key_path=self.key_path, line=self.line), ()
+
     @property
     def key(self) -> str:
         """The key path as one dotted string."""
@@ -84,18 +89,26 @@ class SimulationDiverged(WheelsimError):
         Name of the offending state variable.
     value
         Its value at that step.
+    context
+        Where it ran, when that is not the plain run (e.g. a sweep point); empty otherwise.
     """
 
-    def __init__(self, time: float, batch_index: int, variable: str, value: float, bound: float) -> None:
+    def __init__(self, time: float, batch_index: int, variable: str, value: float, bound: float,
+                 context: str = "") -> None:
         self.time = time
         self.batch_index = batch_index
         self.variable = variable
         self.value = value
         self.bound = bound
+        self.context = context
         super().__init__(str(self))
+
+    def __reduce__(self):
+        return type(self), (self.time, self.batch_index, self.variable, self.value, self.bound, self.context)
 
     def __str__(self) -> str:
         return (
-            f"simulation diverged at t = {self.time:.6g} s in run {self.batch_index}: "
+            (f"{self.context}: " if self.context else "")
+            + f"simulation diverged at t = {self.time:.6g} s in run {self.batch_index}: "
             f"state '{self.variable}' = {self.value:.6g} (bound {self.bound:.6g})"
         )
