@@ -40,6 +40,28 @@ def _parser() -> argparse.ArgumentParser:
     val.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE")
     val.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
 
+    sw = sub.add_parser("sweep", help="run a scenario over a grid of config values, one run folder per point")
+    sw.add_argument("config", help="scenario YAML file, or the name of a shipped config")
+    sw.add_argument("--grid", dest="grids", action="append", default=[], metavar="KEY.PATH=[V1, V2, ...]",
+                    help="a swept key and its values (a YAML list), repeatable; the points are every combination")
+    sw.add_argument("--zip", action="store_true", help="take the grids' i-th values together instead of every combination")
+    sw.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
+                    help="override a config value at every point, repeatable")
+    sw.add_argument("--seed", type=int, help="override the scenario seed at every point")
+    sw.add_argument("--out", help="sweep folder (default runs/<name>-sweep, numbered if taken); an existing "
+                    "folder of the same sweep is resumed")
+    sw.add_argument("--chunk-runs", type=int, metavar="N", help="split each point's Monte Carlo runs into tasks of N runs")
+    sw.add_argument("--executor", choices=("local", "dask"), default="local",
+                    help="local: in this process (default); dask: on a Dask distributed cluster")
+    sw.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (tcp://host:8786); "
+                    "default with --executor dask: a local cluster")
+    sw.add_argument("--workers", type=int, help="workers of the local Dask cluster (default: the CPU count)")
+    sw.add_argument("--metric", dest="metrics", action="append", default=None, metavar="NAME",
+                    help="metric to show in the summary table, repeatable (default: all)")
+    sw.add_argument("--no-plots", action="store_true", help="skip the figures")
+    sw.add_argument("--csv", action="store_true", help="also write the time series as CSV")
+    sw.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+
     lst = sub.add_parser("list", help="shipped configs and registered component names")
     lst.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
     return parser
@@ -80,6 +102,41 @@ def _cmd_run(args) -> int:
     return EXIT_OK
 
 
+def _cmd_sweep(args) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from .report import table
+    from .scenario import default_run_folder, load_scenario, resolve_config_path
+    from .scenario.sweep import DaskExecutor, LocalExecutor, parse_grid, run_sweep, summary_rows
+
+    if args.scheduler and args.executor != "dask":
+        raise ConfigError("--scheduler needs --executor dask", file="--scheduler")
+    path = resolve_config_path(args.config)
+    overrides = list(args.overrides) + ([f"seed={args.seed}"] if args.seed is not None else [])
+    grids = [parse_grid(text) for text in args.grids]
+    name = load_scenario(path, overrides).name
+    out = Path(args.out) if args.out else default_run_folder(f"{name}-sweep")
+
+    def progress(point, folder, skipped):
+        print(f"  {point.label} {'(done before, kept)' if skipped else 'written'}: {', '.join(point.overrides)}", flush=True)
+
+    start = time.perf_counter()
+    executor = DaskExecutor(args.scheduler, args.workers) if args.executor == "dask" else LocalExecutor()
+    try:
+        outcome = run_sweep(path, grids, out, base_overrides=overrides, zip_grids=args.zip, chunk_runs=args.chunk_runs,
+                            executor=executor, plots=not args.no_plots, csv=args.csv, on_point=progress)
+    finally:
+        executor.close()
+    wall = time.perf_counter() - start
+    header, rows = summary_rows(outcome, args.metrics)
+    print(f"{name}: {len(outcome.points)} point(s), {len(outcome.skipped)} kept from before, "
+          f"{wall:.2f} s on the {executor.name} executor")
+    print(table(header, rows))
+    print(f"\nsweep folder: {outcome.folder}")
+    return EXIT_OK
+
+
 def _cmd_validate(args) -> int:
     from .scenario import load_scenario, resolve_config_path
 
@@ -113,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return EXIT_BAD_INPUT
-    command = {"run": _cmd_run, "validate": _cmd_validate, "list": _cmd_list}[args.command]
+    command = {"run": _cmd_run, "sweep": _cmd_sweep, "validate": _cmd_validate, "list": _cmd_list}[args.command]
     try:
         return command(args)
     except ConfigError as exc:
@@ -132,7 +189,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        print("interrupted; no run folder was written", file=sys.stderr)
+        if args.command == "sweep":
+            print("interrupted; the points written so far are kept: run the same sweep again to resume", file=sys.stderr)
+        else:
+            print("interrupted; no run folder was written", file=sys.stderr)
         return 130
 
 

@@ -25,6 +25,8 @@ __all__ = [
     "default_run_folder",
     "save_results",
     "load_results",
+    "parse_grid",
+    "run_sweep",
     "shipped_configs",
     "shipped_configs_dirs",
     "resolve_config_path",
@@ -44,6 +46,8 @@ _WHERE = {
     "default_run_folder": "rundir",
     "save_results": "rundir",
     "load_results": "rundir",
+    "parse_grid": "sweep",
+    "run_sweep": "sweep",
 }
 
 
