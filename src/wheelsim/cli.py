@@ -48,8 +48,8 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
                     help="override a config value at every point, repeatable")
     sw.add_argument("--seed", type=int, help="override the scenario seed at every point")
-    sw.add_argument("--out", help="sweep folder (default runs/<name>-sweep, numbered if taken); an existing "
-                    "folder of the same sweep is resumed")
+    sw.add_argument("--out", help="sweep folder (default runs/<name>-sweep); an existing folder of the same "
+                    "sweep is resumed")
     sw.add_argument("--chunk-runs", type=int, metavar="N", help="split each point's Monte Carlo runs into tasks of N runs")
     sw.add_argument("--executor", choices=("local", "dask"), default="local",
                     help="local: in this process (default); dask: on a Dask distributed cluster")
@@ -107,31 +107,31 @@ def _cmd_sweep(args) -> int:
 
     matplotlib.use("Agg")
     from .report import table
-    from .scenario import default_run_folder, load_scenario, resolve_config_path
+    from .scenario import load_scenario, resolve_config_path
     from .scenario.sweep import DaskExecutor, LocalExecutor, parse_grid, run_sweep, summary_rows
 
-    if args.scheduler and args.executor != "dask":
-        raise ConfigError("--scheduler needs --executor dask", file="--scheduler")
+    if args.executor != "dask" and (args.scheduler or args.workers is not None):
+        raise ConfigError(f"{'--scheduler' if args.scheduler else '--workers'} needs --executor dask",
+                          file="--scheduler" if args.scheduler else "--workers")
     path = resolve_config_path(args.config)
     overrides = list(args.overrides) + ([f"seed={args.seed}"] if args.seed is not None else [])
     grids = [parse_grid(text) for text in args.grids]
     name = load_scenario(path, overrides).name
-    out = Path(args.out) if args.out else default_run_folder(f"{name}-sweep")
+    out = Path(args.out) if args.out else Path("runs") / f"{name}-sweep"  # the same command resumes it
 
     def progress(point, folder, skipped):
         print(f"  {point.label} {'(done before, kept)' if skipped else 'written'}: {', '.join(point.overrides)}", flush=True)
 
+    def executor():
+        return DaskExecutor(args.scheduler, args.workers) if args.executor == "dask" else LocalExecutor()
+
     start = time.perf_counter()
-    executor = DaskExecutor(args.scheduler, args.workers) if args.executor == "dask" else LocalExecutor()
-    try:
-        outcome = run_sweep(path, grids, out, base_overrides=overrides, zip_grids=args.zip, chunk_runs=args.chunk_runs,
-                            executor=executor, plots=not args.no_plots, csv=args.csv, on_point=progress)
-    finally:
-        executor.close()
+    outcome = run_sweep(path, grids, out, base_overrides=overrides, zip_grids=args.zip, chunk_runs=args.chunk_runs,
+                        executor=executor, plots=not args.no_plots, csv=args.csv, on_point=progress)
     wall = time.perf_counter() - start
     header, rows = summary_rows(outcome, args.metrics)
     print(f"{name}: {len(outcome.points)} point(s), {len(outcome.skipped)} kept from before, "
-          f"{wall:.2f} s on the {executor.name} executor")
+          f"{wall:.2f} s on the {args.executor} executor")
     print(table(header, rows))
     print(f"\nsweep folder: {outcome.folder}")
     return EXIT_OK

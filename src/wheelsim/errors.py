@@ -69,6 +69,8 @@ class ConfigError(WheelsimError):
         where = self.file or "<config>"
         if self.line is not None:
             where += f":{self.line}"
+        if not self.key_path:  # an error about the whole file or a command-line option
+            return f"{where}: {self.message}"
         return f"{where}: {self.key}: {self.message}"
 
 

@@ -482,6 +482,11 @@ class Loop:
         fig.tight_layout()
         return [save(fig, folder / "convergence.png")]
 
+    def external_outputs(self, scenario) -> dict[tuple, Path]:
+        """``tuning.gains_output``: the gains file this run writes outside its run folder (if set)."""
+        out = scenario.config.tuning.gains_output
+        return {} if out is None else {("tuning", "gains_output"): _resolve(out, scenario.file)}
+
     def artifacts(self, outcome, folder: Path) -> list[Path]:
         """The tuned gains, in the run folder, in the format ``gains_file:`` reads."""
         from .seed000_target_tracking import write_gains_file

@@ -67,6 +67,8 @@ class Loop(Protocol):
 
     # Optional: ``artifacts(outcome, folder) -> list[Path]`` writes files other than figures into
     # the run folder (always, also with --no-plots), e.g. the bat tuning's tuned gains.
+    # Optional: ``external_outputs(scenario) -> {key path: Path}`` names the files a run writes
+    # OUTSIDE its run folder (the bat tuning's gains_output); a sweep refuses to run such points.
 
 
 @dataclass

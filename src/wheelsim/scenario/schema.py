@@ -45,6 +45,15 @@ class SimSettings(Strict):
         1.0e6, description="largest |state| before the run counts as diverged: one number or per state name"
     )
 
+    @model_validator(mode="after")
+    def _whole_steps(self):
+        # time is an integer step counter (DESIGN.md principle 3): say so here, not mid-run
+        for name in ("duration", "record_period"):
+            value = getattr(self, name)
+            if value is not None and abs(round(value / self.dt) * self.dt - value) > 1e-9 * max(1.0, value):
+                raise ValueError(f"{name} = {value!r} s is not a whole multiple of dt = {self.dt!r} s")
+        return self
+
 
 class Perturbation(Strict):
     """One perturbed parameter of a Monte Carlo batch.

@@ -14,16 +14,18 @@ and the chunks are concatenated along the batch axis. Results do not depend on t
 the chunking: run i of a Monte Carlo block draws from its own streams, so it is bitwise the same
 alone or in any batch (tested).
 
-Resuming (DESIGN.md principle 8): ``<out>/sweep.json`` records the sweep and is rewritten after
-every point; a point's folder appears only when complete. Running the same sweep again into the
-same ``out`` skips the points whose folders exist and runs the rest; a different sweep there is
-an error.
+Resuming (DESIGN.md principle 8): ``<out>/sweep.json`` records the sweep (config, a hash of its
+contents, overrides, grids, points) before anything runs; a point's folder appears only when
+complete. Running the same sweep again into the same ``out`` skips the points whose folders
+exist and runs the rest; a different sweep there (or the same file edited since) is an error.
 """
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import json
+import logging
 import os
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
@@ -33,6 +35,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, SimulationDiverged
+import yaml
+
 from ..sim import Result
 from .runner import Outcome, Scenario, load_scenario, metric_statistics, run_scenario
 from .yamlio import parse_override
@@ -95,8 +99,14 @@ def parse_grid(text: str) -> Grid:
 
 
 def _dump(value: Any) -> str:
-    """A value as ``--set`` reads it back (YAML flow style, one line)."""
-    return json.dumps(value)  # JSON is YAML; it keeps lists, floats and strings exact
+    """A value as ``--set`` reads it back: YAML flow style on one line (floats by repr, exact)."""
+    text = yaml.safe_dump(value, default_flow_style=True, width=float("inf"))
+    return text[:-5] if text.endswith("\n...\n") else text.rstrip("\n")
+
+
+def _json(value: Any) -> Any:
+    """``value`` as JSON would store it (dates and other YAML scalars as strings)."""
+    return json.loads(json.dumps(value, default=str))
 
 
 def _label(index: int, n_points: int) -> str:
@@ -112,6 +122,10 @@ def sweep_points(grids: Sequence[Grid], zip_grids: bool = False) -> list[SweepPo
     if len(set(keys)) != len(keys):
         dup = sorted({k for k in keys if keys.count(k) > 1})
         raise ConfigError(f"--grid names {', '.join(dup)} more than once", file="--grid")
+    for g in grids:
+        dumped = [_dump(v) for v in g.values]
+        if len(set(dumped)) != len(dumped):
+            raise ConfigError(f"--grid {g.key} lists a value twice: {g.text!r}", file="--grid", key_path=tuple(g.key.split(".")))
     if zip_grids:
         lengths = {g.key: len(g.values) for g in grids}
         if len(set(lengths.values())) > 1:
@@ -128,20 +142,24 @@ def sweep_points(grids: Sequence[Grid], zip_grids: bool = False) -> list[SweepPo
 
 
 # ---------------------------------------------------------------------------------------- tasks
-def run_chunk(config: str, overrides: Sequence[str], run_indices: Sequence[int] | None,
+def run_chunk(config: str, overrides: Sequence[str], run_indices: Sequence[int] | None, label: str = "",
               ) -> tuple[dict[str, Result], dict[str, np.ndarray], list[int], int]:
     """Load and run one point on some of its Monte Carlo runs (a task: module-level, picklable).
 
     Returns the results, the per-run metrics, the run indices simulated and the seed. A
-    divergence names the Monte Carlo run index (not the position in the chunk) and the point.
+    divergence names the Monte Carlo run index (not the position in the chunk) and the point;
+    a config error found while running (an unphysical perturbed robot) names the point.
     """
+    where = f"sweep point {label}" if label else "sweep point"
     scenario = load_scenario(config, list(overrides))
     try:
         outcome = run_scenario(scenario, None if run_indices is None else list(run_indices))
     except SimulationDiverged as err:
         run = err.batch_index if run_indices is None else list(run_indices)[err.batch_index]
-        where = f"sweep point with {', '.join(overrides)}" if overrides else "sweep"
-        raise SimulationDiverged(err.time, run, err.variable, err.value, err.bound, context=where) from None
+        raise SimulationDiverged(err.time, run, err.variable, err.value, err.bound,
+                                 context=f"{where} ({', '.join(overrides)})") from None
+    except ConfigError as err:
+        raise ConfigError(f"at {where}: {err.message}", file=err.file, key_path=err.key_path, line=err.line) from None
     return outcome.results, outcome.metrics, outcome.run_indices, outcome.seed
 
 
@@ -186,8 +204,6 @@ def merge_chunks(chunks: Sequence[tuple[dict[str, Result], dict[str, np.ndarray]
 def _run_chunks(n_runs: int, chunk_runs: int | None) -> list[list[int] | None]:
     if chunk_runs is None or chunk_runs >= n_runs:
         return [None]
-    if chunk_runs < 1:
-        raise ConfigError(f"--chunk-runs must be a positive number of runs, got {chunk_runs}", file="--chunk-runs")
     return [list(range(a, min(a + chunk_runs, n_runs))) for a in range(0, n_runs, chunk_runs)]
 
 
@@ -226,13 +242,19 @@ class DaskExecutor:
         except ImportError:  # pragma: no cover - depends on the installation
             raise ConfigError("the dask executor needs dask.distributed: pip install 'wheelsim[dask]'",
                               file="--executor") from None
+        if n_workers is not None and n_workers < 1:
+            raise ConfigError(f"--workers must be at least 1, got {n_workers}", file="--workers")
         self._cluster = None
         if scheduler is None:
             self._cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
-                                         processes=True, host="127.0.0.1", dashboard_address=None)
+                                         processes=True, host="127.0.0.1", dashboard_address=None,
+                                         silence_logs=logging.ERROR)
             self.client = Client(self._cluster)
         else:
-            self.client = Client(scheduler)
+            try:
+                self.client = Client(scheduler, timeout=10)
+            except (OSError, ValueError, TimeoutError) as err:
+                raise ConfigError(f"cannot reach the Dask scheduler at {scheduler!r}: {err}", file="--scheduler") from None
 
     def run(self, fn: Callable, tasks: Sequence[tuple[Any, tuple]]) -> Iterator[tuple[Any, Any]]:
         """Submit every task at once; yield ``(key, result)`` as they complete."""
@@ -240,8 +262,9 @@ class DaskExecutor:
 
         futures = {self.client.submit(fn, *args, pure=False): key for key, args in tasks}
         try:
-            for fut in as_completed(futures):
-                yield futures[fut], fut.result()
+            for fut in as_completed(list(futures)):
+                key = futures.pop(fut)  # dropping the last reference frees the result on the worker
+                yield key, fut.result()
         finally:
             for fut in futures:
                 fut.cancel()
@@ -255,19 +278,21 @@ class DaskExecutor:
 # ---------------------------------------------------------------------------------------- the sweep
 def _index_doc(config: str, scenario: Scenario, base_overrides: Sequence[str], grids: Sequence[Grid],
                zip_grids: bool, points: Sequence[SweepPoint]) -> dict[str, Any]:
-    return {
+    contents = json.dumps(scenario.raw, sort_keys=True, default=str).encode()
+    return _json({
         "scenario": scenario.name,
         "config": str(config),
+        "config_sha256": hashlib.sha256(contents).hexdigest(),
         "base_overrides": list(base_overrides),
         "grids": [{"key": g.key, "values": list(g.values)} for g in grids],
         "zip": bool(zip_grids),
         "points": [{"label": p.label, "values": p.values, "overrides": list(p.overrides)} for p in points],
-    }
+    })
 
 
 def _same_sweep(old: dict[str, Any], new: dict[str, Any]) -> bool:
-    keys = ("scenario", "base_overrides", "grids", "zip", "points")
-    return all(json.loads(json.dumps(old.get(k))) == json.loads(json.dumps(new.get(k))) for k in keys)
+    keys = ("scenario", "config_sha256", "base_overrides", "grids", "zip", "points")
+    return all(old.get(k) == new.get(k) for k in keys)
 
 
 def _write_index(folder: Path, doc: dict[str, Any]) -> None:
@@ -297,7 +322,7 @@ def run_sweep(config: str | Path, grids: Sequence[Grid], out: str | Path, *, bas
     Parameters
     ----------
     config
-        Scenario file.
+        Scenario file (the tasks get its absolute path: remote workers must see the same file).
     grids
         The swept keys (:func:`parse_grid`).
     out
@@ -309,17 +334,24 @@ def run_sweep(config: str | Path, grids: Sequence[Grid], out: str | Path, *, bas
     chunk_runs
         Split each point's Monte Carlo runs into tasks of this many runs.
     executor
-        :class:`LocalExecutor` (default) or :class:`DaskExecutor`.
+        :class:`LocalExecutor` (default), :class:`DaskExecutor`, or a function that makes one: it is
+        called only if some point is left to run, and the executor it makes is closed at the end.
     plots, csv
         As for ``wheelsim run``.
     on_point
         Called with (point, folder, skipped) after each point is written or found complete.
+
+    Everything that can be checked before running is: every point's config, ``chunk_runs``, files
+    a point would write outside its folder, the state of ``out``. Errors that only show while
+    running (an unphysical perturbed robot, a divergence) stop the sweep, name the point and keep
+    the points finished so far.
     """
     from .rundir import write_outcome
 
-    config = str(config)
-    executor = executor or LocalExecutor()
+    config = str(Path(config).resolve())
     out = Path(out)
+    if chunk_runs is not None and chunk_runs < 1:
+        raise ConfigError(f"--chunk-runs must be a positive number of runs, got {chunk_runs}", file="--chunk-runs")
     points = sweep_points(grids, zip_grids)
     base = load_scenario(config, list(base_overrides))
     scenarios: dict[str, Scenario] = {}
@@ -328,18 +360,27 @@ def run_sweep(config: str | Path, grids: Sequence[Grid], out: str | Path, *, bas
             scenarios[p.label] = load_scenario(config, [*base_overrides, *p.overrides])
         except ConfigError as err:
             raise ConfigError(f"at sweep point {p.label} ({', '.join(p.overrides)}): {err.message}",
-                              file=f"{config} (--grid)", key_path=err.key_path) from None
+                              file=err.file, key_path=err.key_path, line=err.line) from None
+        external = getattr(scenarios[p.label].loop, "external_outputs", None)
+        for key, path in (external(scenarios[p.label]) if external is not None else {}).items():
+            dotted = ".".join(map(str, key))
+            raise ConfigError(f"every sweep point would write {str(path)!r} outside its run folder (the last one "
+                              f"wins); add --set {dotted}=null: each point's folder keeps its own copy",
+                              file=config, key_path=key, line=scenarios[p.label].lines.line(key))
     doc = _index_doc(config, base, base_overrides, grids, zip_grids, points)
     if out.exists():
         index = out / SWEEP_INDEX
         if not out.is_dir() or (not index.is_file() and any(out.iterdir())):
             raise ConfigError(f"output folder {str(out)!r} exists and holds no sweep; choose another --out", file="--out")
-        if index.is_file() and not _same_sweep(json.loads(index.read_text()), doc):
-            raise ConfigError(f"output folder {str(out)!r} holds a different sweep (other config, grids or "
-                              "overrides); choose another --out", file="--out")
-    out.mkdir(parents=True, exist_ok=True)
-    _write_index(out, doc)
-
+        if index.is_file():
+            try:
+                old = json.loads(index.read_text())
+            except (OSError, ValueError) as err:
+                raise ConfigError(f"{str(index)!r} is not a readable sweep index ({err}); choose another --out",
+                                  file="--out") from None
+            if not _same_sweep(old, doc):
+                raise ConfigError(f"output folder {str(out)!r} holds a different sweep (another config or config "
+                                  "contents, grids or overrides); choose another --out", file="--out")
     result = SweepOutcome(out, points, {})
     todo: list[SweepPoint] = []
     for p in points:
@@ -348,10 +389,17 @@ def run_sweep(config: str | Path, grids: Sequence[Grid], out: str | Path, *, bas
             result.folders[p.label] = folder
             result.metrics[p.label] = _metrics_from_folder(folder)
             result.skipped.append(p.label)
-            if on_point is not None:
-                on_point(p, folder, True)
+        elif folder.exists():
+            raise ConfigError(f"{str(folder)!r} is not a complete run folder (no metrics.json); delete it to run "
+                              f"point {p.label} again", file="--out")
         else:
             todo.append(p)
+    out.mkdir(parents=True, exist_ok=True)
+    _write_index(out, doc)
+    by_label = {p.label: p for p in points}
+    if on_point is not None:
+        for label in result.skipped:
+            on_point(by_label[label], result.folders[label], True)
 
     tasks, n_chunks = [], {}
     for p in todo:
@@ -360,36 +408,48 @@ def run_sweep(config: str | Path, grids: Sequence[Grid], out: str | Path, *, bas
         chunks = _run_chunks(n_runs, chunk_runs)
         n_chunks[p.label] = len(chunks)
         overrides = (*base_overrides, *p.overrides)
-        tasks += [((p.label, i), (config, overrides, chunk)) for i, chunk in enumerate(chunks)]
-    by_label = {p.label: p for p in points}
+        tasks += [((p.label, i), (config, overrides, chunk, p.label)) for i, chunk in enumerate(chunks)]
+    if not tasks:
+        return result
+    owned = executor is not None and not hasattr(executor, "run")
+    executor = executor() if owned else (executor or LocalExecutor())
     pending: dict[str, dict[int, Any]] = {p.label: {} for p in todo}
-    for (label, i), value in executor.run(run_chunk, tasks):
-        pending[label][i] = value
-        if len(pending[label]) < n_chunks[label]:
-            continue
-        done = pending.pop(label)
-        parts = [done[j] for j in range(n_chunks[label])]
-        results, metrics, runs = merge_chunks(parts)
-        outcome = Outcome(scenarios[label], results, metrics, runs, parts[0][3])
-        folder = write_outcome(outcome, out / label, plots=plots, csv=csv)
-        result.folders[label] = folder
-        result.metrics[label] = _mean_metrics(metrics)
-        if on_point is not None:
-            on_point(by_label[label], folder, False)
+    try:
+        for (label, i), value in executor.run(run_chunk, tasks):
+            pending[label][i] = value
+            if len(pending[label]) < n_chunks[label]:
+                continue
+            done = pending.pop(label)
+            results, metrics, runs = merge_chunks([done[j] for j in range(n_chunks[label])])
+            outcome = Outcome(scenarios[label], results, metrics, runs, done[0][3])
+            folder = write_outcome(outcome, out / label, plots=plots, csv=csv)
+            result.folders[label] = folder
+            result.metrics[label] = _mean_metrics(metrics)
+            if on_point is not None:
+                on_point(by_label[label], folder, False)
+    finally:
+        if owned:
+            executor.close()
     return result
 
 
 def summary_rows(outcome: SweepOutcome, metrics: Iterable[str] | None = None) -> tuple[list[str], list[list[str]]]:
-    """Header and rows of the sweep's summary table: point, swept values, mean of each metric."""
+    """Header and rows of the sweep's summary table: point, swept values, mean of each metric.
+
+    The columns are every metric of any point (in point order); a point without it shows ``-``.
+    """
     keys = list(outcome.points[0].values) if outcome.points else []
-    all_names = list(next(iter(outcome.metrics.values()), {}))
+    all_names: list[str] = []
+    for p in outcome.points:
+        all_names += [n for n in outcome.metrics.get(p.label, {}) if n not in all_names]
     names = list(metrics) if metrics else all_names
     unknown = [n for n in names if n not in all_names]
     if unknown:
-        raise ConfigError(f"no metric {', '.join(unknown)}; the points have: {', '.join(all_names)}", file="--metric")
+        raise ConfigError(f"no metric {', '.join(unknown)} at any point; the points have: {', '.join(all_names)} "
+                          "(the points are written: run the same sweep again to print the table)", file="--metric")
     rows = []
     for p in outcome.points:
         m = outcome.metrics.get(p.label, {})
-        rows.append([p.label, *(json.dumps(p.values[k]) for k in keys),
+        rows.append([p.label, *(_dump(p.values[k]) for k in keys),
                      *(f"{m[n]['mean']:.6g}" if n in m else "-" for n in names)])
     return ["point", *keys, *names], rows
