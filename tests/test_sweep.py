@@ -219,11 +219,12 @@ def test_divergence_in_a_chunk_names_the_run_and_the_point():
 
 
 def test_cli_sweep_prints_the_summary_and_exit_codes(tmp_path, capsys):
-    args = ["sweep", MC, "--grid", "seed=[1, 2]", "--set", "sim.duration=1", "--set", "monte_carlo.runs=3",
+    args = ["sweep", MC, "--grid", "monte_carlo.seed=[1, 2]", "--set", "sim.duration=1", "--set", "monte_carlo.runs=3",
             "--no-plots", "--out", str(tmp_path / "s"), "--metric", "line.rmse_position_error"]
     assert main(args) == 0
     printed = capsys.readouterr().out
-    assert "p000 written: seed=1" in printed and "| point | seed | line.rmse_position_error |" in printed
+    assert "p000 written: monte_carlo.seed=1" in printed
+    assert "| point | monte_carlo.seed | line.rmse_position_error |" in printed
     assert main(args) == 0
     assert "(done before, kept)" in capsys.readouterr().out
     assert main(args[:-2] + ["--scheduler", "tcp://127.0.0.1:1"]) == 2
@@ -234,6 +235,9 @@ def test_cli_sweep_prints_the_summary_and_exit_codes(tmp_path, capsys):
         fresh = ["--out", str(tmp_path / "u"), "--executor", "dask", "--scheduler", "bogus://nowhere"]
         assert main(args[:-4] + fresh) == 2
         assert "cannot reach the Dask scheduler at 'bogus://nowhere'" in capsys.readouterr().err
+        assert not (tmp_path / "u").exists()  # the scheduler is tried before anything is written
+    assert main(args[:-4] + ["--out", str(tmp_path / "w"), "--executor", "dask", "--workers", "0"]) == 2
+    assert "--workers: must be at least 1, got 0" in capsys.readouterr().err and not (tmp_path / "w").exists()
     assert main(["sweep", MC, "--grid", "seed=1", "--out", str(tmp_path / "t")]) == 2
     assert "non-empty YAML list" in capsys.readouterr().err
 
@@ -285,3 +289,23 @@ def test_summary_columns_are_the_union_of_the_points_metrics(tmp_path):
     assert header == ["point", "k", "a.x", "b.x"]
     assert rows == [["p000", "1", "1.5", "-"], ["p001", "2", "-", "1.5"]]
     assert summary_rows(outcome, ["b.x"])[1] == [["p000", "1", "-"], ["p001", "2", "1.5"]]
+
+
+def test_run_time_checks_of_the_tracking_loop_come_at_validation():
+    """A case duration or block period that is not whole plant steps is a ConfigError, not a mid-run stop."""
+    cfg = str(CONFIGS / "seed001_trajectory_tracking.yaml")
+    with pytest.raises(ConfigError, match="cases.line.duration = 1.0005 s is not a whole multiple") as err:
+        load_scenario(cfg, ["cases.line.duration=1.0005"])
+    assert err.value.key_path == ("cases", "line", "duration")
+    with pytest.raises(ConfigError, match="encoder.period = 0.0505 s"):
+        load_scenario(cfg, ["encoder.period=0.0505"])
+    # the default sim.duration is not checked: loops that time their own runs never use it
+    from pydantic import ValidationError
+
+    from wheelsim.scenario.schema import SimSettings
+
+    assert SimSettings(dt=0.003).duration == 10.0
+    with pytest.raises(ValidationError, match="duration = 10.0 s is not a whole multiple of dt = 0.003 s"):
+        SimSettings(dt=0.003, duration=10.0)
+    with pytest.raises(ValidationError, match="record_period = 0.01 s"):
+        SimSettings(dt=0.003, record_period=0.01)

@@ -72,7 +72,14 @@ def _cmd_run(args) -> int:
 
     matplotlib.use("Agg")  # an application choice: figures are written to files, no screen needed
     from .report import check_table, metrics_table
-    from .scenario import check_expectations, default_run_folder, load_scenario, resolve_config_path, run_scenario, write_outcome
+    from .scenario import (
+        check_expectations,
+        default_run_folder,
+        load_scenario,
+        resolve_config_path,
+        run_scenario,
+        write_outcome,
+    )
 
     path = resolve_config_path(args.config)
     overrides = list(args.overrides) + ([f"seed={args.seed}"] if args.seed is not None else [])
@@ -108,11 +115,19 @@ def _cmd_sweep(args) -> int:
     matplotlib.use("Agg")
     from .report import table
     from .scenario import load_scenario, resolve_config_path
-    from .scenario.sweep import DaskExecutor, LocalExecutor, parse_grid, run_sweep, summary_rows
+    from .scenario.sweep import (
+        DaskExecutor,
+        LocalExecutor,
+        parse_grid,
+        run_sweep,
+        summary_rows,
+    )
 
     if args.executor != "dask" and (args.scheduler or args.workers is not None):
         raise ConfigError(f"{'--scheduler' if args.scheduler else '--workers'} needs --executor dask",
                           file="--scheduler" if args.scheduler else "--workers")
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"must be at least 1, got {args.workers}", file="--workers")
     path = resolve_config_path(args.config)
     overrides = list(args.overrides) + ([f"seed={args.seed}"] if args.seed is not None else [])
     grids = [parse_grid(text) for text in args.grids]

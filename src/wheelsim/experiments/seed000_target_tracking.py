@@ -310,6 +310,13 @@ class Loop:
         if len(cfg.disturbance.events) > MAX_EVENTS:
             problems.append((("disturbance", "events"), f"at most {MAX_EVENTS} events"))
         for name, case in cfg.cases.items():
+            for path, value in ((("cases", name, "duration"), case.duration), (("sim", "duration"), cfg.sim.duration)):
+                if value is not None:
+                    try:
+                        steps_of(value, dt, ".".join(map(str, path)))
+                    except ValueError as exc:
+                        problems.append((path, str(exc)))
+                    break
             if case.controller not in cfg.controllers:
                 hint = did_you_mean(case.controller, cfg.controllers)
                 message = f"no controller {case.controller!r}{hint}; controllers: {', '.join(cfg.controllers)}"

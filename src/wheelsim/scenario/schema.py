@@ -47,8 +47,11 @@ class SimSettings(Strict):
 
     @model_validator(mode="after")
     def _whole_steps(self):
-        # time is an integer step counter (DESIGN.md principle 3): say so here, not mid-run
+        # time is an integer step counter (DESIGN.md principle 3): say so here, not mid-run. The
+        # default duration is not checked: some loops never use it (they time their own runs).
         for name in ("duration", "record_period"):
+            if name not in self.model_fields_set:
+                continue
             value = getattr(self, name)
             if value is not None and abs(round(value / self.dt) * self.dt - value) > 1e-9 * max(1.0, value):
                 raise ValueError(f"{name} = {value!r} s is not a whole multiple of dt = {self.dt!r} s")

@@ -33,10 +33,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
-from ..errors import ConfigError, SimulationDiverged
 import yaml
 
+from ..errors import ConfigError, SimulationDiverged
 from ..sim import Result
 from .runner import Outcome, Scenario, load_scenario, metric_statistics, run_scenario
 from .yamlio import parse_override
@@ -243,18 +242,26 @@ class DaskExecutor:
             raise ConfigError("the dask executor needs dask.distributed: pip install 'wheelsim[dask]'",
                               file="--executor") from None
         if n_workers is not None and n_workers < 1:
-            raise ConfigError(f"--workers must be at least 1, got {n_workers}", file="--workers")
+            raise ConfigError(f"must be at least 1, got {n_workers}", file="--workers")
+        if n_workers is not None and scheduler is not None:
+            raise ConfigError("the workers of a running scheduler are its own; --workers is for the local cluster",
+                              file="--workers")
         self._cluster = None
         if scheduler is None:
             self._cluster = LocalCluster(n_workers=n_workers or os.cpu_count() or 1, threads_per_worker=1,
                                          processes=True, host="127.0.0.1", dashboard_address=None,
                                          silence_logs=logging.ERROR)
-            self.client = Client(self._cluster)
+            try:
+                self.client = Client(self._cluster)
+            except BaseException:
+                self._cluster.close()
+                raise
         else:
             try:
                 self.client = Client(scheduler, timeout=10)
-            except (OSError, ValueError, TimeoutError) as err:
-                raise ConfigError(f"cannot reach the Dask scheduler at {scheduler!r}: {err}", file="--scheduler") from None
+            except Exception as err:  # OSError, TimeoutError, ValueError (bad address), a non-Dask peer...
+                raise ConfigError(f"cannot reach the Dask scheduler at {scheduler!r}: {type(err).__name__}: {err}",
+                                  file="--scheduler") from None
 
     def run(self, fn: Callable, tasks: Sequence[tuple[Any, tuple]]) -> Iterator[tuple[Any, Any]]:
         """Submit every task at once; yield ``(key, result)`` as they complete."""
@@ -394,13 +401,6 @@ def run_sweep(config: str | Path, grids: Sequence[Grid], out: str | Path, *, bas
                               f"point {p.label} again", file="--out")
         else:
             todo.append(p)
-    out.mkdir(parents=True, exist_ok=True)
-    _write_index(out, doc)
-    by_label = {p.label: p for p in points}
-    if on_point is not None:
-        for label in result.skipped:
-            on_point(by_label[label], result.folders[label], True)
-
     tasks, n_chunks = [], {}
     for p in todo:
         cfg = scenarios[p.label].config
@@ -409,10 +409,23 @@ def run_sweep(config: str | Path, grids: Sequence[Grid], out: str | Path, *, bas
         n_chunks[p.label] = len(chunks)
         overrides = (*base_overrides, *p.overrides)
         tasks += [((p.label, i), (config, overrides, chunk, p.label)) for i, chunk in enumerate(chunks)]
-    if not tasks:
-        return result
-    owned = executor is not None and not hasattr(executor, "run")
-    executor = executor() if owned else (executor or LocalExecutor())
+    # a factory (a class, or a function) is called only if some point is left to run, and before
+    # anything is written, so an unreachable scheduler leaves no folder behind
+    owned = executor is not None and (isinstance(executor, type) or not hasattr(executor, "run"))
+    if owned:
+        executor = executor() if tasks else None
+    executor = executor or LocalExecutor()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        _write_index(out, doc)
+    except BaseException:
+        if owned:
+            executor.close()
+        raise
+    by_label = {p.label: p for p in points}
+    if on_point is not None:
+        for label in result.skipped:
+            on_point(by_label[label], result.folders[label], True)
     pending: dict[str, dict[int, Any]] = {p.label: {} for p in todo}
     try:
         for (label, i), value in executor.run(run_chunk, tasks):

@@ -81,10 +81,20 @@ class TrackingLoop:
 
     def check(self, cfg: TrackingConfig, comps: dict[tuple, Any]) -> list[tuple[tuple, str]]:
         """Cross-section problems: (key path, message)."""
+        from ..sim import steps_of
+
         problems = []
         kinematic = cfg.robot.type == "unicycle"
         if kinematic and comps[("trajectory_controller",)].pose_source == "odometry":
             problems.append((("trajectory_controller", "pose_source"), "a unicycle robot has no encoders: use pose_source: truth"))
+        # every duration and block period a whole number of plant steps (else the engine stops mid-run)
+        timed = [(("cases", name, "duration"), case.duration or cfg.sim.duration) for name, case in cfg.cases.items()]
+        timed += [((*path, "period"), comp.period) for path, comp in comps.items() if getattr(comp, "period", None)]
+        for path, value in timed:
+            try:
+                steps_of(value, cfg.sim.dt, ".".join(map(str, path)))
+            except ValueError as exc:
+                problems.append((path, str(exc)))
         return problems
 
     # ------------------------------------------------------------------ simulation
