@@ -48,7 +48,7 @@ from ..scenario.components import (
     PIConfig,
     pi_gains,
 )
-from ..scenario.schema import CommonConfig, Strict
+from ..scenario.schema import CommonConfig, Strict, step_problems
 from ..sensors.encoder import HallEncoder
 from ..sensors.lidar import (
     CircleTarget,
@@ -245,6 +245,13 @@ class Loop:
                 if not (room.x_min < x < room.x_max and room.y_min < y < room.y_max):
                     problems.append((("tests", name, "displacement"), "the test leaves the room of lidar.room"))
                     break
+        # every block period and the encoder latency in whole plant steps (the run's duration is rounded
+        # up to one; sim.record_period is checked by the sim section; the scanner is not an engine block)
+        problems += step_problems(
+            cfg.sim.dt, [(("encoder", "latency"), cfg.encoder.latency)],
+            [(("encoder", "period"), cfg.encoder.period), (("trajectory_controller", "period"), cfg.trajectory_controller.period),
+             (("speed_controller", "period"), cfg.speed_controller.period)],
+        )
         return problems
 
     # ------------------------------------------------------------------ simulation

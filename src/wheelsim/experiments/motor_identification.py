@@ -34,7 +34,7 @@ from ..models.motor_identification import (
 )
 from ..report import table
 from ..scenario.components import MotorConfig
-from ..scenario.schema import CommonConfig, SimSettings, Strict
+from ..scenario.schema import CommonConfig, SimSettings, Strict, step_problems
 from ..sim import Result
 from .motor_bench import (
     BenchCommand,
@@ -354,6 +354,30 @@ class Loop:
             problems.append((("sim", "record_period"), f"must divide encoder.period = {period} s (the records are read at its ticks)"))
         if cfg.identification.steady_window >= cfg.bench.hold:
             problems.append((("identification", "steady_window"), "must be shorter than bench.hold"))
+        problems += self.timing_problems(cfg)
+        return problems
+
+    @staticmethod
+    def timing_problems(cfg: Config) -> list[tuple[tuple, str]]:
+        """Every duration and period :meth:`run` gives the engine, a whole number of plant steps sim.dt.
+
+        The bench and the Table 1 run-downs run hold + run_down with the driver and the encoder at
+        encoder.period (sim.record_period is checked by the sim section); Table 2 runs table2_duration
+        with one voltage block of that period.
+        """
+        dt, period = cfg.sim.dt, cfg.encoder.period
+        problems = step_problems(dt, periods=[(("encoder", "period"), period), (("table2_duration",), cfg.table2_duration)])
+        for section in ("bench", "table1"):
+            hold, run_down = getattr(cfg, section).hold, getattr(cfg, section).run_down
+            found = step_problems(dt, [((section, "hold"), hold)])
+            if not found:
+                found = step_problems(dt, [((section, "run_down"), hold + run_down, f"{section}.hold + {section}.run_down")])
+            n = round(hold / period)
+            if section == "table1" and not found and (n < 1 or abs(n * period - hold) > 1e-9 * max(1.0, hold)):
+                # the rule of the bench driver (bench.hold already has the stricter one above)
+                found.append(((section, "hold"), (f"must be a whole multiple of encoder.period = {period} s "
+                                                  "(the bench driver removes the voltage on an encoder tick)")))
+            problems += found
         return problems
 
     # ------------------------------------------------------------------ simulation

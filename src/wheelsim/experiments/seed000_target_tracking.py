@@ -72,6 +72,7 @@ import numpy as np
 from ..models.omni3 import Omni3Params
 from ..scenario.components import Omni3MotorSection, Omni3RobotConfig
 from ..scenario.registry import did_you_mean
+from ..scenario.schema import step_problems
 from .seed000_closed_loop import (
     CHANNELS,
     MAX_EVENTS,
@@ -309,14 +310,10 @@ class Loop:
                     problems.append((path, f"must be a whole multiple of control_period = {cfg.control_period} s"))
         if len(cfg.disturbance.events) > MAX_EVENTS:
             problems.append((("disturbance", "events"), f"at most {MAX_EVENTS} events"))
+        problems += step_problems(dt, durations=[
+            (("cases", name, "duration"), case.duration) if case.duration is not None else (("sim", "duration"), cfg.sim.duration)
+            for name, case in cfg.cases.items()])
         for name, case in cfg.cases.items():
-            for path, value in ((("cases", name, "duration"), case.duration), (("sim", "duration"), cfg.sim.duration)):
-                if value is not None:
-                    try:
-                        steps_of(value, dt, ".".join(map(str, path)))
-                    except ValueError as exc:
-                        problems.append((path, str(exc)))
-                    break
             if case.controller not in cfg.controllers:
                 hint = did_you_mean(case.controller, cfg.controllers)
                 message = f"no controller {case.controller!r}{hint}; controllers: {', '.join(cfg.controllers)}"

@@ -51,7 +51,7 @@ from ..estimation.kalman import (
 )
 from ..models.motor import SEED001_LEFT_MOTOR, DCMotorParams, MotorPlant
 from ..report import table
-from ..scenario.schema import CommonConfig, Strict
+from ..scenario.schema import CommonConfig, Strict, step_problems
 from ..sensors.current import (
     ARDUINO_MEGA_PWM_FREQUENCY,
     CurrentSensor,
@@ -59,7 +59,7 @@ from ..sensors.current import (
     aliased_frequency,
 )
 from ..sensors.encoder import HallEncoder
-from ..sim import Result, SignalSpec, Simulator, steps_of
+from ..sim import Result, SignalSpec, Simulator
 
 __all__ = [
     "MotorSection",
@@ -412,12 +412,9 @@ class Loop:
         return {}
 
     def check(self, cfg: Config, comps: dict) -> list[tuple[tuple, str]]:
-        problems = []
         ts = cfg.sampling.period
-        try:
-            steps_of(ts, cfg.sim.dt, "sampling.period")
-        except ValueError as exc:
-            problems.append((("sampling", "period"), str(exc)))
+        # both simulations (design tests, evaluation runs): sim.duration at sim.dt, every block and the record at T_s
+        problems = step_problems(cfg.sim.dt, [(("sim", "duration"), cfg.sim.duration)], [(("sampling", "period"), ts)])
         if cfg.sim.record_period is not None and abs(cfg.sim.record_period - ts) > 1e-12:
             problems.append((("sim", "record_period"), f"this experiment records at the sample period ({ts} s); leave record_period out"))
         start = cfg.analysis.steady_state_start

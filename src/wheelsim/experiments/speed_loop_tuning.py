@@ -36,7 +36,7 @@ from pydantic import Field, model_validator
 from ..control.pi import PIController, direct_synthesis
 from ..models.motor import DCMotorParams, MotorPlant
 from ..report import table
-from ..scenario.schema import CommonConfig, Strict
+from ..scenario.schema import CommonConfig, Strict, step_problems
 from ..sensors.encoder import HallEncoder
 from ..sim import Result, SignalSpec, Simulator
 from .motor_identification import (
@@ -415,6 +415,31 @@ class Loop:
         ver = cfg.verification
         if ver.enabled and abs(round(cfg.reference.step_time / ver.period) * ver.period - cfg.reference.step_time) > 1e-9:
             problems.append((("verification", "period"), "reference.step_time must be a whole multiple of it"))
+        problems += self.timing_problems(cfg)
+        return problems
+
+    @staticmethod
+    def timing_problems(cfg: Config) -> list[tuple[tuple, str]]:
+        """Every duration and period :meth:`run` gives the engine, a whole number of the plant step it runs at."""
+        dt = cfg.sim.dt
+        # the closed loop: sim.duration (record_period is checked by the sim section), reference, sensor and PI
+        problems = step_problems(dt, [(("sim", "duration"), cfg.sim.duration)], [(("controller", "period"), cfg.controller.period)])
+        ver = cfg.verification
+        if ver.enabled:  # the ideal-sensor repeat runs at dt = min(sim.dt, verification.period), records at its period
+            problems += step_problems(min(dt, ver.period), [(("verification", "duration"), ver.duration)],
+                                      [(("verification", "period"), ver.period)])
+        if cfg.design.plant == "identified":  # the bench of :func:`_bench_sim`: sim.dt, hold + run_down, encoder ticks
+            idb = cfg.identification_bench
+            bench, enc = ("identification_bench", "bench"), ("identification_bench", "encoder")
+            hold, period = idb.bench.hold, idb.encoder.period
+            found = step_problems(dt, [(bench + ("hold",), hold)], [(enc + ("period",), period)])
+            if not found:
+                found = step_problems(dt, [(bench + ("run_down",), hold + idb.bench.run_down, "identification_bench.bench.hold + run_down")])
+            n = round(hold / period)
+            if not found and (n < 1 or abs(n * period - hold) > 1e-9 * max(1.0, hold)):  # the rule of BenchCommand
+                found.append((bench + ("hold",), (f"must be a whole multiple of identification_bench.encoder.period = {period} s "
+                                                  "(the bench driver removes the voltage on an encoder tick)")))
+            problems += found
         return problems
 
     def cases(self, cfg: Config) -> list[tuple[str, float, float]]:

@@ -24,6 +24,7 @@ __all__ = [
     "Expectation",
     "OutputSettings",
     "CommonConfig",
+    "step_problems",
     "validate_section",
 ]
 
@@ -142,6 +143,30 @@ class CommonConfig(Strict):
     expect: list[Expectation] = Field(default_factory=list)
     output: OutputSettings = Field(default_factory=OutputSettings)
     notes: str = ""
+
+
+def step_problems(dt: float, durations=(), periods=()) -> list[tuple[tuple, str]]:
+    """(key path, message) of every time a loop hands the engine that is not a whole number of plant steps.
+
+    ``durations`` and ``periods`` are (key path, seconds) pairs, or (key path, seconds, label) when
+    the time is not the key's value alone (e.g. a hold plus a run-down), checked with
+    :func:`wheelsim.sim.steps_of` against ``dt`` (the plant step the loop will run them at), as the
+    engine does mid-run; a period must also be at least one step. For a loop's ``check``.
+    """
+    from ..sim import steps_of
+
+    problems: list[tuple[tuple, str]] = []
+    for item, is_period in [(d, False) for d in durations] + [(p, True) for p in periods]:
+        path, value = tuple(item[0]), item[1]
+        what = item[2] if len(item) > 2 else ".".join(map(str, path))
+        try:
+            steps = steps_of(value, dt, what)
+        except ValueError as exc:
+            problems.append((path, str(exc)))
+            continue
+        if is_period and steps < 1:
+            problems.append((path, f"{what} = {value!r} s is shorter than the plant step dt = {dt!r} s"))
+    return problems
 
 
 def _message(err: dict[str, Any], model: type[BaseModel]) -> str:

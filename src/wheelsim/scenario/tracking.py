@@ -23,7 +23,7 @@ from ..estimation.odometry import Odometry, PoseSensor
 from ..sim import Result, Simulator
 from .components import DifferentialDriveConfig
 from .registry import registry
-from .schema import CommonConfig, Strict
+from .schema import CommonConfig, Strict, step_problems
 
 __all__ = ["ComponentSpec", "TrackingCase", "TrackingConfig", "TrackingLoop"]
 
@@ -81,20 +81,16 @@ class TrackingLoop:
 
     def check(self, cfg: TrackingConfig, comps: dict[tuple, Any]) -> list[tuple[tuple, str]]:
         """Cross-section problems: (key path, message)."""
-        from ..sim import steps_of
-
         problems = []
         kinematic = cfg.robot.type == "unicycle"
         if kinematic and comps[("trajectory_controller",)].pose_source == "odometry":
             problems.append((("trajectory_controller", "pose_source"), "a unicycle robot has no encoders: use pose_source: truth"))
         # every duration and block period a whole number of plant steps (else the engine stops mid-run)
-        timed = [(("cases", name, "duration"), case.duration or cfg.sim.duration) for name, case in cfg.cases.items()]
-        timed += [((*path, "period"), comp.period) for path, comp in comps.items() if getattr(comp, "period", None)]
-        for path, value in timed:
-            try:
-                steps_of(value, cfg.sim.dt, ".".join(map(str, path)))
-            except ValueError as exc:
-                problems.append((path, str(exc)))
+        problems += step_problems(
+            cfg.sim.dt,
+            durations=[(("cases", name, "duration"), case.duration or cfg.sim.duration) for name, case in cfg.cases.items()],
+            periods=[((*path, "period"), comp.period) for path, comp in comps.items() if getattr(comp, "period", None)],
+        )
         return problems
 
     # ------------------------------------------------------------------ simulation
