@@ -119,6 +119,22 @@ def _rk4_step(t, x, u, p, dt, k1, k2, k3, k4, tmp):
         x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
+@njit(cache=True, inline="always")
+def _cv_filter_tick(first, due, z, state, covariance, process_noise, measurement_var, gain, period):
+    """One tick of a constant-velocity Kalman block, for one run (leading axis 1), as the engine's
+    block does it: the first tick starts from the measurement (variance = the measurement's, no
+    velocity covariance); later ticks predict over ``period`` and, when ``due``, update."""
+    if first:
+        for a in range(state.shape[1]):
+            state[0, a, 0] = z[0, a]
+            covariance[0, a, 0] = measurement_var[0, a]
+            covariance[0, a, 1] = 0.0
+    else:
+        cv_kalman_predict(state, covariance, period, process_noise)
+        if due:
+            cv_kalman_update(z, state, covariance, measurement_var, gain)
+
+
 @njit(cache=True, parallel=True)
 def _fused_loop(x0, params, n_steps, dt, bound, every,
                 pose_every, pose_noise, pose_std, tgt_every, tgt_pos, tgt_noise, tgt_std,
@@ -210,15 +226,7 @@ def _fused_loop(x0, params, n_steps, dt, bound, every,
                     next_lkf += lkf_every
                 # target filter -> reference
                 if ref_mode == 0:
-                    if tick == 0:
-                        for a in range(2):
-                            kf_s[0, a, 0] = tgt[0, a]
-                            kf_c[0, a, 0] = kf_r[b, a]
-                            kf_c[0, a, 1] = 0.0
-                    else:
-                        cv_kalman_predict(kf_s, kf_c, ctrl_period, kf_q[b:b + 1])
-                        if kf_due:
-                            cv_kalman_update(tgt, kf_s, kf_c, kf_r[b:b + 1], kf_g)
+                    _cv_filter_tick(tick == 0, kf_due, tgt, kf_s, kf_c, kf_q[b:b + 1], kf_r[b:b + 1], kf_g, ctrl_period)
                     for a in range(2):
                         rq[a] = kf_s[0, a, 0]
                         rv[a] = kf_s[0, a, 1]
@@ -229,15 +237,7 @@ def _fused_loop(x0, params, n_steps, dt, bound, every,
                         ra[a] = ref_acc[tick, a]
                 # observer and controller
                 if kind == 2:
-                    if tick == 0:
-                        for a in range(3):
-                            lk_s[0, a, 0] = pose[0, a]
-                            lk_c[0, a, 0] = lkf_r[b, a]
-                            lk_c[0, a, 1] = 0.0
-                    else:
-                        cv_kalman_predict(lk_s, lk_c, ctrl_period, lkf_q[b:b + 1])
-                        if lkf_due:
-                            cv_kalman_update(pose, lk_s, lk_c, lkf_r[b:b + 1], lk_g)
+                    _cv_filter_tick(tick == 0, lkf_due, pose, lk_s, lk_c, lkf_q[b:b + 1], lkf_r[b:b + 1], lk_g, ctrl_period)
                     for a in range(3):
                         e[a] = lk_s[0, a, 0] - rq[a]
                         de[a] = lk_s[0, a, 1] - rv[a]
