@@ -5,6 +5,7 @@ Standard library only at module level: the scripts' child mode times the heavy i
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import platform
@@ -89,3 +90,15 @@ def run_child_twice(script: Path, repeats: int, cwd: Path | None = None) -> dict
     finally:
         shutil.rmtree(cache, ignore_errors=True)
     return out
+
+
+def benchmark_parser(description: str, quick_help: str, default_output: Path, child_repeats: int) -> argparse.ArgumentParser:
+    """The options every benchmark script takes: --quick, --output, --skip-compile, and the hidden
+    --child / --child-repeats with which it starts itself to time a cold and a cached first call."""
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--quick", action="store_true", help=quick_help)
+    parser.add_argument("--output", type=Path, default=default_output, help="JSON file (default: %(default)s)")
+    parser.add_argument("--skip-compile", action="store_true", help="skip the two compile-time child processes")
+    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--child-repeats", type=int, default=child_repeats, help=argparse.SUPPRESS)
+    return parser

@@ -15,7 +15,6 @@ number means.
 from __future__ import annotations
 
 # Only the standard library at module level: the child mode times the heavy imports itself.
-import argparse
 import json
 import os
 import platform
@@ -24,7 +23,7 @@ import sys
 import time
 from pathlib import Path
 
-from _common import median_time, run_child_twice, table, versions, write_json
+from _common import benchmark_parser, median_time, run_child_twice, table, versions, write_json
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_OUTPUT = HERE / "results.json"
@@ -157,13 +156,7 @@ def measure_peer(peers, name: str, batch: int, horizon: float, repeats: int) -> 
 
 # ---------------------------------------------------------------------------------------- report
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="shorter horizons, fewer repeats (< 1 min)")
-    parser.add_argument("--output", type=Path, default=DEFAULT_OUTPUT, help="JSON file (default: %(default)s)")
-    parser.add_argument("--skip-compile", action="store_true", help="skip the two compile-time child processes")
-    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
-    parser.add_argument("--child-repeats", type=int, default=3, help=argparse.SUPPRESS)
-    args = parser.parse_args(argv)
+    args = benchmark_parser(__doc__.splitlines()[0], "shorter horizons, fewer repeats (< 1 min)", DEFAULT_OUTPUT, 3).parse_args(argv)
     if args.child:
         _child(args.child_repeats)
         return 0

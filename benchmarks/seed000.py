@@ -15,7 +15,6 @@ noise, four force/torque pulses, switching contact radius) cut to 10 s at dt = 1
 from __future__ import annotations
 
 # Only the standard library at module level: the child mode times the heavy imports itself.
-import argparse
 import json
 import os
 import platform
@@ -24,7 +23,7 @@ import sys
 import time
 from pathlib import Path
 
-from _common import median_time, run_child_twice, table, versions, write_json
+from _common import benchmark_parser, median_time, run_child_twice, table, versions, write_json
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -222,13 +221,7 @@ def measure_peer(scenario_by_horizon, peers, batch: int, horizon: float, repeats
 
 # ---------------------------------------------------------------------------------------- report
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="robust tuning on 4 iterations (extrapolated), shorter peers")
-    parser.add_argument("--output", type=Path, default=DEFAULT_OUTPUT, help="JSON file (default: %(default)s)")
-    parser.add_argument("--skip-compile", action="store_true", help="skip the two compile-time child processes")
-    parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
-    parser.add_argument("--child-repeats", type=int, default=2, help=argparse.SUPPRESS)
-    args = parser.parse_args(argv)
+    args = benchmark_parser(__doc__.splitlines()[0], "robust tuning on 4 iterations (extrapolated), shorter peers", DEFAULT_OUTPUT, 2).parse_args(argv)
     if args.child:
         _child(args.child_repeats)
         return 0
