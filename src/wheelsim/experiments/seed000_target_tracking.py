@@ -291,19 +291,14 @@ class Loop:
         return {("robot",): ("robot", cfg.robot)}
 
     def check(self, cfg: Config, comps: dict) -> list[tuple[tuple, str]]:
-        from ..sim import steps_of
-
         problems: list[tuple[tuple, str]] = []
         if cfg.robot.type != "omni3":
             problems.append((("robot", "type"), f"this loop simulates the omni3 robot, not {cfg.robot.type!r}"))
             return problems
         dt = cfg.sim.dt
-        for path, value in ((("control_period",), cfg.control_period), (("pose_sensor", "period"), cfg.pose_sensor.period),
-                            (("target_sensor", "period"), cfg.target_sensor.period)):
-            try:
-                steps_of(value, dt, ".".join(path))
-            except ValueError as exc:
-                problems.append((path, str(exc)))
+        problems += step_problems(dt, periods=[(("control_period",), cfg.control_period),
+                                               (("pose_sensor", "period"), cfg.pose_sensor.period),
+                                               (("target_sensor", "period"), cfg.target_sensor.period)])
         if not problems:
             for path, value in ((("target_sensor", "period"), cfg.target_sensor.period), (("pose_sensor", "period"), cfg.pose_sensor.period)):
                 if abs(round(value / cfg.control_period) * cfg.control_period - value) > 1e-9 * value or value < cfg.control_period:
