@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from .omni3 import Omni3Params
+    from .omni3_params import Omni3Params
 
 __all__ = [
     "DRIVE_DIRECTIONS",
