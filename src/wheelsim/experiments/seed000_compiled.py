@@ -200,10 +200,10 @@ def _fused_loop(x0, params, n_steps, dt, bound, every,
         next_ctrl = 0
         next_kf = 0
         next_lkf = 0
-        next_out = 0  # reference/voltage record of row out_row at step k
+        # record row out_row: reference and voltage at step k = out_row * every (= next_out), and the
+        # state after the step INTO that k, i.e. one iteration earlier (row 0 is x0, set by the caller)
+        next_out = 0
         out_row = 0
-        next_rec = every  # state record of row rec_row after the step into k + 1
-        rec_row = 1
         k = 0
         while True:
             if k == next_pose:
@@ -280,11 +280,9 @@ def _fused_loop(x0, params, n_steps, dt, bound, every,
             if bad:
                 fail[b] = k + 1
                 break
-            if k + 1 == next_rec:
-                next_rec += every
+            if k + 1 == next_out:
                 for i in range(n):
-                    rec[rec_row, i] = x[i]
-                rec_row += 1
+                    rec[out_row, i] = x[i]
             k += 1
 
 
