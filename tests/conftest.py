@@ -13,7 +13,7 @@ import matplotlib
 import numpy as np
 import pytest
 
-from wheelsim.sim.engine import SignalSpec
+from wheelsim.sim.protocols import SignalSpec
 
 matplotlib.use("Agg")
 os.environ.setdefault("MPLBACKEND", "Agg")

@@ -40,7 +40,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from numba import njit
 
-from ..sim.engine import SignalSpec
+from ..sim.protocols import SignalSpec
 
 __all__ = ["compensated_law", "compensated_law_run", "DisturbanceRejectionController"]
 

@@ -21,7 +21,7 @@ from numba import njit
 
 from ..models.differential import wheel_speeds
 from ..planning.paths import Path
-from ..sim.engine import SignalSpec
+from ..sim.protocols import SignalSpec
 
 __all__ = ["martins_tanh", "MartinsTanhController", "WheelSpeedReference"]
 

@@ -24,7 +24,7 @@ from collections.abc import Mapping
 import numpy as np
 from numba import njit
 
-from ..sim.engine import SignalSpec
+from ..sim.protocols import SignalSpec
 
 __all__ = ["direct_synthesis", "pi_step", "PIController"]
 

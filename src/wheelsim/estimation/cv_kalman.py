@@ -41,7 +41,7 @@ from collections.abc import Mapping
 import numpy as np
 from numba import njit
 
-from ..sim.engine import SignalSpec
+from ..sim.protocols import SignalSpec
 
 __all__ = [
     "cv_process_noise",

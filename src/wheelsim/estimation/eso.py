@@ -86,7 +86,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from ..sim.engine import SignalSpec
+from ..sim.protocols import SignalSpec
 
 __all__ = [
     "state_names",

@@ -58,7 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from ..sim.engine import SignalSpec
+from ..sim.protocols import SignalSpec
 from .cv_kalman import (  # re-exported: the constant-velocity filter's home is cv_kalman
     ConstantVelocityKalman,
     ConstantVelocityKalmanBlock,

@@ -16,7 +16,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from ..models.differential import body_velocity
-from ..sim.engine import SignalSpec
+from ..sim.protocols import SignalSpec
 
 __all__ = ["Odometry", "PoseSensor"]
 

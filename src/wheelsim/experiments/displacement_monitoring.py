@@ -33,7 +33,7 @@ import numpy as np
 from ..planning.paths import Line
 from ..planning.paths import Path as ReferencePath
 from ..sensors.lidar import LidarScanner, Room, segment_target
-from ..sim.engine import SignalSpec
+from ..sim.protocols import SignalSpec
 
 __all__ = [
     "Delayed",

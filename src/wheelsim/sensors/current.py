@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..models.motor import DCMotorParams
-from ..sim.engine import SignalSpec
+from ..sim.protocols import SignalSpec
 
 __all__ = [
     "ARDUINO_MEGA_PWM_FREQUENCY",

@@ -23,7 +23,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from ..sim.engine import SignalSpec
+from ..sim.protocols import SignalSpec
 
 __all__ = ["HallEncoder"]
 

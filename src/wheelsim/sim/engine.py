@@ -13,69 +13,37 @@ At every step where some block is due, the engine
 Between events no Python runs, so a loop whose controllers run every 10 ms pays the interpreter
 once per 10 plant steps at dt = 1 ms. A block with ``latency > 0`` computes its output at its tick
 from the state at that tick, and the bus sees it ``latency`` later.
+
+That is the Python path, the reference and the path for blocks written in plain Python. When the
+plant has a compiled right-hand side and every block a kernel (the contract of
+:mod:`wheelsim.sim.protocols`), :class:`Simulator` instead hands the loop to the loop compiler
+(:mod:`wheelsim.sim.compiler`), which runs the same steps in one generated numba function; the
+two paths are bitwise equal (tests/test_fused_loop.py).
 """
 
 from __future__ import annotations
 
 import zlib
+from concurrent.futures import ThreadPoolExecutor
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from typing import Any, Protocol, runtime_checkable
 
 import numba
 import numpy as np
 
 from ..errors import SimulationDiverged
+from .codegen import unbound
+from .compiler import FusedLoop, LoopStructure
 from .integrators import METHODS, integrate_span
+from .protocols import Block, CompiledPlant, KernelBlock, Plant, SignalSpec
 from .result import Result
 
-__all__ = ["SignalSpec", "Plant", "Block", "Simulator", "steps_of", "run_generators"]
+__all__ = ["Simulator", "steps_of", "run_generators", "draw_normals", "PATHS"]
 
+#: How :meth:`Simulator.run` may run a loop: ``"auto"`` fuses it when it can.
+PATHS = ("auto", "fused", "python")
 
-@dataclass(frozen=True)
-class SignalSpec:
-    """Shape (per run), unit and component labels of one bus signal."""
-
-    shape: tuple[int, ...] = ()
-    unit: str = ""
-    labels: tuple[str, ...] = ()
-
-
-@runtime_checkable
-class Plant(Protocol):
-    """What the engine needs of a plant (see :mod:`wheelsim.models`)."""
-
-    name: str
-    state_names: tuple[str, ...]
-    state_units: tuple[str, ...]
-    input_signal: str
-    input_size: int
-    deriv: Any  # numba cfunc with integrators.DERIV_SIGNATURE
-
-    def parameter_matrix(self, batch: int) -> np.ndarray:
-        """Parameters of every run, shape (B, P)."""
-
-    def initial_state(self, batch: int) -> np.ndarray:
-        """Initial states, shape (B, n)."""
-
-
-@runtime_checkable
-class Block(Protocol):
-    """A sensor, estimator or controller that runs every ``period`` seconds.
-
-    ``reset`` returns the outputs held on the bus before the block first runs;
-    ``update`` returns its new outputs. Both return dicts keyed by the names in ``outputs``.
-    """
-
-    name: str
-    period: float
-    latency: float
-    inputs: tuple[str, ...]
-    outputs: Mapping[str, SignalSpec]
-
-    def reset(self, batch: int, rngs: Sequence[np.random.Generator]) -> dict[str, np.ndarray]: ...
-
-    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]: ...
+#: Most bytes of pre-drawn noise one fused call holds; larger batches run in chunks of runs.
+NOISE_BUDGET = 256 * 2**20
 
 
 def _compiled_span(args: tuple):
@@ -111,6 +79,28 @@ def run_generators(seed: int, run_indices: Sequence[int], component: str) -> lis
     ]
 
 
+def draw_normals(seed: int, run_indices: Sequence[int], component: str, shape: tuple[int, ...]) -> np.ndarray:
+    """(B, *shape) standard normals, run ``i`` from its own :func:`run_generators` stream.
+
+    A Generator gives the same sequence drawn in chunks or at once, so these are the numbers a
+    block drawing tick by tick sees. A run index that occurs more than once (common random numbers)
+    is drawn once; the streams are filled on threads (numpy releases the GIL while it fills).
+    """
+    unique, where = np.unique(np.asarray(run_indices, dtype=np.int64), return_inverse=True)
+    drawn = np.empty((len(unique),) + tuple(shape))
+    rngs = run_generators(seed, [int(r) for r in unique], component)
+    workers = max(1, min(numba.get_num_threads(), len(unique)))
+    if workers == 1:
+        for g, out in zip(rngs, drawn):
+            g.standard_normal(out=out)
+    else:
+        with ThreadPoolExecutor(workers) as pool:
+            list(pool.map(lambda i: rngs[i].standard_normal(out=drawn[i]), range(len(unique))))
+    if np.array_equal(where.ravel(), np.arange(len(run_indices))):
+        return drawn
+    return drawn[where.ravel()]
+
+
 class Simulator:
     """A plant and its blocks, ready to run batches.
 
@@ -131,6 +121,14 @@ class Simulator:
     divergence_bound
         Largest admissible ``abs`` of each state: a float for all, or a mapping from state name to
         bound (others unbounded). Non-finite states always count as diverged.
+    path
+        ``"auto"`` (default): the fused loop when the plant has a compiled right-hand side and
+        every block a kernel (:mod:`wheelsim.sim.protocols`), else the Python engine;
+        ``"fused"`` insists on the fused loop (a ``ValueError`` says why it cannot);
+        ``"python"`` always steps the blocks from Python. Both give bitwise the same numbers;
+        ``Result.meta["path"]`` and ``["path_reason"]`` say which ran and why.
+    record
+        Bus signals kept in the Result (default: all); the plant state is always kept.
     """
 
     def __init__(
@@ -142,6 +140,8 @@ class Simulator:
         integrator: str = "rk4",
         record_period: float | None = None,
         divergence_bound: float | Mapping[str, float] = np.inf,
+        path: str = "auto",
+        record: Sequence[str] | None = None,
     ) -> None:
         if not dt > 0:
             raise ValueError(f"dt must be positive, got {dt!r}")
@@ -162,6 +162,16 @@ class Simulator:
                 raise ValueError(f"{b.name}.period must be at least one plant step")
         self.bound = self._bound_vector(divergence_bound)
         self.specs = self._check_wiring()
+        if path not in PATHS:
+            raise ValueError(f"path must be one of {list(PATHS)}, got {path!r}")
+        self.record = tuple(self.specs) if record is None else tuple(dict.fromkeys(record))
+        unknown = [n for n in self.record if n not in self.specs]
+        if unknown:
+            raise ValueError(f"record names signals no block writes: {unknown}; signals: {sorted(self.specs)}")
+        self.fusable, self.fuse_reason = self._fusable()
+        if path == "fused" and not self.fusable:
+            raise ValueError(f"this loop cannot be fused: {self.fuse_reason}")
+        self.path = "fused" if path == "fused" or (path == "auto" and self.fusable) else "python"
 
     # ------------------------------------------------------------------ setup
     def _bound_vector(self, bound: float | Mapping[str, float]) -> np.ndarray:
@@ -195,6 +205,15 @@ class Simulator:
         return specs
 
     # ------------------------------------------------------------------ running
+    def _fusable(self) -> tuple[bool, str]:
+        """(can the loop compiler fuse this loop, why or why not)."""
+        if not isinstance(self.plant, CompiledPlant):
+            return False, f"plant {self.plant.name!r} has no compiled right-hand side (rhs)"
+        for block in self.blocks:
+            if not isinstance(block, KernelBlock):
+                return False, f"block {block.name!r} ({type(block).__name__}) has no kernel"
+        return True, "every block has a kernel"
+
     def run(self, batch: int = 1, seed: int = 0, run_indices: Sequence[int] | None = None) -> Result:
         """Simulate ``batch`` runs at once and return their :class:`Result`.
 
@@ -205,6 +224,15 @@ class Simulator:
             run_indices = list(range(batch))
         if len(run_indices) != batch:
             raise ValueError("run_indices must have one entry per run")
+        run_indices = [int(r) for r in run_indices]
+        if self.path == "fused":
+            state_rec, bus_rec = self._run_fused(batch, seed, run_indices)
+        else:
+            state_rec, bus_rec = self._run_python(batch, seed, run_indices)
+        return self._result(state_rec, bus_rec, seed, run_indices)
+
+    def _run_python(self, batch: int, seed: int, run_indices: list[int]):
+        """The reference path: blocks stepped from Python, the plant by the compiled integrator."""
         dt, n_steps, every = self.dt, self.n_steps, self.record_every
         plant = self.plant
         x = np.ascontiguousarray(plant.initial_state(batch), dtype=float).copy()
@@ -217,7 +245,7 @@ class Simulator:
         for block in self.blocks:
             init = block.reset(batch, run_generators(seed, run_indices, block.name))
             bus.update(self._checked(block, init, batch))
-        bus_rec = {n: np.full((batch, n_rec) + s.shape, np.nan) for n, s in self.specs.items()}
+        bus_rec = {n: np.full((batch, n_rec) + self.specs[n].shape, np.nan) for n in self.record}
         fail = np.full(batch, -1, dtype=np.int64)
         method = METHODS[self.integrator]
         pending: list[tuple[int, dict[str, np.ndarray]]] = []
@@ -245,8 +273,8 @@ class Simulator:
                 k_next = min(k_next, due_at)
             r0, r1 = -(-k // every), -(-k_next // every) if k_next < n_steps else n_rec
             if r1 > r0:
-                for name, value in bus.items():
-                    bus_rec[name][:, r0:r1] = value[:, None]
+                for name, rec in bus_rec.items():
+                    rec[:, r0:r1] = bus[name][:, None]
             if k >= n_steps:
                 break
             u = np.ascontiguousarray(bus[plant.input_signal], dtype=float)
@@ -258,19 +286,89 @@ class Simulator:
             if (fail >= 0).any():
                 self._raise_diverged(fail, x)
             k = k_next
+        return state_rec, bus_rec
 
+    def _run_fused(self, batch: int, seed: int, run_indices: list[int]):
+        """The loop compiler's path: one generated numba call per chunk of runs."""
+        dt, n_steps, every = self.dt, self.n_steps, self.record_every
+        plant = self.plant
+        x0 = np.ascontiguousarray(plant.initial_state(batch), dtype=float).copy()
+        params = np.ascontiguousarray(plant.parameter_matrix(batch), dtype=float)
+        n_rec = n_steps // every + 1
+        signals = tuple(self.specs)
+        latent = [lat > 0 for lat in self.latencies]
+        structure = LoopStructure(
+            plant_rhs=unbound(plant.rhs),
+            method=self.integrator,
+            blocks=tuple((unbound(b.kernel), tuple(b.kernel_inputs), tuple(b.outputs), bool(b.noise_size), bool(b.table_width), lat)
+                         for b, lat in zip(self.blocks, latent)),
+            signals=signals,
+            input_signal=plant.input_signal,
+            recorded=self.record,
+        )
+        loop = FusedLoop(structure)
+
+        initial: dict[str, np.ndarray] = {}
+        per_block = []
+        ticks = [n_steps // per + 1 for per in self.periods]
+        for block, n_ticks, per in zip(self.blocks, ticks, self.periods):
+            setup = block.kernel_setup(batch)
+            initial.update(self._checked(block, setup.outputs, batch))
+            table = np.zeros((1, 0))
+            if block.table_width:
+                table = np.ascontiguousarray(block.kernel_table((np.arange(n_ticks) * per) * dt), dtype=float)
+                if table.shape != (n_ticks, block.table_width):
+                    raise RuntimeError(f"block {block.name!r} table has shape {table.shape}, "
+                                       f"expected ({n_ticks}, {block.table_width})")
+            per_block.append((np.ascontiguousarray(setup.state, dtype=float).copy(),
+                              np.ascontiguousarray(setup.params, dtype=float), table))
+        flat = {n: np.ascontiguousarray(v.reshape(batch, -1)) for n, v in initial.items()}
+
+        state_rec = np.full((batch, n_rec, x0.shape[1]), np.nan)
+        bus_rec = {n: np.full((batch, n_rec, self.specs[n].size), np.nan) for n in self.record}
+        noise_bytes = sum(8 * n_ticks * b.noise_size for b, n_ticks in zip(self.blocks, ticks))
+        chunk = max(1, min(batch, NOISE_BUDGET // max(noise_bytes, 1)))
+        for lo in range(0, batch, chunk):
+            sl = slice(lo, min(batch, lo + chunk))
+            arrays = []
+            for block, n_ticks, (st, pa, table) in zip(self.blocks, ticks, per_block):
+                noise = np.zeros((1, 1, 0))
+                if block.noise_size:
+                    noise = draw_normals(seed, run_indices[sl], block.name, (n_ticks, block.noise_size))
+                arrays.append((st[sl], pa[sl], noise, table))
+            fail, x_end = loop.run(
+                n_steps=n_steps, dt=dt, every=every, bound=self.bound, x0=x0[sl], params=params[sl],
+                periods=self.periods, latencies=self.latencies, block_arrays=arrays,
+                initial={n: v[sl] for n, v in flat.items()}, records={n: v[sl] for n, v in bus_rec.items()},
+                state_record=state_rec[sl],
+            )
+            if (fail >= 0).any():
+                full = np.full(batch, -1, dtype=np.int64)
+                full[sl] = fail
+                xs = np.zeros_like(x0)
+                xs[sl] = x_end
+                self._raise_diverged(full, xs)
+        bus_rec = {n: v.reshape((batch, n_rec) + self.specs[n].shape) for n, v in bus_rec.items()}
+        return state_rec, bus_rec
+
+    def _result(self, state_rec: np.ndarray, bus_rec: dict[str, np.ndarray], seed: int, run_indices: list[int]) -> Result:
+        plant, every, dt = self.plant, self.record_every, self.dt
+        n_rec = state_rec.shape[1]
         signals = {"state": state_rec, **bus_rec}
-        units = {"state": ", ".join(plant.state_units), **{n: s.unit for n, s in self.specs.items()}}
-        labels = {"state": tuple(plant.state_names), **{n: s.labels for n, s in self.specs.items() if s.labels}}
+        units = {"state": ", ".join(plant.state_units), **{n: self.specs[n].unit for n in bus_rec}}
+        labels = {"state": tuple(plant.state_names),
+                  **{n: self.specs[n].labels for n in bus_rec if self.specs[n].labels}}
         meta = {
             "dt": dt,
-            "duration": n_steps * dt,
+            "duration": self.n_steps * dt,
             "integrator": self.integrator,
             "record_period": every * dt,
             "seed": int(seed),
             "run_indices": [int(r) for r in run_indices],
             "plant": plant.name,
             "blocks": {b.name: {"period": b.period, "latency": getattr(b, "latency", 0.0)} for b in self.blocks},
+            "path": self.path,
+            "path_reason": self.fuse_reason,
         }
         return Result(time=np.arange(n_rec) * (every * dt), signals=signals, units=units, labels=labels, meta=meta)
 

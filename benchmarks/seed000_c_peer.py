@@ -1,0 +1,410 @@
+"""The seed 000 proposed closed loop in plain C, against wheelsim's ``simulate_tracking``.
+
+Usage::
+
+    python benchmarks/seed000_c_peer.py            # 10 s horizon, about 1 min
+    python benchmarks/seed000_c_peer.py --quick    # 2 s horizon, fewer repeats: about 15 s
+
+The C peer (``benchmarks/c/seed000_proposed.c``) is the loop that
+:func:`wheelsim.experiments.seed000_closed_loop.simulate_tracking` runs for the ``proposed`` case
+of ``configs/seed000_comparison.yaml``: omni3 with force/torque pulses and eq. (7)'s switching
+contact radius on RK4 at dt = 1 ms, the noisy 1 kHz pose sensor and 50 Hz target sensor, the
+constant-velocity Kalman target filter as the reference, the GPI observer (p = 2) of the pose and
+the compensated LQR law. It mirrors ``seed000_peers.naive_numpy`` equation by equation, with the
+floating-point evaluation order of wheelsim's numba kernels.
+
+This module builds it with the system C compiler (``$CC``, else ``cc``, ``gcc`` or ``clang``) into
+``benchmarks/c/build/`` (git-ignored), loads it with ctypes and exposes :func:`c_peer_run`. The
+design numbers (the blocks' gains after ``reset``, the parameter matrix, the sampled target path)
+come from the library, and the noise is drawn in Python from the generators wheelsim uses
+(:func:`wheelsim.sim.run_generators`) and passed in, so the C trajectory can be compared with
+wheelsim's (``tests/test_benchmark_c_peer.py``: bitwise equal here).
+
+As a script it times the C loop (one thread) and wheelsim's ``simulate_tracking`` (and, while it
+exists, the hand-fused ``simulate_compiled``) on the same loop at B = 1 and B = 240 with numba on
+one and two threads, prints a table and writes ``benchmarks/results_seed000_c_peer.json``. Without
+a C compiler it says so and exits 0.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+import hashlib
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+C_SOURCE = HERE / "c" / "seed000_proposed.c"
+BUILD_DIR = HERE / "c" / "build"  # ignored by the repository's .gitignore ("build/")
+CONFIG = ROOT / "configs" / "seed000_comparison.yaml"
+CASE = "proposed"
+DEFAULT_OUTPUT = HERE / "results_seed000_c_peer.json"
+
+#: Flags of every build. -ffp-contract=off: no fused multiply-add, so a * b + c rounds twice as in
+#: numba's code (LLVM does not contract without fastmath); no -ffast-math for the same reason.
+BASE_FLAGS = ("-O2", "-std=c99", "-ffp-contract=off", "-fPIC", "-shared")
+#: Tried first; dropped if the compiler rejects it. It only changes instruction selection.
+OPTIONAL_FLAGS = ("-march=native",)
+N_STATE = 9
+MAX_OBS = 8  # benchmarks/c/seed000_proposed.c: order + 2 observer states per channel at most
+
+
+class CCompilerNotFound(RuntimeError):
+    """No C compiler on PATH (or $CC does not name one)."""
+
+
+# ------------------------------------------------------------------------------------ build, load
+def find_compiler() -> str | None:
+    """Path of the C compiler to use: ``$CC`` if set (only it: a named compiler that is missing is
+    not replaced by another), else the first of cc, gcc, clang on PATH; None if there is none."""
+    env = os.environ.get("CC")
+    for name in [env] if env else ["cc", "gcc", "clang"]:
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+def _compiler_version(compiler: str) -> str:
+    proc = subprocess.run([compiler, "--version"], capture_output=True, text=True, check=False)
+    return (proc.stdout or proc.stderr).strip().splitlines()[0] if (proc.stdout or proc.stderr) else "unknown"
+
+
+def _compile(compiler: str, flags: tuple[str, ...], target: Path) -> subprocess.CompletedProcess:
+    """Compile to a temporary file next to ``target`` and rename it into place (safe when two
+    processes build at once)."""
+    fd, tmp = tempfile.mkstemp(prefix=target.stem + ".", suffix=".so.tmp", dir=str(target.parent))
+    os.close(fd)
+    cmd = [compiler, *flags, "-o", tmp, str(C_SOURCE), "-lm"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    proc.args = cmd
+    if proc.returncode == 0:
+        os.replace(tmp, target)
+    elif os.path.exists(tmp):
+        os.unlink(tmp)
+    return proc
+
+
+@functools.lru_cache(maxsize=None)
+def build_library() -> dict:
+    """Build (once per source, compiler and flags) and return {"path", "compiler", "version", "flags", "command"}.
+
+    The library's name holds a hash of the source, the compiler's version line and the flags, so
+    a changed source or compiler builds anew and a build is never reused for another.
+    """
+    compiler = find_compiler()
+    if compiler is None:
+        raise CCompilerNotFound("no C compiler found ($CC, or cc/gcc/clang on PATH): the C peer cannot be built")
+    version = _compiler_version(compiler)
+    source = C_SOURCE.read_bytes()
+    BUILD_DIR.mkdir(parents=True, exist_ok=True)
+    errors = []
+    for flags in (BASE_FLAGS + OPTIONAL_FLAGS, BASE_FLAGS):
+        key = hashlib.sha256(b"\0".join([source, compiler.encode(), version.encode(), " ".join(flags).encode(),
+                                         platform.machine().encode()])).hexdigest()[:16]
+        target = BUILD_DIR / f"seed000_proposed-{key}.so"
+        command = " ".join([compiler, *flags, "-o", str(target), str(C_SOURCE), "-lm"])
+        if target.exists():
+            return {"path": str(target), "compiler": compiler, "version": version, "flags": list(flags), "command": command}
+        proc = _compile(compiler, flags, target)
+        if proc.returncode == 0:
+            return {"path": str(target), "compiler": compiler, "version": version, "flags": list(flags), "command": command}
+        errors.append(f"$ {' '.join(proc.args)}\n{proc.stderr}")
+    raise RuntimeError("building the C peer failed:\n" + "\n".join(errors))
+
+
+@functools.lru_cache(maxsize=None)
+def load_library():
+    """The ctypes handle of ``run_loop`` (argument types declared, arrays checked by numpy)."""
+    info = build_library()
+    lib = ctypes.CDLL(info["path"])
+    f64 = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
+    f64w = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS, WRITEABLE")
+    i64w = np.ctypeslib.ndpointer(dtype=np.int64, flags="C_CONTIGUOUS, WRITEABLE")
+    c_int, c_double = ctypes.c_int, ctypes.c_double
+    fn = lib.run_loop
+    fn.restype = c_int
+    fn.argtypes = [
+        c_int, c_int, c_double, c_int, c_int,  # B, n_steps, dt, record_every, n_rec
+        f64, f64, c_int, f64,  # x0, params, n_params, bound
+        c_int, f64, f64, c_int,  # pose_every, pose_std, pose_noise, n_pose
+        c_int, f64, f64, c_double, c_int,  # tgt_every, tgt_pos, tgt_noise, tgt_std, n_tgt
+        c_int, c_double, c_double,  # ctrl_every, ctrl_period, heading
+        c_int, f64, f64, f64,  # kf_every, kf_q, kf_r, kf_p0
+        c_int, f64, f64, f64,  # n_obs, phi, gamma, eso_gain
+        f64, f64, f64, f64,  # input_gain, kp, kd, limit
+        f64w, f64w, f64w, i64w,  # state_rec, ref_rec, volt_rec, fail
+    ]
+    return fn
+
+
+# ------------------------------------------------------------------------------------------- run
+@dataclass
+class CPeerRun:
+    """What the C loop records: time (T,), state (B, T, 9), reference and voltage (B, T, 3)."""
+
+    time: np.ndarray
+    state: np.ndarray
+    reference: np.ndarray
+    voltage: np.ndarray
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return getattr(self, name)
+
+
+def _c(a) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64)
+
+
+class CPeerLoop:
+    """Everything the C loop needs for one batch, prepared once; :meth:`run` calls C (and only C
+    plus the allocation of the records), so timing it times the loop alone."""
+
+    def __init__(self, robot, settings, setup, run_indices=None, seed: int = 0) -> None:
+        from wheelsim.experiments.seed000_closed_loop import Omni3EventPlant, build_blocks
+        from wheelsim.sim import run_generators, steps_of
+
+        if settings.kind != "observer" or settings.observer_input != "pose":
+            raise NotImplementedError("the C peer covers the observer on the pose (case proposed) only")
+        if setup.reference_mode != "filtered":
+            raise NotImplementedError("the C peer covers the filtered reference only")
+        if run_indices is None:
+            sizes = {s for s in (robot.batch_size, _rows(settings.kp), _rows(settings.bandwidth)) if s}
+            if len(sizes) > 1:
+                raise ValueError(f"batch sizes disagree: {sorted(sizes)}")
+            run_indices = range(sizes.pop() if sizes else 1)
+        run_indices = [int(r) for r in run_indices]
+        B = len(run_indices)
+        # ------------------------------------------------- design numbers from the library's blocks
+        plant = Omni3EventPlant(robot, setup.disturbance, setup.events, initial_pose=setup.initial_pose)
+        blocks = build_blocks(setup, settings)
+        for bl in blocks:
+            bl.reset(B, run_generators(seed, run_indices, bl.name))
+        pose_b, tgt_b, ref_b, obs_b, ctl_b = blocks
+        dt = float(setup.dt)
+        n_steps = steps_of(setup.duration, dt, "duration")
+        every = steps_of(setup.record_period, dt, "record_period")
+        pose_every, tgt_every, ref_every, obs_every, ctl_every = (steps_of(bl.period, dt, bl.name) for bl in blocks)
+        if not ref_every == obs_every == ctl_every:
+            raise ValueError("the C peer runs the target filter, observer and controller at one period")
+        if any(getattr(bl, "latency", 0.0) != 0.0 for bl in blocks):
+            raise NotImplementedError("the C peer has no block latency")
+        kf = ref_b._kf
+        if not np.array_equal(obs_b._input_gain, ctl_b._gain):
+            raise ValueError("observer and controller must use the same input gain")
+        n_obs = obs_b._phi.shape[0]
+        if not 3 <= n_obs <= MAX_OBS:
+            raise ValueError(f"observer order {settings.order} outside what the C peer takes (n_obs <= {MAX_OBS})")
+        n_pose = n_steps // pose_every + 1
+        n_tgt = n_steps // tgt_every + 1
+        self.batch, self.n_steps, self.dt, self.every = B, n_steps, dt, every
+        self.n_rec = n_steps // every + 1
+        self.x0 = _c(plant.initial_state(B))
+        self.params = _c(plant.event_parameter_matrix(B))
+        self.bound = _c(np.broadcast_to(np.asarray(setup.divergence_bound, dtype=float), (N_STATE,)))
+        self.pose_every, self.tgt_every, self.ctrl_every = pose_every, tgt_every, ref_every
+        self.pose_std = _c(pose_b.std)
+        self.tgt_std = float(tgt_b.std)
+        # ------------------------------------------- noise: the sensors' own streams, drawn up front
+        # A Generator yields the same standard normals drawn in chunks (as the sensors do) or at once.
+        self.pose_noise = np.stack([g.standard_normal((n_pose, 3)) for g in run_generators(seed, run_indices, pose_b.name)])
+        self.tgt_noise = np.stack([g.standard_normal((n_tgt, 2)) for g in run_generators(seed, run_indices, tgt_b.name)])
+        self.tgt_pos = _c(setup.target.position(np.arange(n_tgt) * tgt_every * dt))
+        self.ctrl_period = float(setup.control_period)
+        self.heading = float(setup.heading_reference)
+        self.kf_every = int(kf.measurement_every)
+        self.kf_q = _c(kf.filter._q)
+        self.kf_r = _c(kf.filter._r)
+        self.kf_p0 = _c(kf.filter.covariance[:, :, [0, 2]])
+        self.n_obs = int(n_obs)
+        self.phi = _c(obs_b._phi)
+        self.gamma = _c(obs_b._gamma)
+        self.eso_gain = _c(obs_b._gain)
+        self.input_gain = _c(obs_b._input_gain)
+        self.kp, self.kd, self.limit = _c(ctl_b._kp), _c(ctl_b._kd), _c(ctl_b._lim)
+        self.time = np.arange(self.n_rec) * (every * dt)
+        self._fn = load_library()
+
+    def run(self) -> CPeerRun:
+        from wheelsim.errors import SimulationDiverged
+
+        B, n_rec = self.batch, self.n_rec
+        state = np.full((B, n_rec, N_STATE), np.nan)
+        ref = np.full((B, n_rec, 3), np.nan)
+        volt = np.full((B, n_rec, 3), np.nan)
+        fail = np.full(B, -1, dtype=np.int64)
+        code = self._fn(
+            B, self.n_steps, self.dt, self.every, n_rec,
+            self.x0, self.params, self.params.shape[1], self.bound,
+            self.pose_every, self.pose_std, self.pose_noise, self.pose_noise.shape[1],
+            self.tgt_every, self.tgt_pos, self.tgt_noise, self.tgt_std, self.tgt_noise.shape[1],
+            self.ctrl_every, self.ctrl_period, self.heading,
+            self.kf_every, self.kf_q, self.kf_r, self.kf_p0,
+            self.n_obs, self.phi, self.gamma, self.eso_gain,
+            self.input_gain, self.kp, self.kd, self.limit,
+            state, ref, volt, fail,
+        )
+        if code != 0:
+            raise RuntimeError(f"run_loop rejected its arguments (code {code})")
+        if (fail >= 0).any():
+            failed = np.flatnonzero(fail >= 0)
+            b = int(failed[np.argmin(fail[failed])])
+            raise SimulationDiverged(time=float(fail[b] * self.dt), batch_index=b, variable="state",
+                                     value=float("nan"), bound=float(self.bound[0]))
+        return CPeerRun(self.time.copy(), state, ref, volt)
+
+
+def c_peer_run(robot, settings, setup, run_indices=None, seed: int = 0) -> CPeerRun:
+    """The C loop on the inputs of :func:`~wheelsim.experiments.seed000_closed_loop.simulate_tracking`
+    (same robot, settings, setup, run indices and seed); its ``state`` is that of ``simulate_tracking``."""
+    return CPeerLoop(robot, settings, setup, run_indices, seed).run()
+
+
+def _rows(value) -> int | None:
+    if value is None:
+        return None
+    arr = np.asarray(value)
+    return int(arr.shape[0]) if arr.ndim == 2 else None
+
+
+# ------------------------------------------------------------------------------------- benchmark
+def _load(duration: float):
+    from wheelsim.scenario import load_scenario
+
+    return load_scenario(str(CONFIG), [f"sim.duration={duration:g}"])
+
+
+def _with_threads(threads: int, fn):
+    import numba
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(threads)
+    try:
+        return fn()
+    finally:
+        numba.set_num_threads(before)
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    sys.path.insert(0, str(HERE))
+    from _common import median_time, table, versions, write_json
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="2 s horizon instead of 10 s, fewer repeats")
+    parser.add_argument("--output", type=Path, default=DEFAULT_OUTPUT, help="JSON file (default: %(default)s)")
+    args = parser.parse_args(argv)
+    if find_compiler() is None:
+        wanted = f"$CC = {os.environ['CC']!r}" if os.environ.get("CC") else "cc, gcc or clang"
+        print(f"seed000_c_peer: no C compiler found ({wanted}); the C peer benchmark is SKIPPED (exit 0).")
+        return 0
+    started = time.perf_counter()
+    info = build_library()
+    print(f"C peer built with: {info['command']}\n  ({info['version']})", flush=True)
+
+    import numba
+
+    from wheelsim.experiments.seed000_closed_loop import simulate_tracking
+    from wheelsim.experiments.seed000_target_tracking import case_inputs
+
+    try:
+        from wheelsim.experiments.seed000_compiled import simulate_compiled
+    except ImportError:  # the hand-fused loop is to be deleted; its rows are then skipped
+        simulate_compiled = None
+
+    quick = args.quick
+    horizon = 2.0 if quick else 10.0
+    scenario = _load(horizon)
+    max_threads = numba.config.NUMBA_NUM_THREADS
+    thread_counts = sorted({1, min(2, max_threads)})
+    batches = (1, 240)
+    rows: list[dict] = []
+
+    def c_reps(b):
+        return (5 if quick else 9) if b == 1 else (2 if quick else 3)
+
+    def ws_reps(b):
+        return 1 if quick else 3
+
+    for b in batches:
+        runs = list(range(b))
+        robot, setup, settings = case_inputs(scenario, CASE, runs)
+        n = round(setup.duration / setup.dt)
+        print(f"B = {b}: C peer ...", flush=True)
+        loop = CPeerLoop(robot, settings, setup, runs)
+        ref = loop.run()  # warm-up, and the trajectory the others are compared with
+        med, times = median_time(loop.run, c_reps(b))
+        rows.append({"path": "C peer, run_loop only", "batch": b, "threads": 1, "horizon_s": horizon,
+                     "repeats": len(times), "wall_s": med, "all_s": times, "us_per_run_step": med / (b * n) * 1e6,
+                     "max_abs_state_difference_to_c": 0.0})
+        med, times = median_time(lambda: c_peer_run(robot, settings, setup, runs), c_reps(b))
+        rows.append({"path": "C peer, with Python set-up (blocks, noise draws)", "batch": b, "threads": 1,
+                     "horizon_s": horizon, "repeats": len(times), "wall_s": med, "all_s": times,
+                     "us_per_run_step": med / (b * n) * 1e6, "max_abs_state_difference_to_c": 0.0})
+        paths = [("simulate_tracking", simulate_tracking)]
+        if simulate_compiled is not None:
+            paths.append(("simulate_compiled", simulate_compiled))
+        for name, fn in paths:
+            for threads in thread_counts:
+                print(f"B = {b}: {name}, numba threads = {threads} ...", flush=True)
+
+                def call(fn=fn):
+                    return fn(robot, settings, setup, runs)
+
+                out = _with_threads(threads, call)  # warm-up (compiles or loads the numba cache)
+                med, times = _with_threads(threads, lambda call=call: median_time(call, ws_reps(b)))
+                rows.append({"path": name, "batch": b, "threads": threads, "horizon_s": horizon,
+                             "repeats": len(times), "wall_s": med, "all_s": times,
+                             "us_per_run_step": med / (b * n) * 1e6,
+                             "max_abs_state_difference_to_c": float(np.max(np.abs(np.asarray(out["state"]) - ref.state)))})
+        if simulate_compiled is None:
+            rows.append({"path": "simulate_compiled", "batch": b, "skipped": "not importable (ImportError)"})
+
+    c_us = {r["batch"]: r["us_per_run_step"] for r in rows if r["path"] == "C peer, run_loop only"}
+    for r in rows:
+        if "us_per_run_step" in r:
+            r["ratio_to_c_run_loop"] = r["us_per_run_step"] / c_us[r["batch"]]
+    table_rows = []
+    for r in rows:
+        if "skipped" in r:
+            table_rows.append([r["path"], str(r["batch"]), "-", "-", "-", "-", "-", r["skipped"]])
+            continue
+        table_rows.append([r["path"], str(r["batch"]), str(r["threads"]), f"{r['horizon_s']:g} s", f"{r['wall_s']:.3g} s",
+                           f"{r['us_per_run_step']:.3g}", f"{r['ratio_to_c_run_loop']:.3g}",
+                           f"{r['max_abs_state_difference_to_c']:.1e}"])
+    print()
+    print(table(["path", "B", "threads", "horizon", "wall (median)", "us/run-step", "/ C run_loop",
+                 "max |state - C|"], table_rows))
+    total = time.perf_counter() - started
+    print(f"\n{'quick' if quick else 'full'} benchmark took {total:.1f} s; C flags: {' '.join(info['flags'])}; "
+          f"results in {args.output}")
+    write_json(args.output, {
+        "mode": "quick" if quick else "full",
+        "timestamp": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count()},
+        "versions": versions(),
+        "compiler": info,
+        "loop": f"seed 000 {CASE} case of {CONFIG.name}, {horizon:g} s at dt = 1 ms: omni3 + pulses + eq. (7) "
+        "switching on RK4, pose and target sensors with noise, CV Kalman target filter, GPI observer (p = 2), "
+        "compensated LQR law",
+        "numba_threads_available": max_threads,
+        "rows": rows,
+        "total_s": total,
+    })
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,237 @@
+"""The loop compiler: one generated numba function runs a whole closed loop, every step of every run.
+
+Given a :class:`~wheelsim.sim.protocols.CompiledPlant` and kernel blocks
+(:mod:`wheelsim.sim.protocols`), :class:`FusedLoop` writes the Python source of one function and
+compiles it with ``numba.njit(cache=True, parallel=True)`` (see :mod:`wheelsim.sim.codegen` for
+where it is written and why it is never stale). The function repeats, run by run over ``prange``,
+exactly what the Python engine (:class:`~wheelsim.sim.Simulator`) does, so the two are bitwise
+equal:
+
+1. at step k, the outputs of latent blocks whose delay has elapsed reach the bus (in tick order);
+2. every block due at k (``k`` a multiple of its period) runs its kernel, in the given order,
+   reading the bus and writing its outputs there (held until its next tick) or, with a latency,
+   into a delay line;
+3. the bus and the state are recorded when k is a multiple of the record period;
+4. the plant takes one RK4 (or Euler) step with the held input, its right-hand side inlined, the
+   same expressions as :func:`~wheelsim.sim.integrators.integrate_span`; a state that is not
+   finite or exceeds its bound stops that run and marks the step.
+
+The source depends only on the loop's structure (which kernels, how they are wired, which signals
+are recorded, the integrator); periods, latencies, gains and initial values are arguments, so a
+changed value reuses the compiled function.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .codegen import load_generated, qualified_name
+
+__all__ = ["FusedLoop", "LoopStructure"]
+
+
+@dataclass(frozen=True)
+class LoopStructure:
+    """Everything the generated source depends on (and nothing else).
+
+    plant_rhs
+        The plant's per-run right-hand side.
+    method
+        ``"rk4"`` or ``"euler"``.
+    blocks
+        Per block: (kernel, kernel input names (None: unwired), output names, has noise, has table,
+        has latency).
+    signals
+        Bus signal names in a fixed order ("state" is the plant state, not a bus signal).
+    input_signal
+        The bus signal driving the plant.
+    recorded
+        Bus signals recorded (the state always is).
+    """
+
+    plant_rhs: object
+    method: str
+    blocks: tuple[tuple[object, tuple[str | None, ...], tuple[str, ...], bool, bool, bool], ...]
+    signals: tuple[str, ...]
+    input_signal: str
+    recorded: tuple[str, ...]
+
+
+def _source(st: LoopStructure) -> tuple[str, list]:
+    """The generated module's source and the kernels it imports."""
+    sig = {name: f"sig_{i}" for i, name in enumerate(st.signals)}
+    sig["state"] = "x"
+    kernels = [st.plant_rhs] + [blk[0] for blk in st.blocks]
+    imports = []
+    mod, name = qualified_name(st.plant_rhs)
+    imports.append(f"from {mod} import {name} as rhs")
+    for i, blk in enumerate(st.blocks):
+        mod, name = qualified_name(blk[0])
+        imports.append(f"from {mod} import {name} as kernel_{i}")
+
+    args = ["n_steps", "dt", "every", "bound", "x0", "pp", "fail", "x_end", "rec_state", "per", "lat"]
+    for i in range(len(st.blocks)):
+        args += [f"S_{i}", f"P_{i}", f"N_{i}", f"T_{i}"]
+    args += [f"I_{i}" for i in range(len(st.signals))]
+    args += [f"R_{st.signals.index(n)}" for n in st.recorded]
+
+    L = []  # body lines, indented inside "for b in prange(B):"
+    L.append("x = x0[b].copy()")
+    L.append("p = pp[b]")
+    L.append("n = x.shape[0]")
+    L += ["k1 = np.empty(n)", "k2 = np.empty(n)", "k3 = np.empty(n)", "k4 = np.empty(n)", "tmp = np.empty(n)"]
+    L.append("empty = np.empty(0)")
+    for i in range(len(st.signals)):
+        L.append(f"sig_{i} = I_{i}[b].copy()")
+    for i, (_, ins, outs, noise, table, latent) in enumerate(st.blocks):
+        L.append(f"st_{i} = S_{i}[b]")
+        L.append(f"pa_{i} = P_{i}[b]")
+        L.append(f"tk_{i} = 0")
+        L.append(f"nx_{i} = 0")
+        L.append(f"per_{i} = per[{i}]")
+        if latent:
+            L.append(f"lat_{i} = lat[{i}]")
+            L.append(f"ns_{i} = lat_{i} // per_{i} + 1")
+            L.append(f"dl_{i} = 0")
+            for j, o in enumerate(outs):
+                L.append(f"q_{i}_{j} = np.empty((ns_{i}, {sig[o]}.shape[0]))")
+    L.append("nr = 0")
+    L.append("row = 0")
+    L.append("k = 0")
+    L.append("while True:")
+    W = []  # inside the while loop
+    for i, (_, ins, outs, noise, table, latent) in enumerate(st.blocks):
+        if latent:
+            W.append(f"while dl_{i} < tk_{i} and dl_{i} * per_{i} + lat_{i} <= k:")
+            W.append(f"    slot = dl_{i} % ns_{i}")
+            for j, o in enumerate(outs):
+                W.append(f"    for j in range({sig[o]}.shape[0]):")
+                W.append(f"        {sig[o]}[j] = q_{i}_{j}[slot, j]")
+            W.append(f"    dl_{i} += 1")
+    W.append("t = k * dt")
+    for i, (_, ins, outs, noise, table, latent) in enumerate(st.blocks):
+        W.append(f"if k == nx_{i}:")
+        W.append(f"    nx_{i} += per_{i}")
+        targets = [f"q_{i}_{j}[tk_{i} % ns_{i}]" for j in range(len(outs))] if latent else [sig[o] for o in outs]
+        call = [f"tk_{i}", "t", f"st_{i}", f"pa_{i}",
+                f"N_{i}[b, tk_{i}]" if noise else "empty",
+                f"T_{i}[tk_{i}]" if table else "empty"] + ["empty" if n is None else sig[n] for n in ins] + targets
+        W.append(f"    kernel_{i}({', '.join(call)})")
+        W.append(f"    tk_{i} += 1")
+    W.append("if k == nr:")
+    W.append("    nr += every")
+    W.append("    for j in range(n):")
+    W.append("        rec_state[b, row, j] = x[j]")
+    for name in st.recorded:
+        i = st.signals.index(name)
+        W.append(f"    for j in range(sig_{i}.shape[0]):")
+        W.append(f"        R_{i}[b, row, j] = sig_{i}[j]")
+    W.append("    row += 1")
+    W.append("if k >= n_steps:")
+    W.append("    break")
+    u = sig[st.input_signal]
+    if st.method == "euler":
+        W += [f"rhs(t, x, {u}, p, k1)", "for i in range(n):", "    x[i] += dt * k1[i]"]
+    elif st.method == "rk4":
+        W += [
+            f"rhs(t, x, {u}, p, k1)",
+            "for i in range(n):", "    tmp[i] = x[i] + 0.5 * dt * k1[i]",
+            f"rhs(t + 0.5 * dt, tmp, {u}, p, k2)",
+            "for i in range(n):", "    tmp[i] = x[i] + 0.5 * dt * k2[i]",
+            f"rhs(t + 0.5 * dt, tmp, {u}, p, k3)",
+            "for i in range(n):", "    tmp[i] = x[i] + dt * k3[i]",
+            f"rhs(t + dt, tmp, {u}, p, k4)",
+            "for i in range(n):", "    x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])",
+        ]
+    else:
+        raise ValueError(f"unknown integrator {st.method!r}")
+    W += [
+        "bad = False",
+        "for i in range(n):",
+        "    if not np.isfinite(x[i]) or abs(x[i]) > bound[i]:",
+        "        bad = True",
+        "if bad:",
+        "    fail[b] = k + 1",
+        "    break",
+        "k += 1",
+    ]
+    L += ["    " + w for w in W]
+    L.append("for j in range(n):")
+    L.append("    x_end[b, j] = x[j]")
+
+    wiring = "\n".join(
+        f"#   block {i}: {qualified_name(blk[0])[1]}({', '.join(str(n) for n in blk[1])}) -> {', '.join(blk[2])}"
+        + ("  [latency]" if blk[5] else "")
+        for i, blk in enumerate(st.blocks)
+    )
+    source = "\n".join(
+        [
+            '"""A fused closed loop, generated by wheelsim.sim.compiler; do not edit (it is rewritten)."""',
+            f"# plant: {qualified_name(st.plant_rhs)[1]}, integrator {st.method}, input {st.input_signal}",
+            wiring,
+            "import numpy as np",
+            "from numba import njit, prange",
+            *imports,
+            "",
+            "",
+            "@njit(cache=True, parallel=True)",
+            f"def fused({', '.join(args)}):",
+            "    B = x0.shape[0]",
+            "    for b in prange(B):",
+            *["        " + line for line in L],
+            "",
+        ]
+    )
+    return source, kernels
+
+
+class FusedLoop:
+    """A compiled whole-loop function for one :class:`LoopStructure` (loaded or compiled once)."""
+
+    _loaded: dict[LoopStructure, object] = {}
+
+    def __init__(self, structure: LoopStructure) -> None:
+        self.structure = structure
+        if structure not in self._loaded:
+            source, kernels = _source(structure)
+            self._loaded[structure] = load_generated("loop", source, kernels)
+        self.module = self._loaded[structure]
+        self.function = self.module.fused
+
+    def run(
+        self,
+        *,
+        n_steps: int,
+        dt: float,
+        every: int,
+        bound: np.ndarray,
+        x0: np.ndarray,
+        params: np.ndarray,
+        periods: Sequence[int],
+        latencies: Sequence[int],
+        block_arrays: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]],
+        initial: Mapping[str, np.ndarray],
+        records: Mapping[str, np.ndarray],
+        state_record: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Run every run of the batch; returns (fail step per run, -1 if none; final states).
+
+        ``block_arrays``: per block (state (B, S), params (B, P), noise (B, ticks, d) or empty,
+        table (ticks, W) or empty); ``initial`` (B, size) per bus signal; ``records`` (B, R, size)
+        per recorded signal and ``state_record`` (B, R, n) are filled in place.
+        """
+        st = self.structure
+        batch = x0.shape[0]
+        fail = np.full(batch, -1, dtype=np.int64)
+        x_end = np.empty_like(x0)
+        args = [np.int64(n_steps), float(dt), np.int64(every), bound, x0, params, fail, x_end, state_record,
+                np.asarray(periods, dtype=np.int64), np.asarray(latencies, dtype=np.int64)]
+        for arrays in block_arrays:
+            args += list(arrays)
+        args += [initial[n] for n in st.signals]
+        args += [records[n] for n in st.recorded]
+        self.function(*args)
+        return fail, x_end
