@@ -200,10 +200,10 @@ class CPeerLoop:
             raise ValueError("the C peer runs the target filter, observer and controller at one period")
         if any(getattr(bl, "latency", 0.0) != 0.0 for bl in blocks):
             raise NotImplementedError("the C peer has no block latency")
-        kf = ref_b._kf
-        if not np.array_equal(obs_b._input_gain, ctl_b._gain):
+        d = _design_numbers(ref_b, obs_b, ctl_b)
+        if not np.array_equal(d["input_gain"], d["controller_gain"]):
             raise ValueError("observer and controller must use the same input gain")
-        n_obs = obs_b._phi.shape[0]
+        n_obs = d["phi"].shape[0]
         if not 3 <= n_obs <= MAX_OBS:
             raise ValueError(f"observer order {settings.order} outside what the C peer takes (n_obs <= {MAX_OBS})")
         n_pose = n_steps // pose_every + 1
@@ -223,16 +223,12 @@ class CPeerLoop:
         self.tgt_pos = _c(setup.target.position(np.arange(n_tgt) * tgt_every * dt))
         self.ctrl_period = float(setup.control_period)
         self.heading = float(setup.heading_reference)
-        self.kf_every = int(kf.measurement_every)
-        self.kf_q = _c(kf.filter._q)
-        self.kf_r = _c(kf.filter._r)
-        self.kf_p0 = _c(kf.filter.covariance[:, :, [0, 2]])
+        self.kf_every = int(d["kf_every"])
+        self.kf_q, self.kf_r, self.kf_p0 = _c(d["kf_q"]), _c(d["kf_r"]), _c(d["kf_p0"])
         self.n_obs = int(n_obs)
-        self.phi = _c(obs_b._phi)
-        self.gamma = _c(obs_b._gamma)
-        self.eso_gain = _c(obs_b._gain)
-        self.input_gain = _c(obs_b._input_gain)
-        self.kp, self.kd, self.limit = _c(ctl_b._kp), _c(ctl_b._kd), _c(ctl_b._lim)
+        self.phi, self.gamma, self.eso_gain = _c(d["phi"]), _c(d["gamma"]), _c(d["eso_gain"])
+        self.input_gain = _c(d["input_gain"])
+        self.kp, self.kd, self.limit = _c(d["kp"]), _c(d["kd"]), _c(d["limit"])
         self.time = np.arange(self.n_rec) * (every * dt)
         self._fn = load_library()
 
@@ -263,6 +259,23 @@ class CPeerLoop:
             raise SimulationDiverged(time=float(fail[b] * self.dt), batch_index=b, variable="state",
                                      value=float("nan"), bound=float(self.bound[0]))
         return CPeerRun(self.time.copy(), state, ref, volt)
+
+
+def _design_numbers(ref_b, obs_b, ctl_b) -> dict:
+    """The gains the reset blocks hold (as ``seed000_peers.naive_numpy`` reads them): the target
+    filter's Q, sigma_z^2, initial covariance and correction period; the observer's transition,
+    gain and input gain; the law's K_p, K_d, limit and input gain."""
+    try:
+        kf = ref_b._kf
+        return {
+            "kf_every": kf.measurement_every, "kf_q": kf.filter._q, "kf_r": kf.filter._r,
+            "kf_p0": kf.filter.covariance[:, :, [0, 2]],
+            "phi": obs_b._phi, "gamma": obs_b._gamma, "eso_gain": obs_b._gain, "input_gain": obs_b._input_gain,
+            "kp": ctl_b._kp, "kd": ctl_b._kd, "limit": ctl_b._lim, "controller_gain": ctl_b._gain,
+        }
+    except AttributeError as exc:  # the blocks are wheelsim's internals: say what to adapt
+        raise RuntimeError(f"the C peer reads the reset blocks' design numbers and one has moved ({exc}); "
+                           "adapt benchmarks/seed000_c_peer.py:_design_numbers") from exc
 
 
 def c_peer_run(robot, settings, setup, run_indices=None, seed: int = 0) -> CPeerRun:
