@@ -37,7 +37,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import cfunc
+from numba import cfunc, njit
 
 from ._params import as_batch, batch_size_of, require
 from .motor import SEED001_LEFT_MOTOR, DCMotorParams
@@ -51,7 +51,11 @@ __all__ = [
     "body_velocity",
     "wheel_speeds",
     "point_velocity",
+    "body_velocity_run",
+    "wheel_speeds_run",
+    "diffdrive_rhs",
     "diffdrive_deriv",
+    "unicycle_rhs",
     "unicycle_deriv",
 ]
 
@@ -165,17 +169,25 @@ def wheel_speeds(v, omega, wheel_radius_right, wheel_radius_left, track):
     return (v + omega * track / 2.0) / wheel_radius_right, (v - omega * track / 2.0) / wheel_radius_left
 
 
+#: :func:`body_velocity` compiled for scalars (the same source), for the kernels of one run.
+body_velocity_run = njit(cache=True, inline="always")(body_velocity)
+
+#: :func:`wheel_speeds` compiled for scalars (the same source), for the kernels of one run.
+wheel_speeds_run = njit(cache=True, inline="always")(wheel_speeds)
+
+
 def point_velocity(theta, v, omega, handle_distance):
     """Velocity of the point h at distance a ahead of the axle, seed 001 eq. (19)."""
     c, s = np.cos(theta), np.sin(theta)
     return c * v - handle_distance * s * omega, s * v + handle_distance * c * omega
 
 
-@cfunc(DERIV_SIGNATURE, cache=True)
-def diffdrive_deriv(t, x, u, p, out):
+@njit(cache=True, inline="always")
+def diffdrive_rhs(t, x, u, p, out):
     """Right-hand side of the motor-driven differential drive (module docstring), one run.
 
     x = [x, y, theta, v, omega, phi_R, phi_L], u = [V_R, V_L], p = DifferentialDriveParams.vector().
+    The loop compiler inlines it; :func:`diffdrive_deriv` wraps it for the engine.
     """
     mass, inertia, r_r, r_l, track = p[0], p[1], p[2], p[3], p[4]
     # rolling radii rho = (1 - s) r; with s = 0 they equal r exactly, so the rolling model is
@@ -207,6 +219,12 @@ def diffdrive_deriv(t, x, u, p, out):
     out[6] = w_l
 
 
+@cfunc(DERIV_SIGNATURE, cache=True)
+def diffdrive_deriv(t, x, u, p, out):
+    """:func:`diffdrive_rhs` as the engine's compiled-function plant derivative."""
+    diffdrive_rhs(t, x, u, p, out)
+
+
 class DifferentialDrivePlant:
     """The motor-driven differential drive as an engine plant; input: wheel voltages [V_R, V_L].
 
@@ -225,6 +243,7 @@ class DifferentialDrivePlant:
     state_units = STATE_UNITS
     input_size = 2
     deriv = diffdrive_deriv
+    rhs = staticmethod(diffdrive_rhs)
 
     def __init__(self, params: DifferentialDriveParams, initial_pose=(0.0, 0.0, 0.0), input_signal: str = "voltage"):
         self.params = params
@@ -240,12 +259,21 @@ class DifferentialDrivePlant:
         return x0
 
 
-@cfunc(DERIV_SIGNATURE, cache=True)
-def unicycle_deriv(t, x, u, p, out):
-    """Ideal kinematic robot: the velocity command u = [v, Omega] is followed exactly (eq. 18's pose rates)."""
+@njit(cache=True, inline="always")
+def unicycle_rhs(t, x, u, p, out):
+    """Ideal kinematic robot: the velocity command u = [v, Omega] is followed exactly (eq. 18's pose rates).
+
+    x' = v cos(theta), y' = v sin(theta), theta' = Omega, for one run.
+    """
     out[0] = u[0] * np.cos(x[2])
     out[1] = u[0] * np.sin(x[2])
     out[2] = u[1]
+
+
+@cfunc(DERIV_SIGNATURE, cache=True)
+def unicycle_deriv(t, x, u, p, out):
+    """:func:`unicycle_rhs` as the engine's compiled-function plant derivative."""
+    unicycle_rhs(t, x, u, p, out)
 
 
 class UnicyclePlant:
@@ -259,6 +287,7 @@ class UnicyclePlant:
     state_units = ("m", "m", "rad")
     input_size = 2
     deriv = unicycle_deriv
+    rhs = staticmethod(unicycle_rhs)
 
     def __init__(self, initial_pose=(0.0, 0.0, 0.0), input_signal: str = "velocity_command"):
         self.initial_pose = np.asarray(initial_pose, dtype=float)
