@@ -3,6 +3,10 @@
 Each path maps time t [s] (scalar or array) to the reference position p_d(t) and its velocity
 p_d'(t), both of shape ``t.shape + (2,)``, for the trajectory controllers (seed 001 eq. 20 needs
 x_d', y_d').
+
+A loop that samples a path at many known times ahead of the run (the per-tick table of a kernel
+block, :mod:`wheelsim.sim.protocols`) calls :meth:`Path.sample_each`: the same numbers, row by row,
+as ``sample(t)`` at each of those times.
 """
 
 from __future__ import annotations
@@ -26,6 +30,22 @@ class Path:
     def sample(self, t) -> tuple[np.ndarray, np.ndarray]:
         """(position, velocity) at t; paths override it to share the work of the two."""
         return self.position(t), self.velocity(t)
+
+    def sample_each(self, times) -> tuple[np.ndarray, np.ndarray]:
+        """(position, velocity) at each of ``times`` (T,), each (T, 2), row i bitwise equal to
+        ``sample(float(times[i]))``.
+
+        numpy does not always compute an array the way it computes each of its elements as a
+        scalar (a float64 scalar's ``x ** 2`` is libm's ``pow``, an array's a multiplication), so
+        this default samples one time at a time; paths whose array evaluation is elementwise equal
+        override it with one vectorised call.
+        """
+        rows = [self.sample(float(t)) for t in np.asarray(times, dtype=float).reshape(-1)]
+        if not rows:
+            return np.zeros((0, 2)), np.zeros((0, 2))
+        pos = np.array([np.broadcast_to(p, (2,)) for p, _ in rows], dtype=float)
+        vel = np.array([np.broadcast_to(v, (2,)) for _, v in rows], dtype=float)
+        return pos, vel
 
 
 @dataclass(frozen=True)
@@ -58,9 +78,16 @@ class Line(Path):
     def direction(self) -> np.ndarray:
         return (np.asarray(self.end, float) - np.asarray(self.start, float)) / self.length
 
-    def _profile(self, t):
-        """Arc length s(t) and speed s'(t) of the trapezoid."""
+    def _profile(self, t, each: bool = False):
+        """Arc length s(t) and speed s'(t) of the trapezoid.
+
+        ``each``: ``t`` is an array of separate times and every element is computed as the scalar
+        ``t`` would be (:meth:`Path.sample_each`): numpy squares a float64 scalar with libm's
+        ``pow`` and an array with a multiplication, which differ in the last bit about once in a
+        thousand; :func:`_square_each` squares each element as a scalar.
+        """
         t = np.asarray(t, dtype=float)
+        square = _square_each if each else _square
         L, a = self.length, self.acceleration
         if np.isinf(a):
             t_end = L / self.speed
@@ -74,8 +101,8 @@ class Line(Path):
         tc = np.clip(t, 0.0, t3)
         s = np.where(
             tc < t1,
-            0.5 * a * tc**2,
-            np.where(tc < t2, 0.5 * a * t1**2 + v * (tc - t1), L - 0.5 * a * (t3 - tc) ** 2),
+            0.5 * a * square(tc),
+            np.where(tc < t2, 0.5 * a * t1**2 + v * (tc - t1), L - 0.5 * a * square(t3 - tc)),
         )
         ds = np.where(tc < t1, a * tc, np.where(tc < t2, v, a * (t3 - tc)))
         ds = np.where((t > 0) & (t < t3), ds, 0.0)
@@ -91,6 +118,11 @@ class Line(Path):
 
     def sample(self, t) -> tuple[np.ndarray, np.ndarray]:
         s, ds = self._profile(t)
+        return np.asarray(self.start, float) + s[..., None] * self.direction, ds[..., None] * self.direction
+
+    def sample_each(self, times) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`Path.sample_each` in one vectorised pass (squares taken as for a scalar)."""
+        s, ds = self._profile(np.asarray(times, dtype=float).reshape(-1), each=True)
         return np.asarray(self.start, float) + s[..., None] * self.direction, ds[..., None] * self.direction
 
 
@@ -122,6 +154,10 @@ class Circle(Path):
         w = self.speed / self.radius
         return self.radius * w * np.stack([-np.sin(ang), np.cos(ang)], -1)
 
+    def sample_each(self, times) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`Path.sample_each` in one vectorised call (elementwise the scalar arithmetic)."""
+        return self.sample(np.asarray(times, dtype=float).reshape(-1))
+
 
 @dataclass(frozen=True)
 class FigureEight(Path):
@@ -146,3 +182,17 @@ class FigureEight(Path):
         t = np.asarray(t, dtype=float)
         A = self.amplitude
         return np.stack([A * w * np.cos(w * t), A * w * np.cos(2 * w * t)], -1)
+
+    def sample_each(self, times) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`Path.sample_each` in one vectorised call (elementwise the scalar arithmetic)."""
+        return self.sample(np.asarray(times, dtype=float).reshape(-1))
+
+
+def _square(x):
+    """x ** 2 as numpy computes it for x (``pow`` for a scalar, a multiplication for an array)."""
+    return x**2
+
+
+def _square_each(x: np.ndarray) -> np.ndarray:
+    """x ** 2 of every element as for a float64 scalar (libm ``pow``, which Python's float uses too)."""
+    return np.array([v**2 for v in x.tolist()], dtype=float).reshape(x.shape)
