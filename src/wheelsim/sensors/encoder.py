@@ -19,16 +19,45 @@ noisy), drawn from each run's own generator; the pulse count itself stays exact.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 
 import numpy as np
+from numba import njit
 
-from ..sim.protocols import SignalSpec
+from ..sim.kernel_block import KernelBlockMixin
+from ..sim.protocols import KernelSetup, SignalSpec
 
-__all__ = ["HallEncoder"]
+__all__ = ["HallEncoder", "hall_encoder_kernel"]
 
 
-class HallEncoder:
+@njit(cache=True, inline="always")
+def hall_encoder_kernel(tick, t, state, params, noise, table, x, speed, counts):
+    """Kernel of :class:`HallEncoder` for one run (contract: :mod:`wheelsim.sim.protocols`).
+
+    Per channel i (module docstring, seed 001 sec. 3.1):
+
+        N_i[n]    = floor(phi_i * pulses per wheel rev / (2 pi)),
+        w_meas[n] = (N_i[n] - N_i[n-1]) * 2 pi / (pulses per wheel rev * T_s)  (+ std * noise_i),
+
+    with N[-1] = N[0] (the first sample has no window and reads 0). ``x`` is the plant state.
+
+    params = [angle state index (C), pulses per wheel rev (C), speed quantum (C), noise std];
+    state = [N[n-1] (C)]; noise (C,) when the block is noisy, else empty.
+    """
+    n_chan = speed.shape[0]
+    for i in range(n_chan):
+        count = np.floor(x[int(params[i])] * params[n_chan + i] / (2.0 * np.pi))
+        if tick == 0:  # first sample: no window yet
+            state[i] = count
+        w = (count - state[i]) * params[2 * n_chan + i]
+        if noise.shape[0] > 0:  # one draw per channel from the run's own stream
+            w = w + params[3 * n_chan] * noise[i]
+        state[i] = count
+        speed[i] = w
+        counts[i] = count
+
+
+class HallEncoder(KernelBlockMixin):
     """Hall encoder block on one or more shafts: reads their angles from the plant state.
 
     Parameters
@@ -51,8 +80,11 @@ class HallEncoder:
     speed_noise_std
         Standard deviation of the Gaussian noise added to the reported speed [rad/s]; 0 (default)
         for none.
+
+    In a loop it runs its kernel, :func:`hall_encoder_kernel`.
     """
 
+    kernel = staticmethod(hall_encoder_kernel)
     inputs = ("state",)
 
     def __init__(
@@ -72,7 +104,6 @@ class HallEncoder:
         if not (np.isfinite(speed_noise_std) and speed_noise_std >= 0):
             raise ValueError("speed_noise_std must be a finite non-negative number")
         self.speed_noise_std = float(speed_noise_std)
-        self._rngs = None
         self.name = name
         self.period = float(period)
         self.latency = float(latency)
@@ -89,7 +120,8 @@ class HallEncoder:
             output: SignalSpec((n,), "rad/s", tuple(labels)),
             f"{output}_counts": SignalSpec((n,), "pulses", tuple(labels)),
         }
-        self._last = None
+        #: standard normals drawn per tick and run: one per channel when noisy, else none
+        self.noise_size = n if self.speed_noise_std > 0 else 0
 
     @property
     def pulses_per_wheel_rev(self) -> np.ndarray:
@@ -104,23 +136,11 @@ class HallEncoder:
         """Pulse count N = floor(phi * pulses per wheel rev / 2 pi), shape like ``wheel_angle``."""
         return np.floor(wheel_angle * self.pulses_per_wheel_rev / (2 * np.pi))
 
-    def reset(self, batch: int, rngs) -> dict[str, np.ndarray]:
-        self._last = None
-        self._rngs = None
-        if self.speed_noise_std > 0:
-            if rngs is None or len(rngs) != batch:
-                raise ValueError("a noisy HallEncoder needs one random generator per run")
-            self._rngs = list(rngs)
+    def kernel_setup(self, batch: int) -> KernelSetup:
+        """Zero counts and speeds of ``batch`` runs; the layout of :func:`hall_encoder_kernel`."""
         n = len(self.angle_states)
-        return {self.output: np.zeros((batch, n)), f"{self.output}_counts": np.zeros((batch, n))}
-
-    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        n = self.counts(state[:, list(self.angle_states)])
-        if self._last is None:  # first sample: no window yet
-            self._last = n
-        speed = (n - self._last) * self.resolution
-        self._last = n
-        if self._rngs is not None:  # one draw per channel from each run's own stream
-            noise = np.stack([g.standard_normal(n.shape[1]) for g in self._rngs])
-            speed = speed + self.speed_noise_std * noise
-        return {self.output: speed, f"{self.output}_counts": n}
+        row = np.concatenate([np.asarray(self.angle_states, dtype=float), self.pulses_per_wheel_rev, self.resolution,
+                              [self.speed_noise_std]])
+        params = np.tile(row, (batch, 1))
+        outputs = {self.output: np.zeros((batch, n)), f"{self.output}_counts": np.zeros((batch, n))}
+        return KernelSetup(np.zeros((batch, n)), params, outputs)
