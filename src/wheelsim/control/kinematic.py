@@ -19,28 +19,73 @@ from collections.abc import Mapping
 import numpy as np
 from numba import njit
 
-from ..models.differential import wheel_speeds
+from ..models.differential import wheel_speeds_run
 from ..planning.paths import Path
-from ..sim.protocols import SignalSpec
+from ..sim.kernel_block import KernelBlockMixin
+from ..sim.protocols import KernelSetup, SignalSpec
 
-__all__ = ["martins_tanh", "MartinsTanhController", "WheelSpeedReference"]
+__all__ = [
+    "martins_tanh",
+    "martins_tanh_run",
+    "martins_tanh_kernel",
+    "wheel_speed_reference_kernel",
+    "MartinsTanhController",
+    "WheelSpeedReference",
+]
+
+
+def _per_run(value, batch: int, what: str) -> np.ndarray:
+    """A scalar or (B,) parameter as a (B,) float array."""
+    arr = np.asarray(value, dtype=float)
+    try:
+        return np.broadcast_to(arr, (batch,))
+    except ValueError:
+        raise ValueError(f"{what} has shape {arr.shape}; expected a scalar or ({batch},)") from None
+
+
+def _pair(value, what: str) -> np.ndarray:
+    """(k_x, k_y) or (l_x, l_y): a scalar for both, or two entries, each a scalar or (B,)."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        return np.full(2, float(arr))
+    if arr.shape[0] != 2:
+        raise ValueError(f"{what} has shape {arr.shape}; expected a scalar or two entries (x, y)")
+    return arr
+
+
+@njit(cache=True, inline="always")
+def martins_tanh_run(pose, h_ref, v_ref_d, handle, kx, ky, lx, ly, out):
+    """Seed 001 eq. (20) for ONE run: pose (3,), h_ref and its velocity (2,), out (2,) = [v_ref, Omega_ref]."""
+    c = np.cos(pose[2])
+    s = np.sin(pose[2])
+    hx = pose[0] + handle * c
+    hy = pose[1] + handle * s
+    ux = v_ref_d[0] + lx * np.tanh(kx * (h_ref[0] - hx) / lx)
+    uy = v_ref_d[1] + ly * np.tanh(ky * (h_ref[1] - hy) / ly)
+    out[0] = c * ux + s * uy
+    out[1] = (-s * ux + c * uy) / handle
 
 
 @njit(cache=True)
 def martins_tanh(pose, h_ref, v_ref_d, handle, kx, ky, lx, ly, out):
-    """Seed 001 eq. (20) for every run: pose (B, 3), h_ref and its velocity (2,), out (B, 2)."""
+    """Seed 001 eq. (20) for every run: pose (B, 3), h_ref and its velocity (2,), the gains (B,), out (B, 2)."""
     for b in range(pose.shape[0]):
-        c = np.cos(pose[b, 2])
-        s = np.sin(pose[b, 2])
-        hx = pose[b, 0] + handle[b] * c
-        hy = pose[b, 1] + handle[b] * s
-        ux = v_ref_d[0] + lx[b] * np.tanh(kx[b] * (h_ref[0] - hx) / lx[b])
-        uy = v_ref_d[1] + ly[b] * np.tanh(ky[b] * (h_ref[1] - hy) / ly[b])
-        out[b, 0] = c * ux + s * uy
-        out[b, 1] = (-s * ux + c * uy) / handle[b]
+        martins_tanh_run(pose[b], h_ref, v_ref_d, handle[b], kx[b], ky[b], lx[b], ly[b], out[b])
 
 
-class MartinsTanhController:
+@njit(cache=True, inline="always")
+def martins_tanh_kernel(tick, t, state, params, noise, table, pose, command, handle_reference):
+    """Kernel of :class:`MartinsTanhController` for one run (contract: :mod:`wheelsim.sim.protocols`).
+
+    :func:`martins_tanh_run` against the reference at this tick, table = [x_d, y_d, x_d', y_d'](t).
+    params = [a, k_x, k_y, l_x, l_y]; no state.
+    """
+    martins_tanh_run(pose, table[0:2], table[2:4], params[0], params[1], params[2], params[3], params[4], command)
+    handle_reference[0] = table[0]
+    handle_reference[1] = table[1]
+
+
+class MartinsTanhController(KernelBlockMixin):
     """Block running seed 001 eq. (20) against a reference path.
 
     Parameters
@@ -48,18 +93,24 @@ class MartinsTanhController:
     path
         Reference for the point h (analytic position and velocity).
     handle_distance
-        a [m], distance of h ahead of the axle; non-zero.
+        a [m], distance of h ahead of the axle; non-zero; scalar or one per run (B,).
     gains
-        (k_x, k_y) [1/s].
+        (k_x, k_y) [1/s]; each a scalar or one per run (B,).
     saturation
-        (l_x, l_y) [m/s].
+        (l_x, l_y) [m/s]; each a scalar or one per run (B,).
     period
         Sample period [s].
     pose
         Bus signal with the pose estimate [x, y, theta] the controller uses.
     output
         Bus signal for [v_ref, Omega_ref].
+
+    In a loop it runs its kernel, :func:`martins_tanh_kernel`, with the path sampled at its ticks
+    in the shared table (:meth:`kernel_table`); it also writes ``handle_reference``, p_d(t).
     """
+
+    kernel = staticmethod(martins_tanh_kernel)
+    table_width = 4
 
     def __init__(
         self,
@@ -90,44 +141,50 @@ class MartinsTanhController:
             "handle_reference": SignalSpec((2,), "m", ("x", "y")),
         }
 
-    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
-        def per_run(v):
-            return np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float), (batch,)))
-
-        self._a = per_run(self.handle_distance)
-        gains = np.broadcast_to(np.asarray(self.gains, dtype=float), (2,))
-        sat = np.broadcast_to(np.asarray(self.saturation, dtype=float), (2,))
-        self._kx, self._ky = per_run(gains[0]), per_run(gains[1])
-        self._lx, self._ly = per_run(sat[0]), per_run(sat[1])
-        self._out = np.zeros((batch, 2))
+    def kernel_setup(self, batch: int) -> KernelSetup:
+        """Gains of ``batch`` runs and p_d(0) held before the first sample; the layout of
+        :func:`martins_tanh_kernel`."""
+        gains, sat = _pair(self.gains, "gains"), _pair(self.saturation, "saturation")
+        params = np.column_stack([
+            _per_run(self.handle_distance, batch, "handle_distance"),
+            _per_run(gains[0], batch, "k_x"), _per_run(gains[1], batch, "k_y"),
+            _per_run(sat[0], batch, "l_x"), _per_run(sat[1], batch, "l_y"),
+        ])
         h0 = np.broadcast_to(self.path.position(0.0), (batch, 2)).copy()
-        return {self.output: self._out.copy(), "handle_reference": h0}
+        return KernelSetup(np.zeros((batch, 0)), params, {self.output: np.zeros((batch, 2)), "handle_reference": h0})
+
+    def kernel_table(self, times: np.ndarray) -> np.ndarray:
+        """[x_d, y_d, x_d', y_d'] at each of ``times``, (T, 4): :meth:`Path.sample_each`."""
+        position, velocity = self.path.sample_each(times)
+        return np.hstack([position, velocity])
 
     def command(self, t: float, pose: np.ndarray) -> np.ndarray:
-        """[v_ref, Omega_ref] (B, 2) for pose estimates (B, 3) at time t."""
-        return self._command(pose, *self.path.sample(t))
-
-    def _command(self, pose: np.ndarray, h_ref: np.ndarray, h_dot: np.ndarray) -> np.ndarray:
-        martins_tanh(
-            np.ascontiguousarray(pose, dtype=float),
-            np.ascontiguousarray(h_ref, dtype=float),
-            np.ascontiguousarray(h_dot, dtype=float),
-            self._a, self._kx, self._ky, self._lx, self._ly, self._out,
-        )
-        return self._out.copy()
-
-    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        h_ref, h_dot = self.path.sample(t)
-        cmd = self._command(bus[self.pose], h_ref, h_dot)
-        return {self.output: cmd, "handle_reference": np.broadcast_to(h_ref, cmd.shape).copy()}
+        """[v_ref, Omega_ref] (B, 2) for pose estimates (B, 3) at time t (after :meth:`reset`)."""
+        return self.update(t, None, {self.pose: pose})[self.output]
 
 
-class WheelSpeedReference:
+@njit(cache=True, inline="always")
+def wheel_speed_reference_kernel(tick, t, state, params, noise, table, command, wheel_speed):
+    """Kernel of :class:`WheelSpeedReference` for one run: inverse seed 001 eq. (18),
+
+        w_R = (v + Omega d / 2) / r,   w_L = (v - Omega d / 2) / r,
+
+    command = [v, Omega]; params = [r, d]; no state.
+    """
+    w_r, w_l = wheel_speeds_run(command[0], command[1], params[0], params[0], params[1])
+    wheel_speed[0] = w_r
+    wheel_speed[1] = w_l
+
+
+class WheelSpeedReference(KernelBlockMixin):
     """Body velocity command -> wheel speed references, inverse of seed 001 eq. (18) (Fig. 5, block 3).
 
     Uses the controller's nominal wheel radius and track (not the plant's true, possibly perturbed,
-    values).
+    values); each a scalar or one per run (B,). In a loop it runs its kernel,
+    :func:`wheel_speed_reference_kernel`.
     """
+
+    kernel = staticmethod(wheel_speed_reference_kernel)
 
     def __init__(
         self,
@@ -146,10 +203,15 @@ class WheelSpeedReference:
         self.inputs = (command,)
         self.outputs = {output: SignalSpec((2,), "rad/s", ("right", "left"))}
 
-    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
-        return {self.output: np.zeros((batch, 2))}
+    def kernel_setup(self, batch: int) -> KernelSetup:
+        """The nominal geometry of ``batch`` runs; zeros held before the first sample."""
+        params = np.column_stack([_per_run(self.wheel_radius, batch, "wheel_radius"), _per_run(self.track, batch, "track")])
+        return KernelSetup(np.zeros((batch, 0)), params, {self.output: np.zeros((batch, 2))})
 
-    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        cmd = bus[self.command]
-        w_r, w_l = wheel_speeds(cmd[:, 0], cmd[:, 1], self.wheel_radius, self.wheel_radius, self.track)
-        return {self.output: np.column_stack([w_r, w_l])}
+    def update(self, t: float, state, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The kernel over the batch; without a :meth:`reset` (a stateless block) the batch is the
+        command's."""
+        batch = np.shape(bus[self.command])[0]
+        if getattr(self, "_kbatch", None) != batch:
+            self.reset(batch)
+        return KernelBlockMixin.update(self, t, state, bus)
