@@ -19,14 +19,13 @@ Direct synthesis for a first-order plant k / (T s + 1) and a desired closed loop
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
 import numpy as np
 from numba import njit
 
-from ..sim.protocols import SignalSpec
+from ..sim.kernel_block import KernelBlockMixin
+from ..sim.protocols import KernelSetup, SignalSpec
 
-__all__ = ["direct_synthesis", "pi_step", "PIController"]
+__all__ = ["direct_synthesis", "pi_step", "pi_step_run", "pi_kernel", "PIController"]
 
 
 def direct_synthesis(gain: float, time_constant: float, closed_loop_time_constant: float) -> tuple[float, float]:
@@ -46,6 +45,29 @@ def direct_synthesis(gain: float, time_constant: float, closed_loop_time_constan
     return time_constant / (gain * closed_loop_time_constant), time_constant
 
 
+@njit(cache=True, inline="always")
+def pi_step_run(reference, measurement, integral, kp, ti, sample_period, limit, output):
+    """One PI step for ONE run, every array (C,), in place: per channel (seed 001 eqs. 12-13, corrected)
+
+        e = r - y,   u_i[n] = u_i[n-1] + K_p T_s e / T_I,   u[n] = sat(K_p e + u_i[n]),
+
+    with u_i[n] = u_i[n-1] when the unsaturated output is beyond ``limit`` and e drives it further
+    (conditional integration). The batched :func:`pi_step` and the block's :func:`pi_kernel` loop
+    over runs calling this, so they all evaluate the same expressions.
+    """
+    for c in range(reference.shape[0]):
+        e = reference[c] - measurement[c]
+        up = kp[c] * e
+        ui = integral[c] + kp[c] * sample_period * e / ti[c]
+        raw = up + ui
+        lim = limit[c]
+        if (raw > lim and e > 0.0) or (raw < -lim and e < 0.0):
+            ui = integral[c]
+            raw = up + ui
+        integral[c] = ui
+        output[c] = min(max(raw, -lim), lim)
+
+
 @njit(cache=True)
 def pi_step(reference, measurement, integral, kp, ti, sample_period, limit, output):
     """One PI step for every run and channel, in place (module docstring equations).
@@ -53,22 +75,29 @@ def pi_step(reference, measurement, integral, kp, ti, sample_period, limit, outp
     All arrays are (B, C); ``integral`` holds u_i[n-1] on entry and u_i[n] on exit, ``output``
     receives the saturated u[n].
     """
-    n_batch, n_chan = reference.shape
-    for b in range(n_batch):
-        for c in range(n_chan):
-            e = reference[b, c] - measurement[b, c]
-            up = kp[b, c] * e
-            ui = integral[b, c] + kp[b, c] * sample_period * e / ti[b, c]
-            raw = up + ui
-            lim = limit[b, c]
-            if (raw > lim and e > 0.0) or (raw < -lim and e < 0.0):
-                ui = integral[b, c]
-                raw = up + ui
-            integral[b, c] = ui
-            output[b, c] = min(max(raw, -lim), lim)
+    for b in range(reference.shape[0]):
+        pi_step_run(reference[b], measurement[b], integral[b], kp[b], ti[b], sample_period, limit[b], output[b])
 
 
-class PIController:
+@njit(cache=True, inline="always")
+def pi_kernel(tick, t, state, params, noise, table, reference, measurement, output):
+    """Kernel of :class:`PIController` for one run (contract: :mod:`wheelsim.sim.protocols`).
+
+    :func:`pi_step_run` with the anti-windup test at ``limit_test`` (V_max, or inf when
+    anti-windup is off), then u = sat(u) at V_max (a no-op with anti-windup on).
+    params = [T_s, K_p (C), T_I (C), limit_test (C), V_max (C)]; state = [u_i (C)].
+    """
+    n_chan = output.shape[0]
+    kp = params[1:1 + n_chan]
+    ti = params[1 + n_chan:1 + 2 * n_chan]
+    limit_test = params[1 + 2 * n_chan:1 + 3 * n_chan]
+    limit = params[1 + 3 * n_chan:1 + 4 * n_chan]
+    pi_step_run(reference, measurement, state, kp, ti, params[0], limit_test, output)
+    for c in range(n_chan):
+        output[c] = min(max(output[c], -limit[c]), limit[c])
+
+
+class PIController(KernelBlockMixin):
     """Batched discrete PI on C channels (two wheels by default), one block of the engine.
 
     Parameters
@@ -85,7 +114,11 @@ class PIController:
         Channel labels.
     anti_windup
         Conditional integration on (default) or off.
+
+    In a loop it runs its kernel, :func:`pi_kernel`; :meth:`step` runs the same kernel outside one.
     """
+
+    kernel = staticmethod(pi_kernel)
 
     def __init__(
         self,
@@ -112,30 +145,24 @@ class PIController:
         self.channels = tuple(channels)
         self.inputs = (reference, measurement)
         self.outputs = {output: SignalSpec((len(channels),), unit, self.channels)}
-        self.integral = None
+
+    @property
+    def integral(self) -> np.ndarray | None:
+        """u_i of every run and channel (B, C), a view of the kernel state (None before :meth:`reset`)."""
+        return getattr(self, "_kstate", None)
 
     def _param(self, value, batch: int) -> np.ndarray:
         return np.ascontiguousarray(np.broadcast_to(np.asarray(value, dtype=float), (batch, len(self.channels))))
 
-    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
-        self.integral = np.zeros((batch, len(self.channels)))
-        self._kp = self._param(self.kp, batch)
-        self._ti = self._param(self.ti, batch)
-        lim = self._param(self.limit, batch)
+    def kernel_setup(self, batch: int) -> KernelSetup:
+        """Zero integrals of ``batch`` runs and their gains and limits; the layout of :func:`pi_kernel`."""
+        kp, ti, lim = self._param(self.kp, batch), self._param(self.ti, batch), self._param(self.limit, batch)
         # without anti-windup the conditional test never fires: an infinite internal limit
-        self._lim_test = lim if self.anti_windup else np.full_like(lim, np.inf)
-        self._lim = lim
-        self._out = np.zeros((batch, len(self.channels)))
-        return {self.output: self._out.copy()}
+        lim_test = lim if self.anti_windup else np.full_like(lim, np.inf)
+        params = np.hstack([np.full((batch, 1), self.period), kp, ti, lim_test, lim])
+        n = len(self.channels)
+        return KernelSetup(np.zeros((batch, n)), params, {self.output: np.zeros((batch, n))})
 
     def step(self, reference: np.ndarray, measurement: np.ndarray) -> np.ndarray:
         """Advance one sample with the given (B, C) reference and measurement; return u[n]."""
-        ref = np.ascontiguousarray(reference, dtype=float)
-        meas = np.ascontiguousarray(measurement, dtype=float)
-        pi_step(ref, meas, self.integral, self._kp, self._ti, self.period, self._lim_test, self._out)
-        if not self.anti_windup:
-            np.clip(self._out, -self._lim, self._lim, out=self._out)
-        return self._out.copy()
-
-    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        return {self.output: self.step(bus[self.reference], bus[self.measurement])}
+        return self.update(0.0, None, {self.reference: reference, self.measurement: measurement})[self.output]
