@@ -6,7 +6,9 @@ references -> PI speed controllers with conditional-integration anti-windup -> w
 the motor-driven differential drive, integrated with RK4 at dt = 1 ms. All discrete blocks run
 every T_s (10 ms here), and hold their outputs in between.
 
-* :func:`build_wheelsim` assembles it from wheelsim's public API (the thing being measured).
+* :func:`build_wheelsim` assembles it from wheelsim's public API (the thing being measured); every
+  block has a kernel, so by default the loop compiler fuses it into one numba call, and
+  ``path="python"`` gives the Python engine for comparison.
 * :func:`naive_numpy` re-implements every equation in plain numpy on (B, n) arrays and steps it
   with a Python loop over the plant steps: what one writes without a simulation framework.
 * :func:`python_control` models the plant as a ``control.nlsys`` and, because python-control has
@@ -126,8 +128,12 @@ def seed001_loop(
 
 
 # ---------------------------------------------------------------------------------------- wheelsim
-def build_wheelsim(loop: Loop) -> Simulator:
-    """The loop as a wheelsim :class:`~wheelsim.sim.Simulator` (public API only)."""
+def build_wheelsim(loop: Loop, path: str = "auto") -> Simulator:
+    """The loop as a wheelsim :class:`~wheelsim.sim.Simulator` (public API only).
+
+    ``path`` is the Simulator's: ``"auto"`` (what a user gets) fuses the loop, since every block
+    has a kernel; ``"python"`` steps the blocks from the Python engine.
+    """
     ts = loop.controller_period
     blocks = [
         HallEncoder(ts, gear_ratio=loop.gear_ratio, pulses_per_rev=loop.pulses_per_rev),
@@ -137,7 +143,7 @@ def build_wheelsim(loop: Loop) -> Simulator:
         PIController(loop.kp, loop.ti, ts, loop.voltage_limit),
     ]
     plant = DifferentialDrivePlant(loop.robot, initial_pose=loop.initial_pose)
-    return Simulator(plant, blocks, dt=loop.dt, duration=loop.duration, record_period=loop.record_period)
+    return Simulator(plant, blocks, dt=loop.dt, duration=loop.duration, record_period=loop.record_period, path=path)
 
 
 # ------------------------------------------------------------------------------- shared numpy pieces

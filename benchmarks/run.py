@@ -9,7 +9,8 @@ Everything is measured in this one invocation (the compile-time cases in two chi
 starts), printed as tables and written to ``benchmarks/results.json``. The loop is seed 001's
 trajectory tracking with all controllers at T_s = 10 ms and the plant on RK4 at dt = 1 ms; see
 ``peers.py`` for its definition and the two re-implementations, and ``README.md`` for what each
-number means.
+number means. wheelsim runs it as a user gets it, ``Simulator(path="auto")``, which fuses the loop
+(every block has a kernel); the Python engine (``path="python"``) is timed beside it.
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ TARGET_COLD_S = 15.0
 TARGET_CACHED_S = 1.0  # "much smaller": a fifteenth of the cold budget
 TARGET_RUN_B1_S = 0.5
 TARGET_US_PER_STEP_B256 = 1.0
+TARGET_US_PER_STEP_B1_FUSED = 1.5
 
 
 # --------------------------------------------------------------------------------- child process
@@ -48,7 +50,7 @@ def _child(repeats: int) -> None:
 
     t2 = time.perf_counter()
     loop = peers.seed001_loop(10.0)
-    peers.build_wheelsim(loop).run(batch=1)  # njit kernels compile (or load) on this first call
+    first = peers.build_wheelsim(loop).run(batch=1)  # the fused loop compiles (or loads) on this first call
     t3 = time.perf_counter()
     warm = []
     for _ in range(repeats):
@@ -63,6 +65,7 @@ def _child(repeats: int) -> None:
                 "import_wheelsim_s": t2 - t1,
                 "first_run_s": t3 - t2,
                 "warm_run_s": statistics.median(warm),
+                "path": first.meta["path"],
                 "numba_cache_dir": os.environ.get("NUMBA_CACHE_DIR", ""),
             }
         )
@@ -81,21 +84,36 @@ def measure_compile(repeats: int) -> dict:
 
 
 # ------------------------------------------------------------------------------------ in-process
-def measure_wheelsim(peers, horizons: dict[int, float], repeats: dict[int, int]) -> dict[int, dict]:
-    """Wall time of ``Simulator.run`` (construction excluded) per batch size."""
+def measure_wheelsim(peers, horizons: dict[int, float], repeats: dict[int, int], path: str = "auto",
+                     threads: int | None = None) -> dict[int, dict]:
+    """Wall time of ``Simulator.run`` (construction excluded) per batch size.
+
+    ``path`` is the Simulator's (``"auto"`` fuses this loop); ``threads`` caps numba's threads for
+    the measurement (default: all).
+    """
+    import numba
+
     out = {}
-    for batch, horizon in horizons.items():
-        loop = peers.seed001_loop(horizon)
-        sim = peers.build_wheelsim(loop)
-        sim.run(batch=batch)  # warm-up (compiled already; first allocation of this size)
-        med, times = median_time(lambda: sim.run(batch=batch), repeats[batch])
-        out[batch] = {
-            "horizon_s": horizon,
-            "repeats": repeats[batch],
-            "wall_s": med,
-            "all_s": times,
-            "us_per_run_step": med / (batch * loop.n_steps) * 1e6,
-        }
+    before = numba.get_num_threads()
+    if threads is not None:
+        numba.set_num_threads(threads)
+    try:
+        for batch, horizon in horizons.items():
+            loop = peers.seed001_loop(horizon)
+            sim = peers.build_wheelsim(loop, path=path)
+            ran = sim.run(batch=batch)  # warm-up (compiled already; first allocation of this size)
+            med, times = median_time(lambda: sim.run(batch=batch), repeats[batch])
+            out[batch] = {
+                "horizon_s": horizon,
+                "repeats": repeats[batch],
+                "path": ran.meta["path"],
+                "threads": numba.get_num_threads(),
+                "wall_s": med,
+                "all_s": times,
+                "us_per_run_step": med / (batch * loop.n_steps) * 1e6,
+            }
+    finally:
+        numba.set_num_threads(before)
     return out
 
 
@@ -180,6 +198,11 @@ def main(argv: list[str] | None = None) -> int:
         horizons = {1: 10.0, 32: 10.0, 256: 10.0, 1024: 10.0}
         repeats = {1: 9, 32: 5, 256: 5, 1024: 3}
     ws = measure_wheelsim(peers, horizons, repeats)
+    one_thread = measure_wheelsim(peers, {1: horizons[1], 256: horizons[256]}, {1: repeats[1], 256: repeats[256]}, threads=1)
+    print("Python engine runs ...", flush=True)
+    engine_batches = (1, 32, 256)
+    engine = measure_wheelsim(peers, {b: horizons[b] for b in engine_batches}, {b: repeats[b] for b in engine_batches},
+                              path="python")
     kernel = {b: measure_kernel(peers, b, 10.0 if not quick else 2.0, 5 if not quick else 3) for b in (1, 256)}
 
     print("peers ...", flush=True)
@@ -218,15 +241,25 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(case("  of which wheelsim import + first run, cached",
                          compile_info["cached"]["overhead_wheelsim_only_s"], "s", "", None))
     b1 = ws[1]
-    rows.append(case(f"10 s run at dt = 1 ms, B = 1, compiled (median of {b1['repeats']})", b1["wall_s"] * 10.0 / b1["horizon_s"],
+    rows.append(case(f"10 s run at dt = 1 ms, B = 1, {b1['path']} (median of {b1['repeats']})", b1["wall_s"] * 10.0 / b1["horizon_s"],
                      "s", f"<= {TARGET_RUN_B1_S:g} s", b1["wall_s"] * 10.0 / b1["horizon_s"] <= TARGET_RUN_B1_S))
     for batch in sorted(ws):
         r = ws[batch]
-        if batch == 256:
-            rows.append(case(f"us per run-step, B = {batch}", r["us_per_run_step"], "us",
+        label = f"us per run-step, {r['path']}, B = {batch}"
+        if batch == 1:
+            rows.append(case(label, r["us_per_run_step"], "us", f"<= {TARGET_US_PER_STEP_B1_FUSED:g} us",
+                             r["us_per_run_step"] <= TARGET_US_PER_STEP_B1_FUSED))
+        elif batch == 256:
+            rows.append(case(label, r["us_per_run_step"], "us",
                              f"<= {TARGET_US_PER_STEP_B256:g} us", r["us_per_run_step"] <= TARGET_US_PER_STEP_B256))
         else:
-            rows.append(case(f"us per run-step, B = {batch} ({r['horizon_s']:g} s)", r["us_per_run_step"], "us", "", None))
+            rows.append(case(f"{label} ({r['horizon_s']:g} s)", r["us_per_run_step"], "us", "", None))
+    for batch, r in one_thread.items():
+        rows.append(case(f"us per run-step, {r['path']} on ONE thread, B = {batch}", r["us_per_run_step"], "us", "", None))
+    for batch, r in engine.items():
+        rows.append(case(f"us per run-step, {r['path']} engine, B = {batch}", r["us_per_run_step"], "us", "", None))
+        rows.append(case(f"  {r['path']} engine / {ws[batch]['path']}, B = {batch}", r["us_per_run_step"] / ws[batch]["us_per_run_step"],
+                         "", "", None))
     for batch, r in kernel.items():
         rows.append(case(f"us per run-step, RK4 kernel alone (no controllers), B = {batch}", r["us_per_run_step"],
                          "us", "", None))
@@ -262,6 +295,8 @@ def main(argv: list[str] | None = None) -> int:
         "cases": cases,
         "compile": compile_info,
         "wheelsim": {str(b): r for b, r in ws.items()},
+        "wheelsim_one_thread": {str(b): r for b, r in one_thread.items()},
+        "wheelsim_python_engine": {str(b): r for b, r in engine.items()},
         "kernel_only": {str(b): r for b, r in kernel.items()},
         "peers": peer_results,
         "total_s": total,
