@@ -129,3 +129,39 @@ def test_default_run_of_the_flagship_config_is_fused(tmp_path, capsys):
     for case, result in saved.items():
         assert result.meta["path"] == "fused", (case, result.meta.get("path_reason"))
         assert result.meta["path_reason"] == "every block has a kernel"
+
+
+def test_per_run_block_parameters_fused_equal_python_and_each_run_alone():
+    """Controller gains, handle, nominal geometry and PI gains given per run (B,) ride in one batch;
+    run b of the batch is the loop built with run b's scalars."""
+    from wheelsim.control.kinematic import MartinsTanhController, WheelSpeedReference
+    from wheelsim.control.pi import PIController
+    from wheelsim.estimation.odometry import Odometry
+    from wheelsim.models.differential import SEED001_ROBOT, DifferentialDrivePlant
+    from wheelsim.planning.paths import Circle
+    from wheelsim.sensors.encoder import HallEncoder
+
+    handle = np.array([0.1, 0.15, 0.08])
+    kx, ky = np.array([1.0, 0.7, 1.3]), np.array([1.0, 1.2, 0.9])
+    radius = np.array([0.061, 0.0605, 0.0615])
+    kp = np.array([[1.2, 1.0], [0.9, 1.1], [1.5, 1.5]])
+
+    def loop(path, b=None):
+        pick = (lambda v: v) if b is None else (lambda v: v[b])
+        blocks = [
+            HallEncoder(0.02),
+            Odometry(pick(radius), 0.63, 0.02),
+            MartinsTanhController(Circle((0.1, 0.5), 0.5, 0.1, -np.pi / 2), pick(handle), (pick(kx), pick(ky)), (0.1, 0.1), 0.02),
+            WheelSpeedReference(pick(radius), 0.63, 0.02),
+            PIController(pick(kp), 4.0, 0.02, limit=11.0),
+        ]
+        return Simulator(DifferentialDrivePlant(SEED001_ROBOT), blocks, dt=1e-3, duration=4.0, record_period=0.01, path=path)
+
+    fused, python = loop("fused").run(batch=3), loop("python").run(batch=3)
+    for name in fused.signals:
+        assert np.array_equal(fused[name], python[name]), name
+    assert np.ptp(fused["state"][:, -1, 0]) > 1e-4
+    for b in range(3):
+        alone = loop("fused", b).run(batch=1)
+        for name in fused.signals:
+            assert np.array_equal(alone[name][0], fused[name][b]), (b, name)
