@@ -35,14 +35,16 @@ the law runs without compensation (f^ = 0): LQR with feed-forward only, the base
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 from numba import njit
 
-from ..sim.protocols import SignalSpec
+from ..sim.kernel_block import KernelBlockMixin
+from ..sim.protocols import KernelSetup, SignalSpec
+from ..sim.views import matrix_view, vector_view
 
-__all__ = ["compensated_law", "compensated_law_run", "DisturbanceRejectionController"]
+__all__ = ["compensated_law", "compensated_law_run", "compensated_law_kernel", "DisturbanceRejectionController"]
 
 
 @njit(cache=True)
@@ -116,6 +118,44 @@ def compensated_law_run(
         applied[j] = min(max(rhs[j], -lim), lim)
 
 
+@njit(cache=True, inline="always")
+def compensated_law_kernel(tick, t, state, params, noise, table, error_source, rate_source, reference,
+                           reference_velocity, disturbance, reference_acceleration, input_gain_signal,
+                           applied, command):
+    """Kernel of :class:`DisturbanceRejectionController` for one run (contract: :mod:`wheelsim.sim.protocols`).
+
+    e = error_source - reference and e' = rate_source - reference_velocity when the reference is
+    wired (measured errors), else the observer's e^, e'^ as they are; f^ and q_d'' are zero when
+    unwired; G is the wired gain signal or the block's own. Then :func:`compensated_law_run`.
+
+    params = [K_p (C), K_d (C), limit (C), G (C x C)]; state = scratch [e, e', f^, q_d'', mat (C x C), rhs].
+    """
+    n = error_source.shape[0]
+    kp = vector_view(params, 0, n)
+    kd = vector_view(params, n, n)
+    lim = vector_view(params, 2 * n, n)
+    e = vector_view(state, 0, n)
+    de = vector_view(state, n, n)
+    fh = vector_view(state, 2 * n, n)
+    ra = vector_view(state, 3 * n, n)
+    mat = matrix_view(state, 4 * n, n, n)
+    rhs = vector_view(state, 4 * n + n * n, n)
+    for c in range(n):
+        if reference.shape[0] > 0:
+            e[c] = error_source[c] - reference[c]
+            de[c] = rate_source[c] - reference_velocity[c]
+        else:
+            e[c] = error_source[c]
+            de[c] = rate_source[c]
+        fh[c] = disturbance[c] if disturbance.shape[0] > 0 else 0.0
+        ra[c] = reference_acceleration[c] if reference_acceleration.shape[0] > 0 else 0.0
+    if input_gain_signal.shape[0] > 0:
+        gain = matrix_view(input_gain_signal, 0, n, n)
+    else:
+        gain = matrix_view(params, 3 * n, n, n)
+    compensated_law_run(e, de, fh, ra, kp, kd, gain, lim, command, applied, mat, rhs)
+
+
 def _per_run(value, batch: int, n: int, what: str) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     try:
@@ -133,7 +173,7 @@ def _square_gain(input_gain, batch: int, n: int) -> np.ndarray:
     return g
 
 
-class DisturbanceRejectionController:
+class DisturbanceRejectionController(KernelBlockMixin):
     """Batched disturbance-compensated LQR law on C channels (as many motors); an engine block.
 
     Parameters
@@ -162,7 +202,12 @@ class DisturbanceRejectionController:
     output
         Bus signal for the APPLIED voltage (also the observer's input); the unsaturated command
         goes to ``{output}_command``.
+
+    In a loop it runs its kernel, :func:`compensated_law_kernel`; :meth:`step` is the same law
+    for use outside a loop.
     """
+
+    kernel = staticmethod(compensated_law_kernel)
 
     def __init__(
         self,
@@ -236,16 +281,34 @@ class DisturbanceRejectionController:
         kp, kd = lqr_gains(position_weight, velocity_weight, input_weight)
         return cls(kp, kd, input_gain, period, **kwargs)
 
-    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
+    @property
+    def kernel_inputs(self) -> tuple[str | None, ...]:
+        if self.error_source == "observer":
+            sources = (f"{self.observer}_error", f"{self.observer}_error_rate", None, None)
+        else:
+            sources = (self.measurement, self.measurement_velocity, self.reference, self.reference_velocity)
+        fhat = None if self.observer is None else f"{self.observer}_disturbance"
+        return sources + (fhat, self.reference_acceleration, self.input_gain_signal)
+
+    def kernel_setup(self, batch: int) -> KernelSetup:
+        """Per-run gains [K_p, K_d, limit, G] and scratch (:func:`compensated_law_kernel`)."""
         n = len(self.channels)
         self._kp = _per_run(self.kp, batch, n, "K_p")
         self._kd = _per_run(self.kd, batch, n, "K_d")
         self._lim = _per_run(self.limit, batch, n, "voltage limit")
         self._gain = _square_gain(self.input_gain, batch, n)
+        params = np.hstack([self._kp, self._kd, self._lim, self._gain.reshape(batch, -1)])
+        zero = np.zeros((batch, n))
+        return KernelSetup(np.zeros((batch, 5 * n + n * n)), params, {self.output: zero, f"{self.output}_command": zero})
+
+    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
+        """Gains of ``batch`` runs; zero held voltages."""
+        out = KernelBlockMixin.reset(self, batch, rngs)
+        n = len(self.channels)
         self._zero = np.zeros((batch, n))
         self._command = np.zeros((batch, n))
         self._out = np.zeros((batch, n))
-        return {self.output: self._out.copy(), f"{self.output}_command": self._command.copy()}
+        return out
 
     def step(self, error, error_rate, disturbance=None, reference_acceleration=None, input_gain=None) -> np.ndarray:
         """Return the applied (clipped) voltages (B, C) for e, e', f^ and q_d'' (each (B, C)).
@@ -270,16 +333,3 @@ class DisturbanceRejectionController:
     def command(self) -> np.ndarray:
         """The last unsaturated command u_c (B, C)."""
         return self._command.copy()
-
-    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        if self.error_source == "observer":
-            e = bus[f"{self.observer}_error"]
-            edot = bus[f"{self.observer}_error_rate"]
-        else:
-            e = bus[self.measurement] - bus[self.reference]
-            edot = bus[self.measurement_velocity] - bus[self.reference_velocity]
-        fhat = None if self.observer is None else bus[f"{self.observer}_disturbance"]
-        acc = None if self.reference_acceleration is None else bus[self.reference_acceleration]
-        gain = None if self.input_gain_signal is None else bus[self.input_gain_signal]
-        u = self.step(e, edot, fhat, acc, gain)
-        return {self.output: u, f"{self.output}_command": self._command.copy()}

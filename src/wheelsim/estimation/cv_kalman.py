@@ -36,17 +36,21 @@ in the engine. Parameters may be scalars, per axis (A,), per run (B,) or (B, A) 
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-
 import numpy as np
 from numba import njit
 
-from ..sim.protocols import SignalSpec
+from ..sim.kernel_block import KernelBlockMixin
+from ..sim.protocols import KernelSetup, SignalSpec
+from ..sim.views import matrix_view, vector_view
 
 __all__ = [
     "cv_process_noise",
     "cv_kalman_predict",
     "cv_kalman_update",
+    "cv_kalman_predict_run",
+    "cv_kalman_update_run",
+    "cv_block_tick",
+    "cv_block_kernel",
     "ConstantVelocityKalman",
     "ConstantVelocityKalmanBlock",
 ]
@@ -70,23 +74,57 @@ def cv_process_noise(period, acceleration_noise, noise_model: str = "continuous"
     return np.stack([s2 * e for e in entries], axis=-1)
 
 
+@njit(cache=True, inline="always")
+def cv_kalman_predict_run(state, covariance, period, process_noise):
+    """Prediction for ONE run, every axis, in place: state (A, 2), covariance (A, 3), process_noise (A, 3)."""
+    T = period
+    for a in range(state.shape[0]):
+        state[a, 0] += T * state[a, 1]
+        p11 = covariance[a, 0]
+        p12 = covariance[a, 1]
+        p22 = covariance[a, 2]
+        covariance[a, 0] = p11 + 2.0 * T * p12 + T * T * p22 + process_noise[a, 0]
+        covariance[a, 1] = p12 + T * p22 + process_noise[a, 1]
+        covariance[a, 2] = p22 + process_noise[a, 2]
+
+
+@njit(cache=True, inline="always")
+def cv_kalman_update_run(z, state, covariance, measurement_var, gain):
+    """Joseph-form update for ONE run, every axis, in place: z (A,), state (A, 2), covariance (A, 3),
+    measurement_var (A,), gain (A, 2) receives K (zero where z is NaN and the update is skipped)."""
+    for a in range(state.shape[0]):
+        zk = z[a]
+        if zk != zk:
+            gain[a, 0] = 0.0
+            gain[a, 1] = 0.0
+            continue
+        r = measurement_var[a]
+        p11 = covariance[a, 0]
+        p12 = covariance[a, 1]
+        p22 = covariance[a, 2]
+        s = p11 + r
+        k1 = p11 / s
+        k2 = p12 / s
+        innovation = zk - state[a, 0]
+        state[a, 0] += k1 * innovation
+        state[a, 1] += k2 * innovation
+        one = 1.0 - k1
+        # (I - K H) P (I - K H)^T + K r K^T, I - K H = [[1 - k1, 0], [-k2, 1]]
+        covariance[a, 0] = one * one * p11 + r * k1 * k1
+        covariance[a, 1] = one * (p12 - k2 * p11) + r * k1 * k2
+        covariance[a, 2] = k2 * k2 * p11 - 2.0 * k2 * p12 + p22 + r * k2 * k2
+        gain[a, 0] = k1
+        gain[a, 1] = k2
+
+
 @njit(cache=True)
 def cv_kalman_predict(state, covariance, period, process_noise):
     """Prediction for every run and axis, in place.
 
     state (B, A, 2) [p, v]; covariance (B, A, 3) [P11, P12, P22]; period T; process_noise (B, A, 3).
     """
-    n_batch, n_axes = state.shape[0], state.shape[1]
-    T = period
-    for b in range(n_batch):
-        for a in range(n_axes):
-            state[b, a, 0] += T * state[b, a, 1]
-            p11 = covariance[b, a, 0]
-            p12 = covariance[b, a, 1]
-            p22 = covariance[b, a, 2]
-            covariance[b, a, 0] = p11 + 2.0 * T * p12 + T * T * p22 + process_noise[b, a, 0]
-            covariance[b, a, 1] = p12 + T * p22 + process_noise[b, a, 1]
-            covariance[b, a, 2] = p22 + process_noise[b, a, 2]
+    for b in range(state.shape[0]):
+        cv_kalman_predict_run(state[b], covariance[b], period, process_noise[b])
 
 
 @njit(cache=True)
@@ -96,31 +134,44 @@ def cv_kalman_update(z, state, covariance, measurement_var, gain):
     z (B, A); state (B, A, 2); covariance (B, A, 3); measurement_var (B, A); gain (B, A, 2)
     receives K (zero where skipped).
     """
-    n_batch, n_axes = state.shape[0], state.shape[1]
-    for b in range(n_batch):
+    for b in range(state.shape[0]):
+        cv_kalman_update_run(z[b], state[b], covariance[b], measurement_var[b], gain[b])
+
+
+@njit(cache=True, inline="always")
+def cv_block_tick(tick, z, state, params):
+    """One tick of :class:`ConstantVelocityKalmanBlock` for one run, in place (its docstring).
+
+    params = [T, measurement_every, initialize_from_measurement, Q (A x 3), sigma_z^2 (A)];
+    state = [s (A x 2), P (A x 3), K (A x 2)], A = z.shape[0].
+    """
+    n_axes = z.shape[0]
+    s = matrix_view(state, 0, n_axes, 2)
+    c = matrix_view(state, 2 * n_axes, n_axes, 3)
+    g = matrix_view(state, 5 * n_axes, n_axes, 2)
+    q = matrix_view(params, 3, n_axes, 3)
+    r = vector_view(params, 3 + 3 * n_axes, n_axes)
+    if tick == 0 and params[2] != 0.0:
         for a in range(n_axes):
-            zk = z[b, a]
-            if zk != zk:
-                gain[b, a, 0] = 0.0
-                gain[b, a, 1] = 0.0
-                continue
-            r = measurement_var[b, a]
-            p11 = covariance[b, a, 0]
-            p12 = covariance[b, a, 1]
-            p22 = covariance[b, a, 2]
-            s = p11 + r
-            k1 = p11 / s
-            k2 = p12 / s
-            innovation = zk - state[b, a, 0]
-            state[b, a, 0] += k1 * innovation
-            state[b, a, 1] += k2 * innovation
-            one = 1.0 - k1
-            # (I - K H) P (I - K H)^T + K r K^T, I - K H = [[1 - k1, 0], [-k2, 1]]
-            covariance[b, a, 0] = one * one * p11 + r * k1 * k1
-            covariance[b, a, 1] = one * (p12 - k2 * p11) + r * k1 * k2
-            covariance[b, a, 2] = k2 * k2 * p11 - 2.0 * k2 * p12 + p22 + r * k2 * k2
-            gain[b, a, 0] = k1
-            gain[b, a, 1] = k2
+            s[a, 0] = z[a]
+            c[a, 0] = r[a]
+            c[a, 1] = 0.0
+        return
+    if tick > 0:
+        cv_kalman_predict_run(s, c, params[0], q)
+    if tick % int(params[1]) == 0:
+        cv_kalman_update_run(z, s, c, r, g)
+
+
+@njit(cache=True, inline="always")
+def cv_block_kernel(tick, t, state, params, noise, table, z, position, velocity, position_std):
+    """Kernel of :class:`ConstantVelocityKalmanBlock` (contract: :mod:`wheelsim.sim.protocols`)."""
+    cv_block_tick(tick, z, state, params)
+    n_axes = z.shape[0]
+    for a in range(n_axes):
+        position[a] = state[2 * a]
+        velocity[a] = state[2 * a + 1]
+        position_std[a] = np.sqrt(state[2 * n_axes + 3 * a])
 
 
 def _per_run_axis(value, batch: int, n_axes: int, name: str) -> np.ndarray:
@@ -279,7 +330,7 @@ class ConstantVelocityKalman:
         return gain
 
 
-class ConstantVelocityKalmanBlock:
+class ConstantVelocityKalmanBlock(KernelBlockMixin):
     """The constant-velocity Kalman filter as an engine block on a (A,) measurement signal.
 
     Every ``period`` it predicts over T; on ticks that are multiples of ``measurement_period``
@@ -299,7 +350,12 @@ class ConstantVelocityKalmanBlock:
     output
         Prefix of the outputs ``{output}_position`` and ``{output}_velocity`` (each (A,)) and
         ``{output}_position_std`` (sqrt P11, (A,)).
+
+    Its kernel is :func:`cv_block_kernel`; the filter's equations are :func:`cv_kalman_predict_run`
+    and :func:`cv_kalman_update_run`, shared with :class:`ConstantVelocityKalman`.
     """
+
+    kernel = staticmethod(cv_block_kernel)
 
     def __init__(
         self,
@@ -341,26 +397,13 @@ class ConstantVelocityKalmanBlock:
             self._names[2]: SignalSpec((len(labels),), unit, labels),
         }
 
-    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
-        self.filter.reset(batch)
-        self._tick = 0
-        return self._outputs()
-
-    def _outputs(self) -> dict[str, np.ndarray]:
+    def kernel_setup(self, batch: int) -> KernelSetup:
+        """Per-run state [s, P, K] and parameters [T, every, init, Q, sigma_z^2] (:func:`cv_block_tick`)."""
         f = self.filter
-        return {self._names[0]: f.position, self._names[1]: f.velocity, self._names[2]: np.sqrt(f.covariance[:, :, 0])}
-
-    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        z = bus[self.measurement]
-        f = self.filter
-        if self._tick == 0:
-            if self.initialize_from_measurement:
-                f.initialize(z, position_var=f._r)
-            else:
-                f.update(z)
-        else:
-            f.predict()
-            if self._tick % self.measurement_every == 0:
-                f.update(z)
-        self._tick += 1
-        return self._outputs()
+        f.reset(batch)
+        state = np.hstack([f.state.reshape(batch, -1), f.covariance.reshape(batch, -1), f.gain.reshape(batch, -1)])
+        head = np.broadcast_to([self.period, float(self.measurement_every), float(self.initialize_from_measurement)], (batch, 3))
+        params = np.hstack([head, f._q.reshape(batch, -1), f._r])
+        outputs = {self._names[0]: f.position, self._names[1]: f.velocity,
+                   self._names[2]: np.sqrt(f.covariance[:, :, 0])}
+        return KernelSetup(state, params, outputs)

@@ -78,7 +78,7 @@ plant only ever sees the applied one, and the difference would be estimated as d
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from fractions import Fraction
 from functools import lru_cache
 from typing import NamedTuple
@@ -86,7 +86,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from ..sim.protocols import SignalSpec
+from ..sim.kernel_block import KernelBlockMixin
+from ..sim.protocols import KernelSetup, SignalSpec
+from ..sim.views import matrix_view, vector_view
 
 __all__ = [
     "state_names",
@@ -95,6 +97,7 @@ __all__ = [
     "discrete_matrices",
     "eso_step",
     "eso_step_run",
+    "eso_block_kernel",
     "input_gain_matrix",
     "ExtendedStateObserver",
     "ContinuousObserver",
@@ -304,6 +307,60 @@ def eso_step_run(state, error, applied_input, known_acceleration, input_gain, ph
             state[c, i] = prior[i] + gain[c, i] * innovation
 
 
+@njit(cache=True, inline="always")
+def eso_block_kernel(tick, t, state, params, noise, table, measurement, reference, applied_input,
+                     reference_acceleration, input_gain_signal, error_out, rate_out, disturbance_out, state_out):
+    """Kernel of :class:`ExtendedStateObserver` for one run (contract: :mod:`wheelsim.sim.protocols`).
+
+    e = measurement - reference (or the measurement itself when ``reference`` is unwired). First
+    tick: e^ = e (when initialising from the measurement) and a correction only; later ticks:
+    :func:`eso_step_run` with the input, known acceleration a = -q_d'' and gain G held over the
+    sample that just ended (stored at the previous tick).
+
+    params = [n, initialise, G (C x m), phi (n x n), gamma (n), K (C x n)];
+    state = [x^ (C x n), a held (C), G held (C x m), e (C), prior (n)].
+    """
+    n_chan = measurement.shape[0]
+    n_in = applied_input.shape[0]
+    n = int(params[0])
+    o = 2
+    g0 = matrix_view(params, o, n_chan, n_in)
+    o += n_chan * n_in
+    phi = matrix_view(params, o, n, n)
+    o += n * n
+    gamma = vector_view(params, o, n)
+    o += n
+    gain = matrix_view(params, o, n_chan, n)
+    xhat = matrix_view(state, 0, n_chan, n)
+    j = n_chan * n
+    held_acc = vector_view(state, j, n_chan)
+    j += n_chan
+    held_gain = matrix_view(state, j, n_chan, n_in)
+    j += n_chan * n_in
+    e = vector_view(state, j, n_chan)
+    j += n_chan
+    prior = vector_view(state, j, n)
+    for c in range(n_chan):
+        e[c] = measurement[c] - reference[c] if reference.shape[0] > 0 else measurement[c]
+    if tick == 0 and params[1] != 0.0:
+        for c in range(n_chan):
+            xhat[c, 0] = e[c]
+    g = held_gain if input_gain_signal.shape[0] > 0 else g0
+    eso_step_run(xhat, e, applied_input, held_acc, g, phi, gamma, gain, tick > 0, prior)
+    for c in range(n_chan):
+        held_acc[c] = -reference_acceleration[c] if reference_acceleration.shape[0] > 0 else 0.0
+    if input_gain_signal.shape[0] > 0:
+        j = n_chan * n + n_chan
+        for c in range(n_chan * n_in):
+            state[j + c] = input_gain_signal[c]
+    for c in range(n_chan):
+        error_out[c] = xhat[c, 0]
+        rate_out[c] = xhat[c, 1]
+        disturbance_out[c] = xhat[c, 2]
+        for i in range(n):
+            state_out[c * n + i] = xhat[c, i]
+
+
 def _per_run_channel(value, batch: int, n_chan: int, what: str) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     try:
@@ -336,7 +393,7 @@ def input_gain_matrix(input_gain, batch: int, n_chan: int) -> np.ndarray:
     return np.ascontiguousarray(g)
 
 
-class ExtendedStateObserver:
+class ExtendedStateObserver(KernelBlockMixin):
     """Batched ESO / GPI observer of order p on C channels; also an engine block.
 
     Parameters
@@ -371,7 +428,12 @@ class ExtendedStateObserver:
     initialize_from_measurement
         At the first sample set e^ = e (no initial error on e^, much less peaking); otherwise the
         first sample is a correction of the zero state.
+
+    In a loop it runs its kernel, :func:`eso_block_kernel`; :meth:`step` is the same observer
+    (:func:`eso_step_run`) for use outside a loop.
     """
+
+    kernel = staticmethod(eso_block_kernel)
 
     def __init__(
         self,
@@ -432,18 +494,37 @@ class ExtendedStateObserver:
         self.state = None
 
     # ------------------------------------------------------------------ standalone face
-    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
-        """Zero the estimates of ``batch`` runs and compute their gains; return the held outputs."""
-        n_chan = len(self.channels)
+    @property
+    def kernel_inputs(self) -> tuple[str | None, ...]:
+        return (self.measurement, self.reference, self.input, self.reference_acceleration, self.input_gain_signal)
+
+    def kernel_setup(self, batch: int) -> KernelSetup:
+        """Gains of ``batch`` runs, zero estimates; the layout of :func:`eso_block_kernel`."""
+        n_chan, n = len(self.channels), self.n_states
         w0 = _per_run_channel(_check_bandwidth(self.bandwidth), batch, n_chan, "observer bandwidth")
         self._gain = _gains_array(self.order, w0, self.period, 1)
         self._input_gain = input_gain_matrix(self.input_gain, batch, n_chan)
-        self.state = np.zeros((batch, n_chan, self.n_states))
+        m = self._input_gain.shape[2]
+        head = np.broadcast_to([float(n), float(self.initialize_from_measurement)], (batch, 2))
+        params = np.hstack([head, self._input_gain.reshape(batch, -1), np.broadcast_to(self._phi.ravel(), (batch, n * n)),
+                            np.broadcast_to(self._gamma, (batch, n)), self._gain.reshape(batch, -1)])
+        state = np.zeros((batch, n_chan * n + n_chan + n_chan * m + n_chan + n))
+        zero = np.zeros((batch, n_chan))
+        outputs = {self._signal["error"]: zero, self._signal["rate"]: zero, self._signal["disturbance"]: zero,
+                   self._signal["state"]: np.zeros((batch, n_chan * n))}
+        return KernelSetup(state, params, outputs)
+
+    # ------------------------------------------------------------------ standalone face
+    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
+        """Zero the estimates of ``batch`` runs and compute their gains; return the held outputs.
+
+        :attr:`state` (B, C, n) is a view of the kernel state, so it follows the loop's updates.
+        """
+        out = KernelBlockMixin.reset(self, batch, rngs)
+        n_chan = len(self.channels)
+        self.state = self._kstate[:, :n_chan * self.n_states].reshape(batch, n_chan, self.n_states)
         self._zero_accel = np.zeros((batch, n_chan))
-        self._prev_accel = self._zero_accel
-        self._prev_gain = None
-        self._started = False
-        return self._outputs()
+        return out
 
     def initialize(self, error, error_rate=None) -> None:
         """Set e^ (and optionally e'^) of every run, e.g. from the first measurement."""
@@ -482,29 +563,3 @@ class ExtendedStateObserver:
         """f^ = f^_1 (B, C)."""
         return self.state[:, :, 2].copy()
 
-    def _outputs(self) -> dict[str, np.ndarray]:
-        s = self.state
-        return {
-            self._signal["error"]: s[:, :, 0].copy(),
-            self._signal["rate"]: s[:, :, 1].copy(),
-            self._signal["disturbance"]: s[:, :, 2].copy(),
-            self._signal["state"]: s.reshape(s.shape[0], -1).copy(),
-        }
-
-    # ------------------------------------------------------------------ engine face
-    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        e = bus[self.measurement] if self.reference is None else bus[self.measurement] - bus[self.reference]
-        accel = self._zero_accel if self.reference_acceleration is None else -bus[self.reference_acceleration]
-        gain = None if self.input_gain_signal is None else bus[self.input_gain_signal]
-        if not self._started:
-            self._started = True
-            if self.initialize_from_measurement:
-                self.initialize(e)
-            self.step(e, bus[self.input], None, gain, predict=False)
-        else:
-            # u on the bus is still the one applied over the sample that just ended; the reference
-            # acceleration and input gain of that sample were stored at the previous tick
-            self.step(e, bus[self.input], self._prev_accel, self._prev_gain)
-        self._prev_accel = np.array(accel, dtype=float)
-        self._prev_gain = None if gain is None else np.array(gain, dtype=float)
-        return self._outputs()

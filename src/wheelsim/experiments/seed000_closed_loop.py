@@ -8,7 +8,7 @@ on :class:`~wheelsim.sim.Simulator`.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -20,9 +20,7 @@ from ..control.disturbance_rejection import (
 )
 from ..control.lqr import double_integrator_gains, lqr_gains
 from ..estimation.eso import ExtendedStateObserver
-from ..estimation.cv_kalman import (
-    ConstantVelocityKalmanBlock,
-)
+from ..estimation.cv_kalman import ConstantVelocityKalmanBlock, cv_block_tick
 from ..models.omni3 import (
     N_DISTURBANCE_PARAMS,
     N_ROBOT_PARAMS,
@@ -32,11 +30,13 @@ from ..models.omni3 import (
     Omni3Plant,
     input_gain,
     omni3_deriv,
+    omni3_plant_rhs,
     omni3_rhs,
 )
 from ..models.signature import DERIV_SIGNATURE
 from ..planning.targets import SEED000_START_POSE, WaypointTarget
-from ..sim import Result, SignalSpec, Simulator
+from ..sim import KernelBlockMixin, KernelSetup, Result, SignalSpec, Simulator
+from ..sim.views import vector_view
 
 CHANNELS = ("x", "y", "theta")
 
@@ -132,6 +132,7 @@ class Omni3EventPlant(Omni3Plant):
         if len(self.events) > MAX_EVENTS:
             raise ValueError(f"at most {MAX_EVENTS} disturbance events, got {len(self.events)}")
         self.deriv = omni3_event_deriv if self.events else omni3_deriv
+        self.rhs = omni3_event_rhs if self.events else omni3_plant_rhs
 
     def parameter_matrix(self, batch: int) -> np.ndarray:
         """The plain omni3 matrix without events; the :func:`omni3_event_rhs` layout with them."""
@@ -171,28 +172,14 @@ class Omni3EventPlant(Omni3Plant):
 
 
 # ---------------------------------------------------------------------------------------- blocks
-class _ChunkedNormal:
-    """Standard normals (shape per draw ``shape``) for every run, from its own Generator, drawn
-    ``chunk`` samples at a time. Chunk boundaries do not depend on the batch, so run i draws the
-    same numbers alone or in any batch."""
-
-    def __init__(self, rngs, shape: tuple[int, ...], chunk: int = 1000) -> None:
-        self.rngs = list(rngs)
-        self.shape = tuple(shape)
-        self.chunk = int(chunk)
-        self._buf = None
-        self._i = self.chunk
-
-    def next(self) -> np.ndarray:
-        if self._i >= self.chunk:
-            self._buf = np.stack([g.standard_normal((self.chunk,) + self.shape) for g in self.rngs], axis=1)
-            self._i = 0
-        out = self._buf[self._i]
-        self._i += 1
-        return out
+@njit(cache=True, inline="always")
+def noisy_pose_kernel(tick, t, state, params, noise, table, plant_state, pose):
+    """Kernel of :class:`NoisyPoseSensor`: pose = q + sigma * n, params = sigma (3), noise n ~ N(0, I_3)."""
+    for i in range(3):
+        pose[i] = plant_state[i] + params[i] * noise[i]
 
 
-class NoisyPoseSensor:
+class NoisyPoseSensor(KernelBlockMixin):
     """Pose sensor: [X, Y, theta] of the plant state plus N(0, diag(sigma_p, sigma_p, sigma_theta)^2).
 
     Parameters
@@ -205,6 +192,8 @@ class NoisyPoseSensor:
     """
 
     inputs = ("state",)
+    kernel = staticmethod(noisy_pose_kernel)
+    noise_size = 3
 
     def __init__(self, period: float, position_std: float, heading_std: float, output: str = "pose_measured",
                  name: str = "pose_sensor") -> None:
@@ -217,18 +206,25 @@ class NoisyPoseSensor:
         self.std = np.array([position_std, position_std, heading_std], dtype=float)
         self.outputs = {output: SignalSpec((3,), "m, m, rad", CHANNELS)}
 
-    def reset(self, batch: int, rngs) -> dict[str, np.ndarray]:
-        self._noise = _ChunkedNormal(rngs, (3,))
-        return {self.output: np.zeros((batch, 3))}
-
-    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        return {self.output: state[:, 0:3] + self.std * self._noise.next()}
+    def kernel_setup(self, batch: int) -> KernelSetup:
+        params = np.ascontiguousarray(np.broadcast_to(self.std, (batch, 3)))
+        return KernelSetup(np.zeros((batch, 0)), params, {self.output: np.zeros((batch, 3))})
 
 
-class TargetSensor:
+@njit(cache=True, inline="always")
+def target_sensor_kernel(tick, t, state, params, noise, table, measured):
+    """Kernel of :class:`TargetSensor`: p_T(t) (the table row) + sigma_T n, params = [sigma_T]."""
+    for i in range(2):
+        measured[i] = table[i] + params[0] * noise[i]
+
+
+class TargetSensor(KernelBlockMixin):
     """Measures the true target position p_T(t) plus N(0, sigma_T^2 I) every ``period``."""
 
     inputs: tuple[str, ...] = ()
+    kernel = staticmethod(target_sensor_kernel)
+    noise_size = 2
+    table_width = 2
 
     def __init__(self, target: WaypointTarget, period: float, position_std: float, output: str = "target_measured",
                  name: str = "target_sensor") -> None:
@@ -242,16 +238,43 @@ class TargetSensor:
         self.std = float(position_std)
         self.outputs = {output: SignalSpec((2,), "m", ("x", "y"))}
 
-    def reset(self, batch: int, rngs) -> dict[str, np.ndarray]:
-        self._noise = _ChunkedNormal(rngs, (2,), chunk=250)
-        self._batch = batch
-        return {self.output: np.zeros((batch, 2))}
+    def kernel_setup(self, batch: int) -> KernelSetup:
+        return KernelSetup(np.zeros((batch, 0)), np.full((batch, 1), self.std), {self.output: np.zeros((batch, 2))})
 
-    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        return {self.output: self.target.position(t)[None, :] + self.std * self._noise.next()}
+    def kernel_table(self, times: np.ndarray) -> np.ndarray:
+        """p_T at the tick times, (T, 2)."""
+        return self.target.position(np.asarray(times, dtype=float))
 
 
-class TargetReference:
+@njit(cache=True, inline="always")
+def target_reference_filtered_kernel(tick, t, state, params, noise, table, measured, position, velocity, acceleration):
+    """Kernel of :class:`TargetReference` in ``"filtered"`` mode: the CV Kalman filter
+    (:func:`~wheelsim.estimation.cv_kalman.cv_block_tick`) on the target measurement;
+    q_d = [p^, theta_d], q_d' = [v^, 0], q_d'' = 0. params = [theta_d, CV-block parameters]."""
+    cv_block_tick(tick, measured, state, vector_view(params, 1, params.shape[0] - 1))
+    for a in range(2):
+        position[a] = state[2 * a]
+        velocity[a] = state[2 * a + 1]
+        acceleration[a] = 0.0
+    position[2] = params[0]
+    velocity[2] = 0.0
+    acceleration[2] = 0.0
+
+
+@njit(cache=True, inline="always")
+def target_reference_exact_kernel(tick, t, state, params, noise, table, position, velocity, acceleration):
+    """Kernel of :class:`TargetReference` in ``"exact"`` mode: the table row [p_T, p_T', p_T''] (6);
+    q_d = [p_T, theta_d], q_d' = [p_T', 0], q_d'' = [p_T'', 0]. params = [theta_d]."""
+    for a in range(2):
+        position[a] = table[a]
+        velocity[a] = table[2 + a]
+        acceleration[a] = table[4 + a]
+    position[2] = params[0]
+    velocity[2] = 0.0
+    acceleration[2] = 0.0
+
+
+class TargetReference(KernelBlockMixin):
     """The reference q_d, q_d', q_d'' (3 channels each) from the target (module docstring, block 3).
 
     ``mode="filtered"``: a constant-velocity Kalman filter (:class:`ConstantVelocityKalmanBlock`)
@@ -273,6 +296,7 @@ class TargetReference:
         self.latency = 0.0
         self.heading = float(heading)
         if mode == "filtered":
+            self.kernel = target_reference_filtered_kernel
             self._kf = ConstantVelocityKalmanBlock(
                 measurement, period, acceleration_noise, measurement_std, axes=("x", "y"),
                 measurement_period=measurement_period, noise_model=noise_model,
@@ -280,6 +304,8 @@ class TargetReference:
             )
             self.inputs = (measurement,)
         else:
+            self.kernel = target_reference_exact_kernel
+            self.table_width = 6
             self.inputs = ()
         self.outputs = {
             "reference": SignalSpec((3,), "m, m, rad", CHANNELS),
@@ -287,28 +313,21 @@ class TargetReference:
             "reference_acceleration": SignalSpec((3,), "m/s^2, m/s^2, rad/s^2", CHANNELS),
         }
 
-    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
-        self._q = np.zeros((batch, 3))
-        self._v = np.zeros((batch, 3))
-        self._a = np.zeros((batch, 3))
-        self._q[:, 2] = self.heading
-        if self.mode == "filtered":
-            self._kf.reset(batch)
-        return self._outputs()
+    def kernel_setup(self, batch: int) -> KernelSetup:
+        """The CV filter's state and parameters behind theta_d (filtered), or theta_d alone (exact)."""
+        q = np.zeros((batch, 3))
+        q[:, 2] = self.heading
+        outputs = {"reference": q, "reference_velocity": np.zeros((batch, 3)), "reference_acceleration": np.zeros((batch, 3))}
+        heading = np.full((batch, 1), self.heading)
+        if self.mode == "exact":
+            return KernelSetup(np.zeros((batch, 0)), heading, outputs)
+        kf = self._kf.kernel_setup(batch)
+        return KernelSetup(kf.state, np.hstack([heading, kf.params]), outputs)
 
-    def _outputs(self) -> dict[str, np.ndarray]:
-        return {"reference": self._q.copy(), "reference_velocity": self._v.copy(), "reference_acceleration": self._a.copy()}
-
-    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        if self.mode == "filtered":
-            out = self._kf.update(t, state, bus)
-            self._q[:, 0:2] = out["target_kf_position"]
-            self._v[:, 0:2] = out["target_kf_velocity"]
-        else:
-            self._q[:, 0:2] = self.target.position(t)
-            self._v[:, 0:2] = self.target.velocity(t)
-            self._a[:, 0:2] = self.target.acceleration(t)
-        return self._outputs()
+    def kernel_table(self, times: np.ndarray) -> np.ndarray:
+        """[p_T, p_T', p_T''] at the tick times, (T, 6) (exact mode)."""
+        t = np.asarray(times, dtype=float)
+        return np.hstack([self.target.position(t), self.target.velocity(t), self.target.acceleration(t)])
 
 
 # ---------------------------------------------------------------------------------------- settings
@@ -503,12 +522,14 @@ def build_blocks(setup: TrackingSetup, settings: ControllerSettings) -> list:
 
 
 def simulate_tracking(robot: Omni3Params, settings: ControllerSettings, setup: TrackingSetup,
-                      run_indices: Sequence[int] | None = None, seed: int = 0, batch: int | None = None) -> Result:
+                      run_indices: Sequence[int] | None = None, seed: int = 0, batch: int | None = None,
+                      path: str = "auto", record: Sequence[str] | None = None) -> Result:
     """Run the closed loop for a batch of robots (fields of ``robot`` may be (B,)) and controller gains.
 
     The batch size is ``len(run_indices)`` (default ``batch`` or the robot's/gains' batch size, else 1).
-    The result carries the plant state, every bus signal, and ``target_position``,
-    ``target_velocity`` (B, T, 2) (the true target) and ``external_force`` (B, T, 3).
+    The result carries the plant state, every bus signal (or those in ``record``), and
+    ``target_position``, ``target_velocity`` (B, T, 2) (the true target) and ``external_force``
+    (B, T, 3). ``path`` is the :class:`~wheelsim.sim.Simulator`'s: the fused loop by default.
     """
     if run_indices is None:
         sizes = {s for s in (batch, robot.batch_size, _rows(settings.kp), _rows(settings.bandwidth)) if s}
@@ -518,7 +539,7 @@ def simulate_tracking(robot: Omni3Params, settings: ControllerSettings, setup: T
     run_indices = [int(r) for r in run_indices]
     plant = Omni3EventPlant(robot, setup.disturbance, setup.events, initial_pose=setup.initial_pose)
     sim = Simulator(plant, build_blocks(setup, settings), dt=setup.dt, duration=setup.duration,
-                    record_period=setup.record_period, divergence_bound=setup.divergence_bound)
+                    record_period=setup.record_period, divergence_bound=setup.divergence_bound, path=path, record=record)
     result = sim.run(batch=len(run_indices), seed=seed, run_indices=run_indices)
     B = len(run_indices)
     t = result.time

@@ -164,6 +164,7 @@ __all__ = [
     "motor_currents",
     "kinetic_energy",
     "omni3_deriv",
+    "omni3_plant_rhs",
     "omni3_rhs",
 ]
 
@@ -291,10 +292,16 @@ def omni3_rhs(t, x, u, p, const_x, const_y, const_z, out):
     out[8] = w3
 
 
+@njit(cache=True, inline="always")
+def omni3_plant_rhs(t, x, u, p, out):
+    """The plant's right-hand side: :func:`omni3_rhs` with the constant disturbance p[15:18]."""
+    omni3_rhs(t, x, u, p, p[15], p[16], p[17], out)
+
+
 @cfunc(DERIV_SIGNATURE, cache=True)
 def omni3_deriv(t, x, u, p, out):
-    """The engine's kernel (DERIV_SIGNATURE): :func:`omni3_rhs` with the constant disturbance p[15:18]."""
-    omni3_rhs(t, x, u, p, p[15], p[16], p[17], out)
+    """The engine's kernel (DERIV_SIGNATURE) around :func:`omni3_plant_rhs`."""
+    omni3_plant_rhs(t, x, u, p, out)
 
 
 class Omni3Plant:
@@ -321,6 +328,7 @@ class Omni3Plant:
     state_units = STATE_UNITS
     input_size = 3
     deriv = omni3_deriv
+    rhs = omni3_plant_rhs
 
     def __init__(
         self,

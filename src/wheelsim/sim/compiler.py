@@ -2,10 +2,9 @@
 
 Given a :class:`~wheelsim.sim.protocols.CompiledPlant` and kernel blocks
 (:mod:`wheelsim.sim.protocols`), :class:`FusedLoop` writes the Python source of one function and
-compiles it with ``numba.njit(cache=True, parallel=True)`` (see :mod:`wheelsim.sim.codegen` for
-where it is written and why it is never stale). The function repeats, run by run over ``prange``,
-exactly what the Python engine (:class:`~wheelsim.sim.Simulator`) does, so the two are bitwise
-equal:
+compiles it with ``numba.njit(cache=True, nogil=True)`` (see :mod:`wheelsim.sim.codegen` for
+where it is written and why it is never stale). The function repeats, run by run, exactly what the
+Python engine (:class:`~wheelsim.sim.Simulator`) does, so the two are bitwise equal:
 
 1. at step k, the outputs of latent blocks whose delay has elapsed reach the bus (in tick order);
 2. every block due at k (``k`` a multiple of its period) runs its kernel, in the given order,
@@ -16,6 +15,11 @@ equal:
    same expressions as :func:`~wheelsim.sim.integrators.integrate_span`; a state that is not
    finite or exceeds its bound stops that run and marks the step.
 
+Runs are independent, so :meth:`FusedLoop.run` splits the batch into contiguous chunks and calls
+the function on each from ``numba.get_num_threads()`` threads (it releases the GIL). A ``prange``
+over runs would do the same inside numba, but its parallel pass more than doubled the compile time
+of a whole loop (measured: 38 s against 14 s for the seed 000 loop), for no faster run.
+
 The source depends only on the loop's structure (which kernels, how they are wired, which signals
 are recorded, the integrator); periods, latencies, gains and initial values are arguments, so a
 changed value reuses the compiled function.
@@ -24,8 +28,10 @@ changed value reuses the compiled function.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from .codegen import load_generated, qualified_name
@@ -78,7 +84,7 @@ def _source(st: LoopStructure) -> tuple[str, list]:
     args += [f"I_{i}" for i in range(len(st.signals))]
     args += [f"R_{st.signals.index(n)}" for n in st.recorded]
 
-    L = []  # body lines, indented inside "for b in prange(B):"
+    L = []  # body of the loop over runs: run b from start to end
     L.append("x = x0[b].copy()")
     L.append("p = pp[b]")
     L.append("n = x.shape[0]")
@@ -87,8 +93,8 @@ def _source(st: LoopStructure) -> tuple[str, list]:
     for i in range(len(st.signals)):
         L.append(f"sig_{i} = I_{i}[b].copy()")
     for i, (_, ins, outs, noise, table, latent) in enumerate(st.blocks):
-        L.append(f"st_{i} = S_{i}[b]")
-        L.append(f"pa_{i} = P_{i}[b]")
+        L.append(f"st_{i} = S_{i}[b].copy()")
+        L.append(f"pa_{i} = P_{i}[b].copy()")
         L.append(f"tk_{i} = 0")
         L.append(f"nx_{i} = 0")
         L.append(f"per_{i} = per[{i}]")
@@ -134,16 +140,16 @@ def _source(st: LoopStructure) -> tuple[str, list]:
     W.append("    break")
     u = sig[st.input_signal]
     if st.method == "euler":
-        W += [f"rhs(t, x, {u}, p, k1)", "for i in range(n):", "    x[i] += dt * k1[i]"]
+        W += [f"plant_rhs(t, x, {u}, p, k1)", "for i in range(n):", "    x[i] += dt * k1[i]"]
     elif st.method == "rk4":
         W += [
-            f"rhs(t, x, {u}, p, k1)",
+            f"plant_rhs(t, x, {u}, p, k1)",
             "for i in range(n):", "    tmp[i] = x[i] + 0.5 * dt * k1[i]",
-            f"rhs(t + 0.5 * dt, tmp, {u}, p, k2)",
+            f"plant_rhs(t + 0.5 * dt, tmp, {u}, p, k2)",
             "for i in range(n):", "    tmp[i] = x[i] + 0.5 * dt * k2[i]",
-            f"rhs(t + 0.5 * dt, tmp, {u}, p, k3)",
+            f"plant_rhs(t + 0.5 * dt, tmp, {u}, p, k3)",
             "for i in range(n):", "    tmp[i] = x[i] + dt * k3[i]",
-            f"rhs(t + dt, tmp, {u}, p, k4)",
+            f"plant_rhs(t + dt, tmp, {u}, p, k4)",
             "for i in range(n):", "    x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])",
         ]
     else:
@@ -173,14 +179,20 @@ def _source(st: LoopStructure) -> tuple[str, list]:
             f"# plant: {qualified_name(st.plant_rhs)[1]}, integrator {st.method}, input {st.input_signal}",
             wiring,
             "import numpy as np",
-            "from numba import njit, prange",
+            "from numba import njit",
             *imports,
             "",
             "",
-            "@njit(cache=True, parallel=True)",
+            "@njit(cache=True)",
+            "def plant_rhs(t, x, u, p, out):",
+            '    """The plant\'s rhs, inlined here once; the four RK4 stages call this (numba would copy',
+            '    the inlined rhs into each stage, which costs compile time, not run time)."""',
+            "    rhs(t, x, u, p, out)",
+            "",
+            "",
+            "@njit(cache=True, nogil=True)",
             f"def fused({', '.join(args)}):",
-            "    B = x0.shape[0]",
-            "    for b in prange(B):",
+            "    for b in range(x0.shape[0]):",
             *["        " + line for line in L],
             "",
         ]
@@ -227,11 +239,26 @@ class FusedLoop:
         batch = x0.shape[0]
         fail = np.full(batch, -1, dtype=np.int64)
         x_end = np.empty_like(x0)
-        args = [np.int64(n_steps), float(dt), np.int64(every), bound, x0, params, fail, x_end, state_record,
-                np.asarray(periods, dtype=np.int64), np.asarray(latencies, dtype=np.int64)]
-        for arrays in block_arrays:
-            args += list(arrays)
-        args += [initial[n] for n in st.signals]
-        args += [records[n] for n in st.recorded]
-        self.function(*args)
+        per = np.asarray(periods, dtype=np.int64)
+        lat = np.asarray(latencies, dtype=np.int64)
+
+        def call(sl: slice) -> None:
+            # every per-run array is sliced on its leading (run) axis: contiguous views
+            args = [np.int64(n_steps), float(dt), np.int64(every), bound, x0[sl], params[sl], fail[sl], x_end[sl],
+                    state_record[sl], per, lat]
+            for state, prm, noise, table in block_arrays:
+                args += [state[sl], prm[sl], noise[sl] if noise.shape[0] == batch else noise, table]
+            args += [initial[n][sl] for n in st.signals]
+            args += [records[n][sl] for n in st.recorded]
+            self.function(*args)
+
+        workers = max(1, min(numba.get_num_threads(), batch))
+        if workers == 1:
+            call(slice(0, batch))
+        else:
+            # a few chunks per thread, so runs that stop early (diverged) do not leave a thread idle
+            n_chunks = min(batch, 4 * workers)
+            edges = np.linspace(0, batch, n_chunks + 1).round().astype(int)
+            with ThreadPoolExecutor(workers) as pool:
+                list(pool.map(call, [slice(a, b) for a, b in zip(edges[:-1], edges[1:])]))
         return fail, x_end
