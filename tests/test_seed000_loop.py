@@ -23,9 +23,8 @@ from wheelsim.experiments.seed000_target_tracking import (
     lqr_from_weights,
     nominal_input_gain,
     settings_from_table,
-    simulate,
-    simulate_compiled,
     simulate_tracking,
+    tracking_costs,
     tracking_rmse,
 )
 from wheelsim.models.omni3 import (
@@ -184,63 +183,15 @@ def test_simulate_runs_b_gain_sets_in_one_batch_equal_to_single_runs():
     setup = TrackingSetup(TARGET, duration=1.0, events=(DisturbanceEvent(0.3, 0.3, (5.0, 0.0), 0.0),))
     rows = np.array([[4e5] * 3 + [350.0] * 3 + [1.0] * 3 + [40.0] * 3, [4e4] * 3 + [100.0] * 3 + [1.0] * 3 + [60.0] * 3,
                      [1e4] * 3 + [25.0] * 3 + [0.25] * 3 + [30.0] * 3])
-    costs = simulate(REFERENCE_OMNI3, settings_from_table(rows), setup, run_indices=[0, 1, 2], seed=4)
+    costs = tracking_costs(REFERENCE_OMNI3, settings_from_table(rows), setup, run_indices=[0, 1, 2], seed=4)
     for i in range(3):
-        one = simulate(REFERENCE_OMNI3, settings_from_table(rows[i : i + 1]), setup, run_indices=[i], seed=4)
+        one = tracking_costs(REFERENCE_OMNI3, settings_from_table(rows[i : i + 1]), setup, run_indices=[i], seed=4)
         assert one[0] == costs[i]
     assert len(set(costs.tolist())) == 3
 
 
-# Periods in plant steps (dt = 1 ms): control 2, pose 6 (the LKF corrects every 3rd tick), target 10
-# (the target filter corrects every 5th tick), record 3: none of the next-due counters coincide.
-MIXED_PERIODS = dict(control_period=0.002, pose_period=0.006, target_period=0.01, record_period=0.003)
-
-
-@pytest.mark.parametrize("variant", ["gpi_pose", "leso_error", "lkf", "gpi_exact", "no_events",
-                                     "gpi_mixed_periods", "lkf_mixed_periods"])
-def test_compiled_loop_equals_the_engine_bitwise(variant):
-    """simulate_compiled repeats the engine's operations: same state, reference and voltage records.
-
-    Without events the engine runs the plain omni3 kernel and the compiled loop the event kernel
-    with zero events: still the same numbers. The 1.2 s horizon draws 1201 pose samples, across
-    the engine's 1000-sample noise chunks. The mixed-period variants run blocks at different
-    periods, on the robot with Coulomb friction and under a sine disturbance on two of the three
-    channels (the model's terms that are skipped when their coefficient is zero, here evaluated)."""
-    rows = np.array([[4e5] * 3 + [350.0] * 3 + [1.0] * 3 + [40.0] * 3, [4e4] * 3 + [100.0] * 3 + [1.0] * 3 + [60.0] * 3])
-    mode = "exact" if variant == "gpi_exact" else "filtered"
-    events = () if variant == "no_events" else (DisturbanceEvent(0.4, 0.3, (8.0, -2.0), 0.3),)
-    mixed = variant.endswith("mixed_periods")
-    disturbance = (Omni3Disturbance(constant=(0.5, 0.0, 0.0), sine_amplitude=(0.3, 0.0, 0.1), sine_frequency=(1.0, 2.0, 0.5))
-                   if mixed else Omni3Disturbance(constant=(0.5, 0.0, 0.0)))
-    periods = MIXED_PERIODS if mixed else dict(record_period=0.002)
-    setup = TrackingSetup(TARGET, duration=1.2, reference_mode=mode, events=events, disturbance=disturbance, **periods)
-    if variant.startswith("lkf"):
-        settings = ControllerSettings("lkf", KP, KD, acceleration_noise=[2.0, 2.0, 5.0], measurement_std=[5e-4, 5e-4, 1e-3])
-    else:
-        settings = settings_from_table(rows, order=1 if variant == "leso_error" else 2,
-                                       observer_input="error" if variant == "leso_error" else "pose")
-    base = REFERENCE_OMNI3_WITH_FRICTION if mixed else REFERENCE_OMNI3
-    robot = base.__class__(**{**base.__dict__, "mass": np.array([9.0, 11.0])})
-    fast = simulate_compiled(robot, settings, setup, run_indices=[3, 5], seed=2)
-    slow = simulate_tracking(robot, settings, setup, run_indices=[3, 5], seed=2)
-    for name in ("state", "reference", "voltage", "target_position"):
-        assert np.array_equal(fast[name], slow[name], equal_nan=True), name
-    np.testing.assert_array_equal(simulate(robot, settings, setup, [3, 5], 2), simulate(robot, settings, setup, [3, 5], 2, method="engine"))
-
-
-def test_compiled_loop_with_repeated_run_indices_repeats_their_rows():
-    """A tuner's common random numbers: run index 3 twice gets the same noise (drawn once) both times."""
-    setup = TrackingSetup(TARGET, duration=0.6, events=(DisturbanceEvent(0.2, 0.2, (5.0, 0.0), 0.0),))
-    rows = np.array([[4e5] * 3 + [350.0] * 3 + [1.0] * 3 + [40.0] * 3, [4e4] * 3 + [100.0] * 3 + [1.0] * 3 + [60.0] * 3,
-                     [4e5] * 3 + [350.0] * 3 + [1.0] * 3 + [40.0] * 3])
-    both = simulate_compiled(REFERENCE_OMNI3, settings_from_table(rows), setup, run_indices=[3, 1, 3], seed=9)
-    first = simulate_compiled(REFERENCE_OMNI3, settings_from_table(rows[:1]), setup, run_indices=[3], seed=9)
-    assert np.array_equal(both.state[0], both.state[2]) and np.array_equal(both.state[0], first.state[0])
-    one = simulate_compiled(REFERENCE_OMNI3, settings_from_table(rows[1:2]), setup, run_indices=[1], seed=9)
-    assert np.array_equal(both.state[1], one.state[0])
-    assert not np.array_equal(both.state[0], both.state[1])
-    engine = simulate_tracking(REFERENCE_OMNI3, settings_from_table(rows), setup, run_indices=[3, 1, 3], seed=9)
-    assert np.array_equal(both.state, engine["state"], equal_nan=True)
+# The fused loop against the Python engine path (every variant, batch sizes, repeated run
+# indices): tests/test_seed000_fused.py.
 
 
 def test_leso_is_the_gpi_code_path_with_order_one():

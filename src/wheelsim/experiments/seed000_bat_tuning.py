@@ -32,9 +32,8 @@ recorded samples with a voltage at the limit; definitions in docs/seed000_experi
 bat's cost is mean_s J_is + kappa * std_s J_is (population std; 0 for S = 1). ``w_P`` and ``w_S``
 (``effort_weights``) stop the tuner from raising the gains until the 1 kHz pose noise, driven
 through a fast observer, saturates the motors. The n_bats x S runs of one call are ONE
-:func:`~wheelsim.experiments.seed000_compiled.simulate_compiled` batch (the compiled loop
-:func:`~wheelsim.experiments.seed000_compiled.simulate` uses, which returns the RMSE only: the
-effort terms need the recorded voltages).
+:func:`~wheelsim.experiments.seed000_closed_loop.simulate_tracking` batch, the generated fused
+loop recording only the state, the reference and the voltages (the effort terms need the voltages).
 
 Bat 0 starts at the hand-chosen gains of the base case's controller (``seed_hand_chosen``), so
 the tuned cost can only be lower or equal; the comparison with the hand-chosen gains is computed
@@ -221,8 +220,7 @@ class TuningProblem:
         takes them from :func:`settings_from_table` as the comparison loop does (equal to ~1e-15).
         """
         from ..errors import SimulationDiverged
-        from .seed000_closed_loop import tracking_rmse
-        from .seed000_compiled import simulate_compiled
+        from .seed000_closed_loop import simulate_tracking, tracking_rmse
         from .seed000_metrics import mean_power
 
         Z = np.atleast_2d(np.asarray(Z, dtype=float))
@@ -237,7 +235,7 @@ class TuningProblem:
         robot, runs = self.robot(n), self.run_indices(n)
         start = time.perf_counter()
         try:
-            res = simulate_compiled(robot, settings, self.setup, runs, self.seed)
+            res = simulate_tracking(robot, settings, self.setup, runs, self.seed, record=("reference", "voltage"))
             rmse = tracking_rmse(res, "target")
             power = mean_power(robot, res)
             vmax = float(self.nominal.motor.voltage_limit)

@@ -558,6 +558,17 @@ def simulate_tracking(robot: Omni3Params, settings: ControllerSettings, setup: T
     return result
 
 
+def tracking_costs(robot: Omni3Params, settings: ControllerSettings, setup: TrackingSetup,
+                   run_indices: Sequence[int] | None = None, seed: int = 0, cost: str = "target") -> np.ndarray:
+    """B robots with B gain sets in ONE fused batch; each run's tracking RMSE [m] (a tuner's cost).
+
+    ``cost``: ``"target"`` (against the true target) or ``"reference"`` (against q_d). Only the
+    signals the cost needs are recorded. Per-run settings from a population: :func:`settings_from_table`.
+    """
+    result = simulate_tracking(robot, settings, setup, run_indices, seed, record=("reference",))
+    return tracking_rmse(result, cost)
+
+
 def _rows(value) -> int | None:
     if value is None:
         return None

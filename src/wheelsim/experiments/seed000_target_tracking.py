@@ -51,10 +51,10 @@ from :func:`~wheelsim.sim.engine.run_generators`; every controller variant gives
 same names, so the three controllers of a comparison see the same noise, and run i of a batch
 equals run i alone, bitwise.
 
-Fast path for tuners. :func:`simulate` runs B robots with B gain sets (every gain may be per run,
-:func:`settings_from_table` builds them from a population) in ONE batch and returns per-run
-costs; by default through :func:`simulate_compiled`, one numba loop over steps that calls the same
-kernels in the same order as the engine (bitwise equal, tested) and runs the batch on all cores.
+Every block of the loop is a kernel block, so :func:`simulate_tracking` runs it as one generated
+numba loop (:mod:`wheelsim.sim.compiler`), bitwise equal to the Python engine path (tested).
+:func:`tracking_costs` runs B robots with B gain sets (every gain may be per run,
+:func:`settings_from_table` builds them from a population) in ONE batch and returns per-run costs.
 
 Metrics (Table 1), the tables and the figures are in :mod:`wheelsim.experiments.seed000_metrics`;
 the definitions in docs/seed000_experiments.md. The YAML schema (:class:`Config` and its sections)
@@ -90,9 +90,9 @@ from .seed000_closed_loop import (
     omni3_event_deriv,
     settings_from_table,
     simulate_tracking,
+    tracking_costs,
     tracking_rmse,
 )
-from .seed000_compiled import CompiledRun, simulate, simulate_compiled
 from .seed000_schema import CaseSection, Config, ControllerSection
 
 __all__ = [
@@ -112,9 +112,7 @@ __all__ = [
     "settings_from_table",
     "build_blocks",
     "simulate_tracking",
-    "simulate",
-    "simulate_compiled",
-    "CompiledRun",
+    "tracking_costs",
     "tracking_rmse",
     "load_gains_file",
     "write_gains_file",
