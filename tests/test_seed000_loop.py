@@ -14,10 +14,8 @@ from scipy.signal import impulse
 
 from wheelsim.errors import ConfigError
 from wheelsim.experiments import seed000_metrics as sm
-from wheelsim.experiments.seed000_target_tracking import (
+from wheelsim.experiments.seed000_closed_loop import (
     ControllerSettings,
-    DisturbanceEvent,
-    Omni3EventPlant,
     TrackingSetup,
     bryson_weights,
     lqr_from_weights,
@@ -29,8 +27,9 @@ from wheelsim.experiments.seed000_target_tracking import (
 )
 from wheelsim.models.omni3 import (
     REFERENCE_OMNI3,
-    REFERENCE_OMNI3_WITH_FRICTION,
+    DisturbanceEvent,
     Omni3Disturbance,
+    Omni3EventPlant,
     Omni3Plant,
     omni3_deriv,
 )

@@ -50,8 +50,21 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from ..control.lqr import double_integrator_gains
+from ..errors import ConfigError, SimulationDiverged
+from ..report import table
 from ..scenario.schema import CommonConfig, Strict
-from .seed000_closed_loop import CHANNELS, ControllerSettings, settings_from_table
+from ..sim import Result
+from ..tuning.bat import bat_optimize
+from .seed000_closed_loop import (
+    CHANNELS,
+    ControllerSettings,
+    lqr_from_weights,
+    settings_from_table,
+    simulate_tracking,
+    tracking_rmse,
+)
+from .seed000_metrics import mean_power
+from .seed000_target_tracking import case_inputs, load_gains_file, write_gains_file
 
 __all__ = [
     "SEED_MATLAB_WALL_TIME",
@@ -148,7 +161,6 @@ def z_from_gains(q_p, q_d, r, omega0) -> np.ndarray:
 
 def hand_chosen_gains(base_scenario, case: str) -> dict[str, np.ndarray]:
     """The base case controller's own weights and bandwidth (its ``lqr`` / ``observer``; a gains_file is ignored)."""
-    from .seed000_target_tracking import lqr_from_weights
 
     cfg = base_scenario.config
     spec = cfg.controllers[cfg.cases[case].controller]
@@ -170,7 +182,6 @@ class TuningProblem:
     """
 
     def __init__(self, base_scenario, case: str, robots_per_bat: int, kappa: float, effort_weights: dict[str, float]):
-        from .seed000_target_tracking import case_inputs
 
         cfg = base_scenario.config
         self.base, self.case = base_scenario, case
@@ -199,7 +210,6 @@ class TuningProblem:
     def robot(self, n_bats: int):
         import dataclasses
 
-        from .seed000_target_tracking import case_inputs
 
         if n_bats not in self._robots:
             if self.S == 1:
@@ -219,9 +229,6 @@ class TuningProblem:
         python-control costs 16 ms, three per bat, more than the simulation); ``python_control=True``
         takes them from :func:`settings_from_table` as the comparison loop does (equal to ~1e-15).
         """
-        from ..errors import SimulationDiverged
-        from .seed000_closed_loop import simulate_tracking, tracking_rmse
-        from .seed000_metrics import mean_power
 
         Z = np.atleast_2d(np.asarray(Z, dtype=float))
         n = Z.shape[0]
@@ -253,7 +260,6 @@ class TuningProblem:
                 "mean_power": power.reshape(n, self.S), "saturation": sat.reshape(n, self.S)}
 
     def _single(self, z, python_control: bool = False) -> dict[str, np.ndarray]:
-        from ..errors import SimulationDiverged
 
         try:
             return self.components(z[None, :], python_control)
@@ -277,7 +283,6 @@ def _resolve(name: str, config_file: str | None) -> Path:
 
 def load_base(cfg: Config, config_file: str | None):
     """The base scenario (the comparison with the tuning's overrides)."""
-    from ..errors import ConfigError
     from ..scenario.runner import load_scenario
 
     path = _resolve(cfg.base.config, config_file)
@@ -294,7 +299,6 @@ def load_base(cfg: Config, config_file: str | None):
 
 def run_tuning(cfg: Config, config_file: str | None, seed: int):
     """Tune; returns (problem, BatResult, hand-chosen gains, initial positions, wall time [s])."""
-    from ..tuning.bat import bat_optimize
 
     t = cfg.tuning
     base = load_base(cfg, config_file)
@@ -322,10 +326,8 @@ def _command(config_file: str | None) -> str:
 
 def write_tuned_gains(path: Path, gains: dict[str, np.ndarray], header: str) -> bool:
     """Write the gains file unless it already holds exactly these gains (keeps a committed file stable); True if written."""
-    from .seed000_target_tracking import load_gains_file, write_gains_file
 
     path = Path(path)
-    from ..errors import ConfigError
 
     if path.is_file():
         try:
@@ -362,8 +364,6 @@ class Loop:
         return []
 
     def run(self, scenario, comps, run_indices: list[int], seed: int):
-        from ..sim import Result
-        from .seed000_target_tracking import lqr_from_weights
 
         cfg: Config = scenario.config
         problem, res, hand, x0, wall = run_tuning(cfg, scenario.file, seed)
@@ -432,7 +432,6 @@ class Loop:
 
     # ------------------------------------------------------------------ report
     def tables(self, outcome) -> list[str]:
-        from ..report import table
 
         m = {k: float(v[0]) for k, v in outcome.metrics.items()}
         rows = [[name, f"{m[f'{name}.cost']:.4g}", f"{m[f'{name}.tracking_rmse_mean']:.4g} ± {m[f'{name}.tracking_rmse_std']:.2g}",
@@ -487,7 +486,6 @@ class Loop:
 
     def artifacts(self, outcome, folder: Path) -> list[Path]:
         """The tuned gains, in the run folder, in the format ``gains_file:`` reads."""
-        from .seed000_target_tracking import write_gains_file
 
         res = outcome.results["tuning"]
         g = res.meta["tuned_gains"]

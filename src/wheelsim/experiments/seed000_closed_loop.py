@@ -1,8 +1,12 @@
-"""Seed 000 closed loop on the engine: event plant, sensors, target reference, controller wiring.
+"""Seed 000's target-tracking loop: controller settings, the loop's blocks, and its runs.
 
-The blocks of the omni target-tracking loop (see :mod:`wheelsim.experiments.seed000_target_tracking`
-for the experiment, its equations and citations) and :func:`simulate_tracking`, which runs them
-on :class:`~wheelsim.sim.Simulator`.
+What is specific to the paper's experiment (see :mod:`wheelsim.experiments.seed000_target_tracking`
+for the experiment, its equations and citations): the three controller variants
+(:class:`ControllerSettings`), the set-up of a run (:class:`TrackingSetup`), which blocks make the
+loop (:func:`build_blocks`: :mod:`wheelsim.sensors.pose`, :mod:`wheelsim.planning.target_reference`,
+:mod:`wheelsim.estimation.eso` or :mod:`wheelsim.estimation.cv_kalman`,
+:mod:`wheelsim.control.disturbance_rejection`, on :class:`~wheelsim.models.omni3.Omni3EventPlant`),
+and :func:`simulate_tracking`, which runs them as one fused loop on :class:`~wheelsim.sim.Simulator`.
 """
 
 from __future__ import annotations
@@ -13,321 +17,31 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from numba import cfunc, njit
 
-from ..control.disturbance_rejection import (
-    DisturbanceRejectionController,
-)
+from ..control.disturbance_rejection import DisturbanceRejectionController
 from ..control.lqr import double_integrator_gains, lqr_gains
+from ..estimation.cv_kalman import ConstantVelocityKalmanBlock
 from ..estimation.eso import ExtendedStateObserver
-from ..estimation.cv_kalman import ConstantVelocityKalmanBlock, cv_block_tick
-from ..models.omni3 import (
-    N_DISTURBANCE_PARAMS,
-    N_ROBOT_PARAMS,
-    REFERENCE_OMNI3,
-    Omni3Disturbance,
-    Omni3Params,
-    Omni3Plant,
-    input_gain,
-    omni3_deriv,
-    omni3_plant_rhs,
-    omni3_rhs,
-)
-from ..models.signature import DERIV_SIGNATURE
+from ..models.omni3 import REFERENCE_OMNI3, DisturbanceEvent, Omni3Disturbance, Omni3EventPlant, Omni3Params, input_gain
+from ..planning.target_reference import TargetReference
 from ..planning.targets import SEED000_START_POSE, WaypointTarget
-from ..sim import KernelBlockMixin, KernelSetup, Result, SignalSpec, Simulator
-from ..sim.views import vector_view
+from ..sensors.pose import POSE_CHANNELS as CHANNELS
+from ..sensors.pose import NoisyPoseSensor, TargetSensor
+from ..sim import Result, Simulator
 
-CHANNELS = ("x", "y", "theta")
-
-#: Most force/torque events one run may carry (columns reserved in the parameter matrix).
-MAX_EVENTS = 16
-_BASE = N_ROBOT_PARAMS + N_DISTURBANCE_PARAMS  # 31: the Omni3Plant parameter columns
-_CONST = N_ROBOT_PARAMS  # 15: first column of Omni3Disturbance.constant in that layout
-
-
-# ---------------------------------------------------------------------------------------- plant
-
-@dataclass(frozen=True)
-class DisturbanceEvent:
-    """A force/torque pulse on the robot, world frame, at its centre: on for start <= t < start + duration.
-
-    Parameters
-    ----------
-    start, duration
-        [s]; duration > 0.
-    force
-        (F_X, F_Y) [N] while on.
-    torque
-        tau_z [N m] while on.
-    """
-
-    start: float
-    duration: float
-    force: tuple[float, float] = (0.0, 0.0)
-    torque: float = 0.0
-
-    def __post_init__(self) -> None:
-        if not (np.isfinite(self.start) and self.start >= 0):
-            raise ValueError("event start must be finite and >= 0")
-        if not (np.isfinite(self.duration) and self.duration > 0):
-            raise ValueError("event duration must be positive")
-        if len(self.force) != 2 or not np.all(np.isfinite(self.force)) or not np.isfinite(self.torque):
-            raise ValueError("event force must be (F_X, F_Y) and torque a finite number")
-        object.__setattr__(self, "force", (float(self.force[0]), float(self.force[1])))
-
-    @property
-    def end(self) -> float:
-        return self.start + self.duration
-
-    def active(self, t) -> np.ndarray:
-        t = np.asarray(t, dtype=float)
-        return (t >= self.start) & (t < self.end)
-
-    def value(self, t) -> np.ndarray:
-        """[F_X, F_Y, tau_z] at t, shape ``t.shape + (3,)``."""
-        on = self.active(t).astype(float)[..., None]
-        return on * np.array([self.force[0], self.force[1], self.torque])
-
-
-@njit(cache=True, inline="always")
-def omni3_event_rhs(t, x, u, p, out):
-    """:func:`~wheelsim.models.omni3.omni3_rhs` with force/torque pulses added to its constant disturbance.
-
-    p = [omni3 layout (31) | constant d (3) | number of events | (start, duration, F_X, F_Y, tau_z) x MAX_EVENTS].
-    The pulses on at t are summed onto the constant d of columns 31-33 and handed to the unchanged
-    omni3 model (its own constant columns 15-17 are not read). Compiled loops call it directly.
-    """
-    dx = p[_BASE]
-    dy = p[_BASE + 1]
-    dz = p[_BASE + 2]
-    n = int(p[_BASE + 3])
-    for j in range(n):
-        k = _BASE + 4 + 5 * j
-        if t >= p[k] and t < p[k] + p[k + 1]:
-            dx += p[k + 2]
-            dy += p[k + 3]
-            dz += p[k + 4]
-    omni3_rhs(t, x, u, p, dx, dy, dz, out)
-
-
-@cfunc(DERIV_SIGNATURE, cache=True)
-def omni3_event_deriv(t, x, u, p, out):
-    """The engine's kernel (DERIV_SIGNATURE) for :func:`omni3_event_rhs`; disk-cached like omni3's."""
-    omni3_event_rhs(t, x, u, p, out)
-
-
-class Omni3EventPlant(Omni3Plant):
-    """:class:`~wheelsim.models.omni3.Omni3Plant` plus force/torque pulses (:class:`DisturbanceEvent`).
-
-    Without events it is the plain plant (same kernel, same parameter matrix).
-    """
-
-    name = "omni3_events"
-
-    def __init__(self, params: Omni3Params = REFERENCE_OMNI3, disturbance: Omni3Disturbance | None = None,
-                 events: Sequence[DisturbanceEvent] = (), **kwargs) -> None:
-        super().__init__(params, disturbance, **kwargs)
-        self.events = tuple(events)
-        if len(self.events) > MAX_EVENTS:
-            raise ValueError(f"at most {MAX_EVENTS} disturbance events, got {len(self.events)}")
-        self.deriv = omni3_event_deriv if self.events else omni3_deriv
-        self.rhs = omni3_event_rhs if self.events else omni3_plant_rhs
-
-    def parameter_matrix(self, batch: int) -> np.ndarray:
-        """The plain omni3 matrix without events; the :func:`omni3_event_rhs` layout with them."""
-        if not self.events:
-            return super().parameter_matrix(batch)
-        return self.event_parameter_matrix(batch)
-
-    def event_parameter_matrix(self, batch: int) -> np.ndarray:
-        """(B, 31 + 4 + 5 MAX_EVENTS) in the :func:`omni3_event_rhs` layout, even with no events."""
-        base = super().parameter_matrix(batch)
-        extra = np.zeros((batch, 4 + 5 * MAX_EVENTS))
-        extra[:, 0:3] = base[:, _CONST:_CONST + 3]
-        extra[:, 3] = len(self.events)
-        for j, ev in enumerate(self.events):
-            extra[:, 4 + 5 * j:9 + 5 * j] = [ev.start, ev.duration, ev.force[0], ev.force[1], ev.torque]
-        return np.ascontiguousarray(np.hstack([base, extra]))
-
-    def external_force(self, time, batch: int) -> np.ndarray:
-        """d(t) = Omni3Disturbance + events, (B, T, 3) [N, N, N m], world frame."""
-        t = np.asarray(time, dtype=float)
-        v = self.disturbance.vector(batch)
-        on = (t[None, :] >= v[:, 6:7]).astype(float)[..., None]
-        d = v[:, None, 0:3] + on * v[:, None, 3:6] + v[:, None, 7:10] * np.sin(
-            2.0 * np.pi * v[:, None, 10:13] * t[None, :, None] + v[:, None, 13:16]
-        )
-        for ev in self.events:
-            d = d + ev.value(t)[None]
-        return d
-
-    def events_active(self, time) -> np.ndarray:
-        """(T,) bool: some event is on at t."""
-        t = np.asarray(time, dtype=float)
-        out = np.zeros(t.shape, dtype=bool)
-        for ev in self.events:
-            out |= ev.active(t)
-        return out
-
-
-# ---------------------------------------------------------------------------------------- blocks
-@njit(cache=True, inline="always")
-def noisy_pose_kernel(tick, t, state, params, noise, table, plant_state, pose):
-    """Kernel of :class:`NoisyPoseSensor`: pose = q + sigma * n, params = sigma (3), noise n ~ N(0, I_3)."""
-    for i in range(3):
-        pose[i] = plant_state[i] + params[i] * noise[i]
-
-
-class NoisyPoseSensor(KernelBlockMixin):
-    """Pose sensor: [X, Y, theta] of the plant state plus N(0, diag(sigma_p, sigma_p, sigma_theta)^2).
-
-    Parameters
-    ----------
-    period
-        Sample period [s].
-    position_std, heading_std
-        sigma_p [m], sigma_theta [rad]; 0 gives the exact pose (the stream is drawn all the same,
-        so the other components' numbers do not depend on it).
-    """
-
-    inputs = ("state",)
-    kernel = staticmethod(noisy_pose_kernel)
-    noise_size = 3
-
-    def __init__(self, period: float, position_std: float, heading_std: float, output: str = "pose_measured",
-                 name: str = "pose_sensor") -> None:
-        if position_std < 0 or heading_std < 0:
-            raise ValueError("sensor standard deviations must be non-negative")
-        self.name = name
-        self.period = float(period)
-        self.latency = 0.0
-        self.output = output
-        self.std = np.array([position_std, position_std, heading_std], dtype=float)
-        self.outputs = {output: SignalSpec((3,), "m, m, rad", CHANNELS)}
-
-    def kernel_setup(self, batch: int) -> KernelSetup:
-        params = np.ascontiguousarray(np.broadcast_to(self.std, (batch, 3)))
-        return KernelSetup(np.zeros((batch, 0)), params, {self.output: np.zeros((batch, 3))})
-
-
-@njit(cache=True, inline="always")
-def target_sensor_kernel(tick, t, state, params, noise, table, measured):
-    """Kernel of :class:`TargetSensor`: p_T(t) (the table row) + sigma_T n, params = [sigma_T]."""
-    for i in range(2):
-        measured[i] = table[i] + params[0] * noise[i]
-
-
-class TargetSensor(KernelBlockMixin):
-    """Measures the true target position p_T(t) plus N(0, sigma_T^2 I) every ``period``."""
-
-    inputs: tuple[str, ...] = ()
-    kernel = staticmethod(target_sensor_kernel)
-    noise_size = 2
-    table_width = 2
-
-    def __init__(self, target: WaypointTarget, period: float, position_std: float, output: str = "target_measured",
-                 name: str = "target_sensor") -> None:
-        if position_std < 0:
-            raise ValueError("target sensor standard deviation must be non-negative")
-        self.target = target
-        self.name = name
-        self.period = float(period)
-        self.latency = 0.0
-        self.output = output
-        self.std = float(position_std)
-        self.outputs = {output: SignalSpec((2,), "m", ("x", "y"))}
-
-    def kernel_setup(self, batch: int) -> KernelSetup:
-        return KernelSetup(np.zeros((batch, 0)), np.full((batch, 1), self.std), {self.output: np.zeros((batch, 2))})
-
-    def kernel_table(self, times: np.ndarray) -> np.ndarray:
-        """p_T at the tick times, (T, 2)."""
-        return self.target.position(np.asarray(times, dtype=float))
-
-
-@njit(cache=True, inline="always")
-def target_reference_filtered_kernel(tick, t, state, params, noise, table, measured, position, velocity, acceleration):
-    """Kernel of :class:`TargetReference` in ``"filtered"`` mode: the CV Kalman filter
-    (:func:`~wheelsim.estimation.cv_kalman.cv_block_tick`) on the target measurement;
-    q_d = [p^, theta_d], q_d' = [v^, 0], q_d'' = 0. params = [theta_d, CV-block parameters]."""
-    cv_block_tick(tick, measured, state, vector_view(params, 1, params.shape[0] - 1))
-    for a in range(2):
-        position[a] = state[2 * a]
-        velocity[a] = state[2 * a + 1]
-        acceleration[a] = 0.0
-    position[2] = params[0]
-    velocity[2] = 0.0
-    acceleration[2] = 0.0
-
-
-@njit(cache=True, inline="always")
-def target_reference_exact_kernel(tick, t, state, params, noise, table, position, velocity, acceleration):
-    """Kernel of :class:`TargetReference` in ``"exact"`` mode: the table row [p_T, p_T', p_T''] (6);
-    q_d = [p_T, theta_d], q_d' = [p_T', 0], q_d'' = [p_T'', 0]. params = [theta_d]."""
-    for a in range(2):
-        position[a] = table[a]
-        velocity[a] = table[2 + a]
-        acceleration[a] = table[4 + a]
-    position[2] = params[0]
-    velocity[2] = 0.0
-    acceleration[2] = 0.0
-
-
-class TargetReference(KernelBlockMixin):
-    """The reference q_d, q_d', q_d'' (3 channels each) from the target (module docstring, block 3).
-
-    ``mode="filtered"``: a constant-velocity Kalman filter (:class:`ConstantVelocityKalmanBlock`)
-    on the target measurements, predicted every ``period`` and corrected every
-    ``measurement_period``; q_d = [p^, theta_d], q_d' = [v^, 0], q_d'' = 0.
-    ``mode="exact"``: q_d = [p_T(t), theta_d], q_d' = [p_T'(t), 0], q_d'' = [p_T''(t), 0].
-    """
-
-    def __init__(self, target: WaypointTarget, period: float, heading: float, mode: str = "filtered",
-                 measurement: str = "target_measured", measurement_period: float = 0.02,
-                 acceleration_noise=0.5, measurement_std=0.005, noise_model: str = "continuous",
-                 initial_velocity_std: float = 1.0, name: str = "target_filter") -> None:
-        if mode not in ("filtered", "exact"):
-            raise ValueError(f"reference mode must be 'filtered' or 'exact', got {mode!r}")
-        self.target = target
-        self.mode = mode
-        self.name = name
-        self.period = float(period)
-        self.latency = 0.0
-        self.heading = float(heading)
-        if mode == "filtered":
-            self.kernel = target_reference_filtered_kernel
-            self._kf = ConstantVelocityKalmanBlock(
-                measurement, period, acceleration_noise, measurement_std, axes=("x", "y"),
-                measurement_period=measurement_period, noise_model=noise_model,
-                initial_velocity=0.0, initial_velocity_var=initial_velocity_std**2, output="target_kf", name=name,
-            )
-            self.inputs = (measurement,)
-        else:
-            self.kernel = target_reference_exact_kernel
-            self.table_width = 6
-            self.inputs = ()
-        self.outputs = {
-            "reference": SignalSpec((3,), "m, m, rad", CHANNELS),
-            "reference_velocity": SignalSpec((3,), "m/s, m/s, rad/s", CHANNELS),
-            "reference_acceleration": SignalSpec((3,), "m/s^2, m/s^2, rad/s^2", CHANNELS),
-        }
-
-    def kernel_setup(self, batch: int) -> KernelSetup:
-        """The CV filter's state and parameters behind theta_d (filtered), or theta_d alone (exact)."""
-        q = np.zeros((batch, 3))
-        q[:, 2] = self.heading
-        outputs = {"reference": q, "reference_velocity": np.zeros((batch, 3)), "reference_acceleration": np.zeros((batch, 3))}
-        heading = np.full((batch, 1), self.heading)
-        if self.mode == "exact":
-            return KernelSetup(np.zeros((batch, 0)), heading, outputs)
-        kf = self._kf.kernel_setup(batch)
-        return KernelSetup(kf.state, np.hstack([heading, kf.params]), outputs)
-
-    def kernel_table(self, times: np.ndarray) -> np.ndarray:
-        """[p_T, p_T', p_T''] at the tick times, (T, 6) (exact mode)."""
-        t = np.asarray(times, dtype=float)
-        return np.hstack([self.target.position(t), self.target.velocity(t), self.target.acceleration(t)])
+__all__ = [
+    "CHANNELS",
+    "ControllerSettings",
+    "TrackingSetup",
+    "lqr_from_weights",
+    "bryson_weights",
+    "settings_from_table",
+    "nominal_input_gain",
+    "build_blocks",
+    "simulate_tracking",
+    "tracking_costs",
+    "tracking_rmse",
+]
 
 
 # ---------------------------------------------------------------------------------------- settings

@@ -58,6 +58,7 @@ from ..models.omni3 import (
     motor_currents,
     rotation_matrix,
 )
+from ..report import table
 from ..sim import Result
 
 __all__ = [
@@ -306,7 +307,6 @@ def _cell(values, scale: float = 1.0, digits: int = 3) -> str:
 
 def comparison_table(outcome) -> str:
     """Table 2 (per case: controller, uncertainties, tracking errors) and Table 1 (the seed's metrics)."""
-    from ..report import table
 
     cfg = outcome.scenario.config
     m = outcome.metrics

@@ -20,7 +20,8 @@ from ..models.omni3 import Omni3Disturbance
 from ..planning.targets import WaypointTarget, ten_targets
 from ..scenario.schema import CommonConfig, Strict
 from ..scenario.tracking import ComponentSpec
-from .seed000_closed_loop import DisturbanceEvent, bryson_weights
+from ..models.omni3 import DisturbanceEvent
+from .seed000_closed_loop import bryson_weights
 
 __all__ = [
     "Vec2",

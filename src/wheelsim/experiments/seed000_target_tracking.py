@@ -69,59 +69,28 @@ from pathlib import Path
 
 import numpy as np
 
-from ..models.omni3 import Omni3Params
-from ..scenario.components import Omni3MotorSection, Omni3RobotConfig
+from ..errors import ConfigError
+from ..models.omni3 import MAX_EVENTS, Omni3EventPlant, Omni3Params
+from ..scenario.components import Omni3RobotConfig
 from ..scenario.registry import did_you_mean
 from ..scenario.schema import step_problems
 from .seed000_closed_loop import (
     CHANNELS,
-    MAX_EVENTS,
     ControllerSettings,
-    DisturbanceEvent,
-    NoisyPoseSensor,
-    Omni3EventPlant,
-    TargetReference,
-    TargetSensor,
     TrackingSetup,
-    bryson_weights,
-    build_blocks,
     lqr_from_weights,
     nominal_input_gain,
-    omni3_event_deriv,
-    settings_from_table,
     simulate_tracking,
-    tracking_costs,
-    tracking_rmse,
 )
+from .seed000_metrics import METRIC_UNITS, case_figures, comparison_figure, comparison_table, tracking_metrics
 from .seed000_schema import CaseSection, Config, ControllerSection
 
 __all__ = [
-    "MAX_EVENTS",
-    "CHANNELS",
-    "DisturbanceEvent",
-    "Omni3EventPlant",
-    "omni3_event_deriv",
-    "NoisyPoseSensor",
-    "TargetSensor",
-    "TargetReference",
-    "ControllerSettings",
-    "TrackingSetup",
-    "nominal_input_gain",
-    "lqr_from_weights",
-    "bryson_weights",
-    "settings_from_table",
-    "build_blocks",
-    "simulate_tracking",
-    "tracking_costs",
-    "tracking_rmse",
     "load_gains_file",
     "write_gains_file",
     "case_inputs",
     "controller_settings",
     "tracking_setup",
-    "Omni3MotorSection",
-    "Omni3RobotConfig",
-    "Config",
     "Loop",
 ]
 
@@ -138,7 +107,6 @@ def load_gains_file(path: str | Path) -> dict[str, np.ndarray]:
     """
     import yaml
 
-    from ..errors import ConfigError
 
     path = Path(path)
     if not path.is_file():
@@ -280,7 +248,6 @@ class Loop:
     perturbable: tuple[str, ...] = ("robot",)
 
     def __init__(self) -> None:
-        from .seed000_metrics import METRIC_UNITS
 
         self.metric_units = {**METRIC_UNITS, "tracking_rmse_ratio": "1", "reference_rmse_ratio": "1",
                              "tracking_max_error_ratio": "1", "mse_ratio": "1"}
@@ -324,7 +291,6 @@ class Loop:
 
     def run(self, scenario, comps, run_indices: list[int], seed: int):
         """Every case as one batch; the perturbed robot is shared by all cases with parametric uncertainty."""
-        from .seed000_metrics import tracking_metrics
 
         cfg: Config = scenario.config
         nominal_cfg: Omni3RobotConfig = scenario.components[("robot",)]
@@ -364,12 +330,10 @@ class Loop:
 
     # ------------------------------------------------------------------ report
     def tables(self, outcome) -> list[str]:
-        from .seed000_metrics import comparison_table
 
         return [comparison_table(outcome)]
 
     def figures(self, outcome, folder: Path) -> list[Path]:
-        from .seed000_metrics import case_figures, comparison_figure
 
         files = []
         wanted = outcome.scenario.config.figures.cases

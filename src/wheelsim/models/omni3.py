@@ -98,6 +98,9 @@ and the engine plant :class:`Omni3Plant`; the parameters and the reference robot
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass
+
 import numpy as np
 from numba import cfunc, njit
 
@@ -166,6 +169,11 @@ __all__ = [
     "omni3_deriv",
     "omni3_plant_rhs",
     "omni3_rhs",
+    "MAX_EVENTS",
+    "DisturbanceEvent",
+    "omni3_event_rhs",
+    "omni3_event_deriv",
+    "Omni3EventPlant",
 ]
 
 #: Angle of each wheel's centre in the body frame [rad]: 30, 150 and 270 deg.
@@ -355,3 +363,133 @@ class Omni3Plant:
         x0[:, 3:6] = np.broadcast_to(self.initial_velocity, (batch, 3))
         x0[:, 6:9] = np.broadcast_to(self.initial_wheel_angles, (batch, 3))
         return x0
+
+
+# ---------------------------------------------------------------------------------------- events
+#: Most force/torque events one run may carry (columns reserved in the parameter matrix).
+MAX_EVENTS = 16
+_EVENT_BASE = N_ROBOT_PARAMS + N_DISTURBANCE_PARAMS  # 31: the Omni3Plant parameter columns
+_EVENT_CONST = N_ROBOT_PARAMS  # 15: first column of Omni3Disturbance.constant in that layout
+
+
+@dataclass(frozen=True)
+class DisturbanceEvent:
+    """A force/torque pulse on the robot, world frame, at its centre: on for start <= t < start + duration.
+
+    Parameters
+    ----------
+    start, duration
+        [s]; duration > 0.
+    force
+        (F_X, F_Y) [N] while on.
+    torque
+        tau_z [N m] while on.
+    """
+
+    start: float
+    duration: float
+    force: tuple[float, float] = (0.0, 0.0)
+    torque: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.start) and self.start >= 0):
+            raise ValueError("event start must be finite and >= 0")
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise ValueError("event duration must be positive")
+        if len(self.force) != 2 or not np.all(np.isfinite(self.force)) or not np.isfinite(self.torque):
+            raise ValueError("event force must be (F_X, F_Y) and torque a finite number")
+        object.__setattr__(self, "force", (float(self.force[0]), float(self.force[1])))
+
+    @property
+    def end(self) -> float:
+        return self.start + self.duration
+
+    def active(self, t) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        return (t >= self.start) & (t < self.end)
+
+    def value(self, t) -> np.ndarray:
+        """[F_X, F_Y, tau_z] at t, shape ``t.shape + (3,)``."""
+        on = self.active(t).astype(float)[..., None]
+        return on * np.array([self.force[0], self.force[1], self.torque])
+
+
+@njit(cache=True, inline="always")
+def omni3_event_rhs(t, x, u, p, out):
+    """:func:`~wheelsim.models.omni3.omni3_rhs` with force/torque pulses added to its constant disturbance.
+
+    p = [omni3 layout (31) | constant d (3) | number of events | (start, duration, F_X, F_Y, tau_z) x MAX_EVENTS].
+    The pulses on at t are summed onto the constant d of columns 31-33 and handed to the unchanged
+    omni3 model (its own constant columns 15-17 are not read). Compiled loops call it directly.
+    """
+    dx = p[_EVENT_BASE]
+    dy = p[_EVENT_BASE + 1]
+    dz = p[_EVENT_BASE + 2]
+    n = int(p[_EVENT_BASE + 3])
+    for j in range(n):
+        k = _EVENT_BASE + 4 + 5 * j
+        if t >= p[k] and t < p[k] + p[k + 1]:
+            dx += p[k + 2]
+            dy += p[k + 3]
+            dz += p[k + 4]
+    omni3_rhs(t, x, u, p, dx, dy, dz, out)
+
+
+@cfunc(DERIV_SIGNATURE, cache=True)
+def omni3_event_deriv(t, x, u, p, out):
+    """The engine's kernel (DERIV_SIGNATURE) for :func:`omni3_event_rhs`; disk-cached like omni3's."""
+    omni3_event_rhs(t, x, u, p, out)
+
+
+class Omni3EventPlant(Omni3Plant):
+    """:class:`~wheelsim.models.omni3.Omni3Plant` plus force/torque pulses (:class:`DisturbanceEvent`).
+
+    Without events it is the plain plant (same kernel, same parameter matrix).
+    """
+
+    name = "omni3_events"
+
+    def __init__(self, params: Omni3Params = REFERENCE_OMNI3, disturbance: Omni3Disturbance | None = None,
+                 events: Sequence[DisturbanceEvent] = (), **kwargs) -> None:
+        super().__init__(params, disturbance, **kwargs)
+        self.events = tuple(events)
+        if len(self.events) > MAX_EVENTS:
+            raise ValueError(f"at most {MAX_EVENTS} disturbance events, got {len(self.events)}")
+        self.deriv = omni3_event_deriv if self.events else omni3_deriv
+        self.rhs = omni3_event_rhs if self.events else omni3_plant_rhs
+
+    def parameter_matrix(self, batch: int) -> np.ndarray:
+        """The plain omni3 matrix without events; the :func:`omni3_event_rhs` layout with them."""
+        if not self.events:
+            return super().parameter_matrix(batch)
+        return self.event_parameter_matrix(batch)
+
+    def event_parameter_matrix(self, batch: int) -> np.ndarray:
+        """(B, 31 + 4 + 5 MAX_EVENTS) in the :func:`omni3_event_rhs` layout, even with no events."""
+        base = super().parameter_matrix(batch)
+        extra = np.zeros((batch, 4 + 5 * MAX_EVENTS))
+        extra[:, 0:3] = base[:, _EVENT_CONST:_EVENT_CONST + 3]
+        extra[:, 3] = len(self.events)
+        for j, ev in enumerate(self.events):
+            extra[:, 4 + 5 * j:9 + 5 * j] = [ev.start, ev.duration, ev.force[0], ev.force[1], ev.torque]
+        return np.ascontiguousarray(np.hstack([base, extra]))
+
+    def external_force(self, time, batch: int) -> np.ndarray:
+        """d(t) = Omni3Disturbance + events, (B, T, 3) [N, N, N m], world frame."""
+        t = np.asarray(time, dtype=float)
+        v = self.disturbance.vector(batch)
+        on = (t[None, :] >= v[:, 6:7]).astype(float)[..., None]
+        d = v[:, None, 0:3] + on * v[:, None, 3:6] + v[:, None, 7:10] * np.sin(
+            2.0 * np.pi * v[:, None, 10:13] * t[None, :, None] + v[:, None, 13:16]
+        )
+        for ev in self.events:
+            d = d + ev.value(t)[None]
+        return d
+
+    def events_active(self, time) -> np.ndarray:
+        """(T,) bool: some event is on at t."""
+        t = np.asarray(time, dtype=float)
+        out = np.zeros(t.shape, dtype=bool)
+        for ev in self.events:
+            out |= ev.active(t)
+        return out
