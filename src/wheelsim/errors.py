@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from functools import partial
 
-__all__ = ["WheelsimError", "ConfigError", "ModelError", "SimulationDiverged", "format_key_path"]
+__all__ = ["WheelsimError", "ConfigError", "ModelError", "SimulationDiverged", "PluginError", "format_key_path"]
 
 
 class WheelsimError(Exception):
@@ -72,6 +72,13 @@ class ConfigError(WheelsimError):
         if not self.key_path:  # an error about the whole file or a command-line option
             return f"{where}: {self.message}"
         return f"{where}: {self.key}: {self.message}"
+
+
+class PluginError(WheelsimError):
+    """A package declared as a ``wheelsim.components`` entry point failed to import.
+
+    The message names the entry point and the import's own error, which is chained as the cause.
+    """
 
 
 class ModelError(WheelsimError, ValueError):

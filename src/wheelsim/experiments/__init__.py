@@ -2,5 +2,30 @@
 
 Each module holds the experiment's computations as library functions, its YAML schema ``Config``
 (a :class:`~wheelsim.scenario.schema.CommonConfig`) and its ``Loop`` (the runner protocol of
-:class:`wheelsim.scenario.runner.Loop`); :mod:`wheelsim.scenario.loops` registers them by name.
+:class:`wheelsim.scenario.runner.Loop`), registered under its YAML name with
+``@registry("loop").register(name, Config)``.
+
+This package is a ``wheelsim.components`` entry point (pyproject.toml): the scenario registries
+import it on their first lookup, and importing it imports every loop module, so every loop is
+registered. :mod:`wheelsim.scenario` never imports an experiment.
 """
+
+from __future__ import annotations
+
+from ..scenario.registry import registry
+from . import displacement_tests, motor_identification, seed000_bat_tuning, seed000_target_tracking, signal_filtering
+from . import speed_loop_tuning
+
+__all__ = [
+    "displacement_tests",
+    "motor_identification",
+    "seed000_bat_tuning",
+    "seed000_target_tracking",
+    "signal_filtering",
+    "speed_loop_tuning",
+]
+
+# The seed 000 modules do not register themselves yet (they are being reworked); until they carry
+# their own ``@registry("loop").register`` decorator, their loops are registered here.
+registry("loop").register("seed000_target_tracking", seed000_target_tracking.Config)(seed000_target_tracking.Loop)
+registry("loop").register("seed000_bat_tuning", seed000_bat_tuning.Config)(seed000_bat_tuning.Loop)

@@ -48,6 +48,7 @@ from ..scenario.components import (
     PIConfig,
     pi_gains,
 )
+from ..scenario.registry import registry
 from ..scenario.schema import CommonConfig, Strict, step_problems
 from ..sensors.encoder import HallEncoder
 from ..sensors.lidar import (
@@ -222,6 +223,7 @@ def _metric_units() -> dict[str, str]:
     return units
 
 
+@registry("loop").register("displacement_tests", Config)
 class Loop:
     """Seed 001 Table 3: four straight-line tests, each watched by hand, odometry and a LIDAR."""
 

@@ -30,6 +30,7 @@ from ..models.motor_identification import (
     viscous_friction_from_steady_state,
 )
 from ..report import table
+from ..scenario.registry import registry
 from ..scenario.schema import SimSettings, step_problems
 from ..sim import Result
 from .motor_bench import (
@@ -114,6 +115,7 @@ def _tag(pwm: float) -> str:
     return f"pwm{int(round(pwm))}"
 
 
+@registry("loop").register("motor_identification", Config)
 class Loop:
     """Seed 001 motor identification: bench steps and run-downs, Tables 1 and 2.
 

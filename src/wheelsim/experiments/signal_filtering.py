@@ -50,6 +50,7 @@ from ..estimation.kalman import (
 )
 from ..models.motor import MotorPlant
 from ..report import table
+from ..scenario.registry import registry
 from ..scenario.schema import step_problems
 from ..sensors.current import CurrentSensor, aliased_frequency
 from ..sensors.encoder import HallEncoder
@@ -310,6 +311,7 @@ def steady_state_ordering(process_variance, measurement_variance, time_constant,
 _signal_units = "A (current) or rad/s (speed)"
 
 
+@registry("loop").register("signal_filtering", Config)
 class Loop:
     """Scalar Kalman vs first-order filter on simulated motor current and Hall speed (seed 001 Figs. 6-7)."""
 

@@ -36,6 +36,7 @@ from pydantic import Field, model_validator
 from ..control.pi import PIController, direct_synthesis
 from ..models.motor import DCMotorParams, MotorPlant
 from ..report import table
+from ..scenario.registry import registry
 from ..scenario.schema import CommonConfig, Strict, step_problems
 from ..sensors.encoder import HallEncoder
 from ..sim import Result, SignalSpec, Simulator
@@ -359,6 +360,7 @@ _CASE_METRICS = ("rise_time", "overshoot_pct", "settling_time", "time_constant",
                  "final_voltage", "voltage_peak_ratio", "kp", "ti")
 
 
+@registry("loop").register("speed_loop_tuning", Config)
 class Loop:
     """Seed 001 PI speed loop by direct synthesis: step responses for several T_c, with and without ramp.
 

@@ -19,7 +19,6 @@ from ..errors import ConfigError, ModelError
 from ..sim import Result, run_generators
 from . import components  # noqa: F401  (registers the components)
 from . import tracking  # noqa: F401  (registers the tracking loop)
-from . import loops  # noqa: F401  (registers the experiment loops)
 from .registry import did_you_mean, registry
 from .schema import CommonConfig, Expectation, Perturbation, validate_section
 from .yamlio import LineMap, apply_override, load_yaml, parse_override
