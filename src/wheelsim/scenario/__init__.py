@@ -1,15 +1,27 @@
 """Scenarios: YAML schema, component registries, runner, Monte Carlo, run folders.
 
-The public names are loaded on first use (PEP 562), after the runner has registered every
-component and loop. So ``wheelsim.experiments.<x>`` can import ``wheelsim.scenario.schema``
-without pulling in the runner half-way through its own import.
+The registries hold what the packages defining components registered; an experiment package is
+found through its ``wheelsim.components`` entry point on the first lookup
+(:mod:`wheelsim.scenario.registry`), so nothing here imports an experiment.
 """
 
 from __future__ import annotations
 
-import importlib
 from pathlib import Path
-from typing import Any
+
+from ..errors import ConfigError
+from .registry import REGISTRIES, registry
+from .rundir import default_run_folder, load_results, save_results, write_outcome
+from .runner import (
+    Outcome,
+    Scenario,
+    check_expectations,
+    load_scenario,
+    metric_statistics,
+    run_scenario,
+    scenario_from_dict,
+)
+from .sweep import parse_grid, run_sweep
 
 __all__ = [
     "REGISTRIES",
@@ -32,31 +44,6 @@ __all__ = [
     "resolve_config_path",
 ]
 
-_WHERE = {
-    "REGISTRIES": "registry",
-    "registry": "registry",
-    "Scenario": "runner",
-    "Outcome": "runner",
-    "load_scenario": "runner",
-    "scenario_from_dict": "runner",
-    "run_scenario": "runner",
-    "check_expectations": "runner",
-    "metric_statistics": "runner",
-    "write_outcome": "rundir",
-    "default_run_folder": "rundir",
-    "save_results": "rundir",
-    "load_results": "rundir",
-    "parse_grid": "sweep",
-    "run_sweep": "sweep",
-}
-
-
-def __getattr__(name: str) -> Any:
-    if name in _WHERE:
-        importlib.import_module(".runner", __name__)  # registers components and loops
-        return getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
 
 def shipped_configs_dirs() -> list[Path]:
     """Where shipped configs are looked for: ./configs, then the source checkout's configs/."""
@@ -77,8 +64,6 @@ def shipped_configs() -> list[Path]:
 
 def resolve_config_path(name: str) -> Path:
     """A path as given, or the shipped config of that name (with or without ``.yaml``)."""
-    from ..errors import ConfigError
-
     path = Path(name)
     if path.exists():
         return path
