@@ -1,6 +1,6 @@
 """The seed 000 closed loop written as a naive per-step numpy loop (the peer of ``seed000.py``).
 
-The loop is that of :func:`wheelsim.experiments.seed000_compiled.simulate_compiled` for the
+The loop is that of :func:`wheelsim.experiments.seed000_closed_loop.simulate_tracking` for the
 proposed controller (GPI/ESO observer on the measured pose + the compensated law, reference from a
 constant-velocity Kalman filter on the target measurements):
 
@@ -205,17 +205,10 @@ def compensated_law(e, de, fh, ra, kp, kd, G, lim):
 
 
 # ---------------------------------------------------------------------------------------- the loop
-def _draws(rngs, shape, chunk, n_draws):
-    """(B, n_draws, *shape) standard normals, drawn chunk by chunk as the library's sensors draw them."""
-    n_chunks = -(-n_draws // chunk)
-    per_run = [np.concatenate([g.standard_normal((chunk,) + shape) for _ in range(n_chunks)])[:n_draws] for g in rngs]
-    return np.stack(per_run)
-
-
 def naive_numpy(robot, settings, setup, run_indices, seed: int = 0) -> NaiveRun:
     """The proposed controller's closed loop (module docstring), stepped by a Python loop in numpy."""
     from wheelsim.experiments.seed000_closed_loop import Omni3EventPlant, build_blocks
-    from wheelsim.sim import run_generators, steps_of
+    from wheelsim.sim import draw_normals, run_generators, steps_of
 
     if settings.kind != "observer" or settings.observer_input != "pose" or setup.reference_mode != "filtered":
         raise NotImplementedError("the naive peer covers the pose observer with the filtered reference only")
@@ -242,8 +235,10 @@ def naive_numpy(robot, settings, setup, run_indices, seed: int = 0) -> NaiveRun:
     kp, kd, lim = ctl_b._kp, ctl_b._kd, ctl_b._lim
     pose_std, tgt_std = pose_b.std, float(tgt_b.std)
     n_pose, n_tgt = n_steps // pose_every + 1, n_steps // tgt_every + 1
-    pose_noise = _draws(run_generators(seed, run_indices, pose_b.name), (3,), pose_b._noise.chunk, n_pose)
-    tgt_noise = _draws(run_generators(seed, run_indices, tgt_b.name), (2,), tgt_b._noise.chunk, n_tgt)
+    # The sensors' own streams, all ticks at once: a Generator yields the same normals whether the
+    # Python engine draws them NOISE_CHUNK ticks at a time or the fused loop up front.
+    pose_noise = draw_normals(seed, run_indices, pose_b.name, (n_pose, 3))
+    tgt_noise = draw_normals(seed, run_indices, tgt_b.name, (n_tgt, 2))
     tgt_pos = setup.target.position(np.arange(n_tgt) * tgt_every * dt)
     # --------------------------------------------------------------------------- state of the loop
     n_rec = n_steps // every + 1

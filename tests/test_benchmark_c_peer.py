@@ -1,5 +1,9 @@
 """The seed 000 C peer simulates the same closed loop as ``simulate_tracking`` (correctness only, nothing timed).
 
+``simulate_tracking`` runs the generated fused loop by default; the C loop is compared with it and
+with the Python engine stepping the same kernels (``path="python"``), which the fused loop equals
+bitwise (tests/test_seed000_fused.py).
+
 ``benchmarks/seed000_c_peer.py`` builds ``benchmarks/c/seed000_proposed.c`` (the proposed case:
 omni3 with pulses and eq. (7) switching on RK4, pose and target sensors with noise, CV Kalman
 target filter, GPI observer, compensated law) with the system C compiler; its speed ratio means
@@ -72,11 +76,12 @@ def _assert_same(got, ref):
 @pytest.fixture(scope="module")
 def baseline(peer, inputs):
     robot, setup, settings = inputs
-    return peer.c_peer_run(robot, settings, setup, RUNS, SEED), simulate_tracking(robot, settings, setup, RUNS, SEED)
+    return (peer.c_peer_run(robot, settings, setup, RUNS, SEED),
+            simulate_tracking(robot, settings, setup, RUNS, SEED, path="fused"))
 
 
 def test_c_peer_reproduces_simulate_tracking(inputs, baseline):
-    """2 s, three perturbed robots with noise on: state, reference and voltage at every step."""
+    """2 s, three perturbed robots with noise on: state, reference and voltage at every step (fused loop)."""
     got, ref = baseline
     _assert_same(got, ref)
     setup = inputs[1]
@@ -87,6 +92,13 @@ def test_c_peer_reproduces_simulate_tracking(inputs, baseline):
     assert not np.array_equal(got.state[0], got.state[1])  # the runs differ (robot and noise)
 
 
+def test_c_peer_reproduces_python_engine(inputs, baseline):
+    """The same 2 s against ``path="python"``, the engine stepping the kernels between plant spans."""
+    robot, setup, settings = inputs
+    got, _ = baseline
+    _assert_same(got, simulate_tracking(robot, settings, setup, RUNS, SEED, path="python"))
+
+
 def test_changed_bandwidth_changes_both_identically(peer, inputs, baseline):
     """A per-run observer bandwidth: run 1's omega_0 x 1.5 changes run 1 alike in both, and no other run."""
     robot, setup, settings = inputs
@@ -94,7 +106,7 @@ def test_changed_bandwidth_changes_both_identically(peer, inputs, baseline):
     bandwidth[1] *= 1.5
     changed = dataclasses.replace(settings, bandwidth=bandwidth)
     got = peer.c_peer_run(robot, changed, setup, RUNS, SEED)
-    ref = simulate_tracking(robot, changed, setup, RUNS, SEED)
+    ref = simulate_tracking(robot, changed, setup, RUNS, SEED, path="fused")
     _assert_same(got, ref)
     base_c, base_w = baseline
     np.testing.assert_array_equal(got.state[[0, 2]], base_c.state[[0, 2]])
