@@ -13,7 +13,7 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from ..control.kinematic import MartinsTanhController
-from ..control.pi import direct_synthesis
+from ..control.pi import PIController, direct_synthesis
 from ..models.differential import SEED001_ROBOT, DifferentialDriveParams, DifferentialDrivePlant, UnicyclePlant
 from ..models.motor import DCMotorParams
 from ..models.omni3 import REFERENCE_OMNI3, REFERENCE_OMNI3_WITH_FRICTION, Omni3Params
@@ -269,8 +269,6 @@ def pi_gains(cfg: PIConfig, robot: DifferentialDriveConfig) -> tuple[float, floa
 @SPEED_CONTROLLERS.register("pi", PIConfig)
 def build_pi(cfg: PIConfig, robot: DifferentialDriveConfig):
     """Discrete PI per wheel with anti-windup (seed 001 eqs. 11-13, corrected)."""
-    from ..control.pi import PIController
-
     kp, ti, _, _ = pi_gains(cfg, robot)
     limit = [robot.motor_right.voltage_limit, robot.motor_left.voltage_limit]
     return PIController(kp, ti, cfg.period, limit=limit, anti_windup=cfg.anti_windup)

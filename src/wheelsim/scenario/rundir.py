@@ -17,7 +17,9 @@ import numpy as np
 import yaml
 
 from ..errors import ConfigError
+from ..report import check_table, metric_unit, metrics_table
 from ..sim import Result
+from .runner import metric_statistics
 
 __all__ = ["default_run_folder", "write_run_folder", "save_results", "load_results"]
 
@@ -94,9 +96,6 @@ def _kept_series(results: Mapping[str, Result], output) -> dict[str, Result]:
 
 def write_outcome(outcome, folder: str | Path, plots: bool = True, csv: bool = False, check_rows=None) -> Path:
     """The run folder of one scenario run: resolved config, metrics, time series, figures, report."""
-    from ..report import check_table, metric_unit, metrics_table
-    from .runner import metric_statistics
-
     scenario = outcome.scenario
     units = scenario.loop.metric_units
 

@@ -13,6 +13,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ..errors import ConfigError
+from ..sim import steps_of
 from .registry import did_you_mean
 from .yamlio import LineMap
 
@@ -153,8 +154,6 @@ def step_problems(dt: float, durations=(), periods=()) -> list[tuple[tuple, str]
     :func:`wheelsim.sim.steps_of` against ``dt`` (the plant step the loop will run them at), as the
     engine does mid-run; a period must also be at least one step. For a loop's ``check``.
     """
-    from ..sim import steps_of
-
     problems: list[tuple[tuple, str]] = []
     for item, is_period in [(d, False) for d in durations] + [(p, True) for p in periods]:
         path, value = tuple(item[0]), item[1]

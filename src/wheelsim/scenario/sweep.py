@@ -37,6 +37,7 @@ import yaml
 
 from ..errors import ConfigError, SimulationDiverged
 from ..sim import Result
+from .rundir import write_outcome
 from .runner import Outcome, Scenario, load_scenario, metric_statistics, run_scenario
 from .yamlio import parse_override
 
@@ -236,7 +237,7 @@ class DaskExecutor:
     name = "dask"
 
     def __init__(self, scheduler: str | None = None, n_workers: int | None = None) -> None:
-        try:
+        try:  # dask is an optional dependency (wheelsim[dask]): imported only when this executor is chosen
             from distributed import Client, LocalCluster
         except ImportError:  # pragma: no cover - depends on the installation
             raise ConfigError("the dask executor needs dask.distributed: pip install 'wheelsim[dask]'",
@@ -265,7 +266,7 @@ class DaskExecutor:
 
     def run(self, fn: Callable, tasks: Sequence[tuple[Any, tuple]]) -> Iterator[tuple[Any, Any]]:
         """Submit every task at once; yield ``(key, result)`` as they complete."""
-        from distributed import as_completed
+        from distributed import as_completed  # optional dependency, present once __init__ succeeded
 
         futures = {self.client.submit(fn, *args, pure=False): key for key, args in tasks}
         try:
@@ -353,8 +354,6 @@ def run_sweep(config: str | Path, grids: Sequence[Grid], out: str | Path, *, bas
     running (an unphysical perturbed robot, a divergence) stop the sweep, name the point and keep
     the points finished so far.
     """
-    from .rundir import write_outcome
-
     config = str(Path(config).resolve())
     out = Path(out)
     if chunk_runs is not None and chunk_runs < 1:
