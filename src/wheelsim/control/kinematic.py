@@ -54,14 +54,16 @@ def _pair(value, what: str) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def martins_tanh_run(pose, h_ref, v_ref_d, handle, kx, ky, lx, ly, out):
-    """Seed 001 eq. (20) for ONE run: pose (3,), h_ref and its velocity (2,), out (2,) = [v_ref, Omega_ref]."""
+def martins_tanh_run(pose, x_d, y_d, vx_d, vy_d, handle, kx, ky, lx, ly, out):
+    """Seed 001 eq. (20) for ONE run: pose (3,), reference h_d = (x_d, y_d) and its velocity
+    (vx_d, vy_d), out (2,) = [v_ref, Omega_ref]. The batched :func:`martins_tanh` and the block's
+    :func:`martins_tanh_kernel` call this, so they evaluate the same expressions."""
     c = np.cos(pose[2])
     s = np.sin(pose[2])
     hx = pose[0] + handle * c
     hy = pose[1] + handle * s
-    ux = v_ref_d[0] + lx * np.tanh(kx * (h_ref[0] - hx) / lx)
-    uy = v_ref_d[1] + ly * np.tanh(ky * (h_ref[1] - hy) / ly)
+    ux = vx_d + lx * np.tanh(kx * (x_d - hx) / lx)
+    uy = vy_d + ly * np.tanh(ky * (y_d - hy) / ly)
     out[0] = c * ux + s * uy
     out[1] = (-s * ux + c * uy) / handle
 
@@ -70,7 +72,7 @@ def martins_tanh_run(pose, h_ref, v_ref_d, handle, kx, ky, lx, ly, out):
 def martins_tanh(pose, h_ref, v_ref_d, handle, kx, ky, lx, ly, out):
     """Seed 001 eq. (20) for every run: pose (B, 3), h_ref and its velocity (2,), the gains (B,), out (B, 2)."""
     for b in range(pose.shape[0]):
-        martins_tanh_run(pose[b], h_ref, v_ref_d, handle[b], kx[b], ky[b], lx[b], ly[b], out[b])
+        martins_tanh_run(pose[b], h_ref[0], h_ref[1], v_ref_d[0], v_ref_d[1], handle[b], kx[b], ky[b], lx[b], ly[b], out[b])
 
 
 @njit(cache=True, inline="always")
@@ -80,7 +82,8 @@ def martins_tanh_kernel(tick, t, state, params, noise, table, pose, command, han
     :func:`martins_tanh_run` against the reference at this tick, table = [x_d, y_d, x_d', y_d'](t).
     params = [a, k_x, k_y, l_x, l_y]; no state.
     """
-    martins_tanh_run(pose, table[0:2], table[2:4], params[0], params[1], params[2], params[3], params[4], command)
+    martins_tanh_run(pose, table[0], table[1], table[2], table[3], params[0], params[1], params[2], params[3], params[4],
+                     command)
     handle_reference[0] = table[0]
     handle_reference[1] = table[1]
 

@@ -24,6 +24,7 @@ from numba import njit
 
 from ..sim.kernel_block import KernelBlockMixin
 from ..sim.protocols import KernelSetup, SignalSpec
+from ..sim.views import vector_view
 
 __all__ = ["direct_synthesis", "pi_step", "pi_step_run", "pi_kernel", "PIController"]
 
@@ -88,10 +89,10 @@ def pi_kernel(tick, t, state, params, noise, table, reference, measurement, outp
     params = [T_s, K_p (C), T_I (C), limit_test (C), V_max (C)]; state = [u_i (C)].
     """
     n_chan = output.shape[0]
-    kp = params[1:1 + n_chan]
-    ti = params[1 + n_chan:1 + 2 * n_chan]
-    limit_test = params[1 + 2 * n_chan:1 + 3 * n_chan]
-    limit = params[1 + 3 * n_chan:1 + 4 * n_chan]
+    kp = vector_view(params, 1, n_chan)
+    ti = vector_view(params, 1 + n_chan, n_chan)
+    limit_test = vector_view(params, 1 + 2 * n_chan, n_chan)
+    limit = vector_view(params, 1 + 3 * n_chan, n_chan)
     pi_step_run(reference, measurement, state, kp, ti, params[0], limit_test, output)
     for c in range(n_chan):
         output[c] = min(max(output[c], -limit[c]), limit[c])
