@@ -12,8 +12,22 @@ import sys
 import time
 from pathlib import Path
 
+import matplotlib
+
 from . import __version__
 from .errors import ConfigError, SimulationDiverged, WheelsimError
+from .report import check_table, metrics_table, table
+from .scenario import (
+    REGISTRIES,
+    check_expectations,
+    default_run_folder,
+    load_scenario,
+    resolve_config_path,
+    run_scenario,
+    shipped_configs,
+    write_outcome,
+)
+from .scenario.sweep import DaskExecutor, LocalExecutor, parse_grid, run_sweep, summary_rows
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -68,19 +82,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _cmd_run(args) -> int:
-    import matplotlib
-
     matplotlib.use("Agg")  # an application choice: figures are written to files, no screen needed
-    from .report import check_table, metrics_table
-    from .scenario import (
-        check_expectations,
-        default_run_folder,
-        load_scenario,
-        resolve_config_path,
-        run_scenario,
-        write_outcome,
-    )
-
     path = resolve_config_path(args.config)
     overrides = list(args.overrides) + ([f"seed={args.seed}"] if args.seed is not None else [])
     scenario = load_scenario(path, overrides)
@@ -110,19 +112,7 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    import matplotlib
-
     matplotlib.use("Agg")
-    from .report import table
-    from .scenario import load_scenario, resolve_config_path
-    from .scenario.sweep import (
-        DaskExecutor,
-        LocalExecutor,
-        parse_grid,
-        run_sweep,
-        summary_rows,
-    )
-
     if args.executor != "dask" and (args.scheduler or args.workers is not None):
         raise ConfigError(f"{'--scheduler' if args.scheduler else '--workers'} needs --executor dask",
                           file="--scheduler" if args.scheduler else "--workers")
@@ -153,8 +143,6 @@ def _cmd_sweep(args) -> int:
 
 
 def _cmd_validate(args) -> int:
-    from .scenario import load_scenario, resolve_config_path
-
     scenario = load_scenario(resolve_config_path(args.config), args.overrides)
     cases = ", ".join(scenario.config.cases) if hasattr(scenario.config, "cases") else "-"
     mc = scenario.config.monte_carlo
@@ -163,8 +151,6 @@ def _cmd_validate(args) -> int:
 
 
 def _cmd_list(args) -> int:
-    from .scenario import REGISTRIES, shipped_configs
-
     configs = shipped_configs()
     print("configs:")
     for path in configs:
