@@ -33,6 +33,7 @@ from ..report import table
 from ..scenario.registry import registry
 from ..scenario.schema import SimSettings, step_problems
 from ..sim import Result
+from . import motor_identification_figures
 from .motor_bench import (
     BenchCommand,
     bench_records,
@@ -367,9 +368,7 @@ class Loop:
 
     def figures(self, outcome, folder: Path) -> list[Path]:
         """Raw records, run-downs with the e^-1 crossing, B and J per level against Table 1."""
-        from .motor_identification_figures import figures
-
-        return figures(outcome, Path(folder))
+        return motor_identification_figures.figures(outcome, Path(folder))
 
 
 def _tile_motor(motor: DCMotorParams, n: int) -> DCMotorParams:

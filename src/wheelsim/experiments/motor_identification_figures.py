@@ -8,10 +8,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 
+from .. import plotting
 from ..models.motor_identification import MotorIdentification
-from .motor_identification import SEED001_TABLE1, Config, bench_records
+from .motor_bench import bench_records
+from .motor_identification_schema import SEED001_TABLE1, Config
 
 __all__ = ["figures"]
 
@@ -29,10 +32,6 @@ def _run_down_panel(ax, t, w, ident: MotorIdentification, i: int, label: str, co
 
 def figures(outcome, folder: Path) -> list[Path]:
     loop = outcome.scenario.loop
-    import matplotlib.pyplot as plt
-
-    from .. import plotting
-
     cfg: Config = outcome.scenario.config
     files = []
     bench = outcome.results["bench"]
