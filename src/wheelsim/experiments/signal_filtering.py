@@ -55,7 +55,9 @@ from ..scenario.schema import step_problems
 from ..sensors.current import CurrentSensor, aliased_frequency
 from ..sensors.encoder import HallEncoder
 from ..sim import Result, SignalSpec, Simulator
+from . import signal_filtering_figures
 from .signal_filtering_schema import (
+    SIGNALS,
     AnalysisSection,
     Config,
     CurrentSensorSection,
@@ -64,6 +66,7 @@ from .signal_filtering_schema import (
     MotorSection,
     SamplingSection,
     SpeedSensorSection,
+    recorded_series,
 )
 
 __all__ = [
@@ -79,6 +82,7 @@ __all__ = [
     "AdditiveNoise",
     "FilterDesign",
     "SIGNALS",
+    "recorded_series",
     "simulate_test",
     "steady_state_variance",
     "fit_process_variance",
@@ -89,10 +93,6 @@ __all__ = [
     "steady_state_ordering",
     "Loop",
 ]
-
-#: the two filtered signals: name -> (raw bus signal, unit)
-SIGNALS = {"current": ("current_measured", "A"), "speed": ("speed_measured", "rad/s")}
-
 
 # ---------------------------------------------------------------------------------------- blocks
 class ConstantVoltage:
@@ -180,15 +180,6 @@ def simulate_test(cfg: Config, batch: int, run_indices: Sequence[int], seed: int
     return sim.run(batch=batch, seed=seed, run_indices=list(run_indices))
 
 
-def _series(result: Result, name: str) -> np.ndarray:
-    """A (B, T) series: a (1,)-shaped bus signal or the plant's speed."""
-    if name == "speed_true":
-        return result["state.speed"]
-    if name == "current_true":
-        return result["current_measured_true"][..., 0]
-    return result[name][..., 0]
-
-
 def steady_state_variance(records: np.ndarray, time: np.ndarray, start: float) -> np.ndarray:
     """Sample variance (ddof = 1) of each record (B, T) over t >= start: the seed's sigma_R^2 candidates."""
     window = time >= start - 1e-12
@@ -218,7 +209,7 @@ def design_filters(cfg: Config, seed: int) -> dict[str, FilterDesign]:
     grid = np.geomspace(d.grid_low, d.grid_high, d.grid_points)
     designs = {}
     for signal, (raw, _) in SIGNALS.items():
-        z = _series(result, raw)
+        z = recorded_series(result, raw)
         variances = steady_state_variance(z, result.time, cfg.analysis.steady_state_start)
         r = float(np.max(variances))
         ml, _ = fit_process_variance(z, r, cfg.filters.initial_covariance, cfg.filters.initial_estimate, grid)
@@ -274,8 +265,8 @@ def filter_metrics(result: Result, steady_start: float, sample_period: float) ->
     steady = t >= steady_start - 1e-12
     out: dict[str, np.ndarray] = {}
     for signal, (raw, _) in SIGNALS.items():
-        truth = _series(result, f"{signal}_true")
-        estimates = {"raw": _series(result, raw), "kf": _series(result, f"{signal}_kalman"), "lowpass": _series(result, f"{signal}_lowpass")}
+        truth = recorded_series(result, f"{signal}_true")
+        estimates = {"raw": recorded_series(result, raw), "kf": recorded_series(result, f"{signal}_kalman"), "lowpass": recorded_series(result, f"{signal}_lowpass")}
         for label, y in estimates.items():
             err = y - truth
             out[f"{signal}.{label}_rmse"] = np.sqrt(_row_mean(err**2))
@@ -285,7 +276,7 @@ def filter_metrics(result: Result, steady_start: float, sample_period: float) ->
         out[f"{signal}.kf_rmse_over_lowpass_rmse"] = out[f"{signal}.kf_rmse"] / out[f"{signal}.lowpass_rmse"]
         out[f"{signal}.steady_kf_rmse_over_lowpass_rmse"] = out[f"{signal}.steady_kf_rmse"] / out[f"{signal}.steady_lowpass_rmse"]
         out[f"{signal}.lowpass_lag_minus_kf_lag"] = out[f"{signal}.lowpass_lag"] - out[f"{signal}.kf_lag"]
-    out["current.ripple_alias_measured"] = dominant_frequency(_series(result, "current_measured")[:, steady], sample_period)
+    out["current.ripple_alias_measured"] = dominant_frequency(recorded_series(result, "current_measured")[:, steady], sample_period)
     return out
 
 
@@ -414,6 +405,4 @@ class Loop:
 
     def figures(self, outcome, folder: Path) -> list[Path]:
         """Figs. 6 and 7 of the seed (run 0), the current's spectrum, and the per-run errors."""
-        from .signal_filtering_figures import figures
-
-        return figures(outcome, Path(folder))
+        return signal_filtering_figures.figures(outcome, Path(folder))

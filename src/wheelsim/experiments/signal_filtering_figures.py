@@ -8,18 +8,17 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 
 from .. import plotting
-from .signal_filtering import SIGNALS, Config, _series
+from .signal_filtering_schema import SIGNALS, Config, recorded_series
 
 __all__ = ["figures"]
 
 
 def figures(outcome, folder: Path) -> list[Path]:
     """Figs. 6 and 7 of the seed (run 0), the current's spectrum, and the per-run errors."""
-    import matplotlib.pyplot as plt
-
     result = outcome.results["filtering"]
     cfg: Config = outcome.scenario.config
     t = result.time
@@ -35,10 +34,10 @@ def figures(outcome, folder: Path) -> list[Path]:
     for number, (signal, (raw, unit)) in zip((6, 7), SIGNALS.items()):
         panels = windows[signal]
         fig, axes = plt.subplots(len(panels), 1, figsize=(8, 3.1 * len(panels)))
-        series = [(_series(result, raw)[0], dict(color="tab:blue", lw=0.8, label="measured (raw)")),
-                  (_series(result, f"{signal}_kalman")[0], dict(color="tab:red", lw=1.4, label="scalar Kalman")),
-                  (_series(result, f"{signal}_lowpass")[0], dict(color="goldenrod", lw=1.4, label=f"first order, tau = {cfg.filters.lowpass_time_constant} s")),
-                  (_series(result, f"{signal}_true")[0], dict(color="black", lw=1.0, ls="--", label="true"))]
+        series = [(recorded_series(result, raw)[0], dict(color="tab:blue", lw=0.8, label="measured (raw)")),
+                  (recorded_series(result, f"{signal}_kalman")[0], dict(color="tab:red", lw=1.4, label="scalar Kalman")),
+                  (recorded_series(result, f"{signal}_lowpass")[0], dict(color="goldenrod", lw=1.4, label=f"first order, tau = {cfg.filters.lowpass_time_constant} s")),
+                  (recorded_series(result, f"{signal}_true")[0], dict(color="black", lw=1.0, ls="--", label="true"))]
         for ax, ((lo, hi), subtitle) in zip(axes, panels):
             inside = (t >= lo - 1e-9) & (t <= hi + 1e-9)
             for values, style in series:
@@ -60,14 +59,12 @@ def figures(outcome, folder: Path) -> list[Path]:
 
 def _spectrum_figure(outcome):
     """Periodogram of the raw steady-state current and both filters' steady-state gains."""
-    import matplotlib.pyplot as plt
-
     result = outcome.results["filtering"]
     cfg: Config = outcome.scenario.config
     m = outcome.metrics
     ts = cfg.sampling.period
     steady = result.time >= cfg.analysis.steady_state_start - 1e-12
-    z = _series(result, "current_measured")[0, steady]
+    z = recorded_series(result, "current_measured")[0, steady]
     x = (z - z.mean()) * np.hanning(z.size)
     n = 64 * z.size
     freqs = np.fft.rfftfreq(n, d=ts)
@@ -96,8 +93,6 @@ def _spectrum_figure(outcome):
 
 def _runs_figure(outcome):
     """Per-run RMSE of the Kalman filter against the first-order filter, both signals."""
-    import matplotlib.pyplot as plt
-
     m = outcome.metrics
     fig, axes = plt.subplots(1, 2, figsize=(9, 4.2))
     for ax, (signal, (_, unit)) in zip(axes, SIGNALS.items()):

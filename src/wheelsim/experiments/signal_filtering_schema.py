@@ -1,8 +1,10 @@
 """YAML schema of loop ``signal_filtering``: the sections of its scenario file.
 
 Each section is a strict pydantic model (an unknown key is an error); :class:`Config` is the whole
-file. The experiment (design tests, evaluation runs, metrics and the loop) is in
-:mod:`wheelsim.experiments.signal_filtering`, which re-exports every name defined here.
+file; :data:`SIGNALS` and :func:`recorded_series` name and read the signals a run records (for
+the experiment and its figures alike). The experiment (design tests, evaluation runs, metrics
+and the loop) is in :mod:`wheelsim.experiments.signal_filtering`, which re-exports every name
+defined here.
 
 See Also
 --------
@@ -29,6 +31,8 @@ __all__ = [
     "DesignSection",
     "AnalysisSection",
     "Config",
+    "SIGNALS",
+    "recorded_series",
 ]
 
 PositiveFloat = Annotated[float, Field(gt=0)]
@@ -110,3 +114,17 @@ class Config(CommonConfig):
     filters: FiltersSection = Field(default_factory=FiltersSection)
     design: DesignSection = Field(default_factory=DesignSection)
     analysis: AnalysisSection = Field(default_factory=AnalysisSection)
+
+
+# ---------------------------------------------------------------------------------------- recorded signals
+#: the two filtered signals: name -> (raw bus signal, unit)
+SIGNALS = {"current": ("current_measured", "A"), "speed": ("speed_measured", "rad/s")}
+
+
+def recorded_series(result, name: str):
+    """A (B, T) series of a run's :class:`~wheelsim.sim.Result`: a (1,)-shaped bus signal or the plant's speed."""
+    if name == "speed_true":
+        return result["state.speed"]
+    if name == "current_true":
+        return result["current_measured_true"][..., 0]
+    return result[name][..., 0]
