@@ -32,9 +32,11 @@ import math
 from pathlib import Path
 from typing import Literal
 
+import matplotlib.pyplot as plt
 import numpy as np
 from pydantic import Field, model_validator
 
+from .. import plotting
 from ..control.kinematic import MartinsTanhController, WheelSpeedReference
 from ..control.pi import PIController
 from ..estimation.odometry import Odometry
@@ -471,16 +473,12 @@ class Loop:
 
     def figures(self, outcome, folder: Path) -> list[Path]:
         """Seed Fig. 8 (paths of the four modes, test 1), Fig. 9 (speeds, test 1), all paths."""
-        import matplotlib.pyplot as plt
-
-        from .. import plotting
-
         tests = list(outcome.scenario.config.tests)
         files = []
         first = tests[0]
-        files.append(plotting.save(self._paths_figure(plt, outcome, first, f"{first}: monitored paths (seed Fig. 8)"),
+        files.append(plotting.save(self._paths_figure(outcome, first, f"{first}: monitored paths (seed Fig. 8)"),
                                    folder / f"{first}_fig8_paths.png"))
-        files.append(plotting.save(self._speed_figure(plt, outcome, first), folder / f"{first}_fig9_speeds.png"))
+        files.append(plotting.save(self._speed_figure(outcome, first), folder / f"{first}_fig9_speeds.png"))
         fig, axes = plt.subplots(len(tests), 1, figsize=(11, 2.6 * len(tests)), squeeze=False)
         for ax, t in zip(axes[:, 0], tests):
             self._draw_paths(ax, outcome, t)
@@ -508,7 +506,7 @@ class Loop:
         ax.set_ylabel("y [m]")
         ax.grid(True, alpha=0.3)
 
-    def _paths_figure(self, plt, outcome, t: str, title: str):
+    def _paths_figure(self, outcome, t: str, title: str):
         fig, ax = plt.subplots(figsize=(11, 4))
         self._draw_paths(ax, outcome, t)
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
@@ -516,7 +514,7 @@ class Loop:
         fig.tight_layout()
         return fig
 
-    def _speed_figure(self, plt, outcome, t: str):
+    def _speed_figure(self, outcome, t: str):
         closed, scans = outcome.results[t], outcome.results[f"{t}_lidar"]
         cfg = outcome.scenario.config
         tl = self.timeline(cfg, t)

@@ -30,14 +30,16 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Literal
 
+import matplotlib.pyplot as plt
 import numpy as np
 from pydantic import Field, model_validator
 
+from .. import plotting
 from ..control.pi import PIController, direct_synthesis
 from ..models.motor import DCMotorParams, MotorPlant
 from ..report import table
 from ..scenario.registry import registry
-from ..scenario.schema import CommonConfig, Strict, step_problems
+from ..scenario.schema import CommonConfig, SimSettings, Strict, step_problems
 from ..sensors.encoder import HallEncoder
 from ..sim import Result, SignalSpec, Simulator
 from .motor_identification import (
@@ -589,10 +591,6 @@ class Loop:
 
     def figures(self, outcome, folder: Path) -> list[Path]:
         """Speed and voltage against time for every T_c, with and without the ramp."""
-        import matplotlib.pyplot as plt
-
-        from .. import plotting
-
         cfg: Config = outcome.scenario.config
         res = outcome.results["closed_loop"]
         cases = self.cases(cfg)
@@ -628,7 +626,5 @@ class Loop:
 
 def _bench_sim(cfg: Config):
     """Simulation settings of the identification bench: the scenario's dt and integrator, records at the encoder period."""
-    from ..scenario.schema import SimSettings
-
     return SimSettings(dt=cfg.sim.dt, duration=cfg.identification_bench.bench.hold + cfg.identification_bench.bench.run_down,
                        integrator=cfg.sim.integrator, record_period=cfg.identification_bench.encoder.period)
