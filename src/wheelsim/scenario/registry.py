@@ -147,7 +147,7 @@ def load_plugins() -> None:
 
 REGISTRIES: dict[str, Registry] = {
     kind: Registry(kind)
-    for kind in ("loop", "robot", "sensor", "speed_controller", "trajectory_controller", "path")
+    for kind in ("loop", "robot", "sensor", "speed_controller", "trajectory_controller", "path", "plant", "block")
 }
 
 

@@ -1,0 +1,234 @@
+"""``loop: closed_loop``: any loop written in YAML alone, a plant and an ordered list of blocks.
+
+```yaml
+loop: closed_loop
+plant: {type: omni3, preset: reference}
+blocks:
+  - {type: hall_encoder, period: 0.01, gear_ratio: 19, angle_states: [6, 7, 8], output: wheel_speed}
+  - {type: setpoint, period: 0.01, values: [[0, 0, 0], [5, -5, 0]], times: [0, 1], output: wheel_speed_reference}
+  - {type: pi, period: 0.01, kp: 0.5, ti: 0.2, limit: 12, channels: [w1, w2, w3], measurement: wheel_speed}
+metrics:
+  - {name: speed_rmse, kind: rmse, signal: "wheel_speed", reference: "wheel_speed_reference", start: 1.5}
+```
+
+Blocks come from the ``block`` registry (:mod:`wheelsim.scenario.blocks`), the plant from the
+``plant`` registry; each block's keys are its own schema's. The blocks run in the order listed,
+every one at its own period: a block reading a signal that a LATER block writes sees that signal's
+held value from the previous sample, so the order itself says where the loop's delay is and no
+algebraic loop can form. Validation (``wheelsim validate``) builds the blocks and checks the
+wiring before anything runs: a signal nobody writes, a signal written twice, the plant's input
+missing or of the wrong size, two blocks with one name, a period that is not a whole number of
+plant steps; each error names the key.
+
+The loop fuses into one compiled function when every block has a kernel (all of the registered
+ones do). ``metrics`` compute per-run numbers from the recorded signals; ``expect`` may check them.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import Field
+
+from .. import plotting
+from ..sim import Result, Simulator
+from .blocks import signal_fields
+from .registry import registry
+from .schema import CommonConfig, Strict, step_problems
+from .tracking import ComponentSpec
+
+__all__ = ["MetricSection", "ClosedLoopConfig", "ClosedLoop", "signal_slice"]
+
+_SLICE = re.compile(r"^(?P<name>[A-Za-z_][\w.]*)(\[(?P<a>-?\d+)?(?P<colon>:)?(?P<b>-?\d+)?\])?$")
+
+
+class MetricSection(Strict):
+    """One per-run metric of the recorded signals, on the samples at t >= ``start``.
+
+    ``signal`` and ``reference`` are signal names with an optional component index or slice
+    (``state[0:2]``, ``voltage[1]``); the error is signal - reference (reference default 0).
+    kinds: ``rmse`` sqrt(mean over samples of sum over components of err^2), ``max_abs``
+    max |err|, ``mean_abs`` mean |err|, ``final_abs`` |err| summed over components at the last sample.
+    """
+
+    name: str = Field(..., pattern=r"^[A-Za-z_][\w]*$")
+    kind: Literal["rmse", "max_abs", "mean_abs", "final_abs"]
+    signal: str
+    reference: str | None = None
+    start: float = Field(0.0, ge=0, description="ignore samples before this time [s]")
+    unit: str = ""
+
+
+class ClosedLoopConfig(CommonConfig):
+    """Schema of a ``loop: closed_loop`` scenario."""
+
+    plant: ComponentSpec
+    blocks: list[ComponentSpec] = Field(..., min_length=1)
+    record: list[str] | None = Field(None, description="bus signals kept in the results (default all)")
+    path: Literal["auto", "fused", "python"] = Field("auto", description="how to run the loop (auto: fused when it can)")
+    metrics: list[MetricSection] = Field(default_factory=list)
+
+
+def signal_slice(text: str) -> tuple[str, slice]:
+    """``"name[a:b]"`` -> ("name", slice(a, b)); ``"name[i]"`` -> ("name", slice(i, i + 1)); ``"name"`` -> all."""
+    m = _SLICE.match(text.strip())
+    if m is None:
+        raise ValueError(f"{text!r} is not a signal name with an optional [index] or [start:stop]")
+    a = int(m["a"]) if m["a"] is not None else None
+    b = int(m["b"]) if m["b"] is not None else None
+    if m["colon"] is None:
+        if a is None:
+            return m["name"], slice(None)
+        return m["name"], slice(a, a + 1 if a != -1 else None)
+    return m["name"], slice(a, b)
+
+
+class ClosedLoop:
+    """How a ``closed_loop`` scenario is checked, run and measured."""
+
+    perturbable = ("plant",)
+
+    def __init__(self) -> None:
+        self.metric_units: dict[str, str] = {}
+
+    def component_specs(self, cfg: ClosedLoopConfig) -> dict[tuple, tuple[str, ComponentSpec]]:
+        specs = {("plant",): ("plant", cfg.plant)}
+        for i, spec in enumerate(cfg.blocks):
+            specs[("blocks", i)] = ("block", spec)
+        return specs
+
+    # ------------------------------------------------------------------ building and checking
+    def build(self, cfg: ClosedLoopConfig, comps: dict[tuple, Any], plant_cfg: Any | None = None):
+        """(plant, blocks) from the validated components; ``plant_cfg`` may be a perturbed one."""
+        plant = registry("plant").get(cfg.plant.type).build(plant_cfg if plant_cfg is not None else comps[("plant",)])
+        blocks = [registry("block").get(spec.type).build(comps[("blocks", i)]) for i, spec in enumerate(cfg.blocks)]
+        return plant, blocks
+
+    def simulator(self, cfg: ClosedLoopConfig, plant, blocks) -> Simulator:
+        s = cfg.sim
+        return Simulator(plant, blocks, dt=s.dt, duration=s.duration, integrator=s.integrator,
+                         record_period=s.record_period, divergence_bound=s.divergence_bound, path=cfg.path,
+                         record=cfg.record)
+
+    def check(self, cfg: ClosedLoopConfig, comps: dict[tuple, Any]) -> list[tuple[tuple, str]]:
+        """Timing, names and wiring, each problem with the key it is about."""
+        self.metric_units = {m.name: m.unit for m in cfg.metrics}
+        periods = [(("blocks", i, "period"), comps[("blocks", i)].period) for i in range(len(cfg.blocks))]
+        latencies = [(("blocks", i, "latency"), getattr(comps[("blocks", i)], "latency", 0.0)) for i in range(len(cfg.blocks))]
+        problems = step_problems(cfg.sim.dt, durations=[(("sim", "duration"), cfg.sim.duration)], periods=periods)
+        problems += [p for p in step_problems(cfg.sim.dt, periods=[x for x in latencies if x[1]])]
+        if problems:
+            return problems
+        try:
+            plant, blocks = self.build(cfg, comps)
+        except ValueError as exc:  # a block's own validation (shapes of gains, labels, ...)
+            return [(("blocks",), str(exc))]
+        return self._wiring_problems(cfg, comps, plant, blocks)
+
+    def _wiring_problems(self, cfg, comps, plant, blocks) -> list[tuple[tuple, str]]:
+        names: dict[str, int] = {}
+        for i, block in enumerate(blocks):
+            if block.name in names:
+                return [(("blocks", i, "name"), f"block name {block.name!r} is taken by blocks[{names[block.name]}]; "
+                         "names must be unique (each names a random stream)")]
+            names[block.name] = i
+        writer: dict[str, int] = {}
+        for i, block in enumerate(blocks):
+            for signal in block.outputs:
+                if signal == "state":
+                    return [(self._signal_key(cfg, comps, i, signal, "output"), "'state' is the plant state; no block may write it")]
+                if signal in writer:
+                    return [(self._signal_key(cfg, comps, i, signal, "output"),
+                             f"signal {signal!r} is already written by blocks[{writer[signal]}] ({blocks[writer[signal]].name})")]
+                writer[signal] = i
+        for i, block in enumerate(blocks):
+            for signal in block.inputs:
+                if signal != "state" and signal not in writer:
+                    known = ", ".join(sorted(writer)) or "none"
+                    return [(self._signal_key(cfg, comps, i, signal, "input"),
+                             f"block {block.name!r} reads {signal!r}, which no block writes; signals: {known}")]
+        if plant.input_signal not in writer:
+            return [(("plant",), f"the plant reads {plant.input_signal!r} ({plant.input_size} values), which no block writes")]
+        spec = blocks[writer[plant.input_signal]].outputs[plant.input_signal]
+        if spec.shape != (plant.input_size,):
+            i = writer[plant.input_signal]
+            return [(self._signal_key(cfg, comps, i, plant.input_signal, "output"),
+                     f"the plant needs {plant.input_signal!r} of shape ({plant.input_size},), blocks[{i}] writes {spec.shape}")]
+        for j, metric in enumerate(cfg.metrics):
+            for key in ("signal", "reference"):
+                text = getattr(metric, key)
+                if text is None:
+                    continue
+                try:
+                    name, _ = signal_slice(text)
+                except ValueError as exc:
+                    return [(("metrics", j, key), str(exc))]
+                if name != "state" and name not in writer:
+                    return [(("metrics", j, key), f"no signal {name!r}; signals: state, {', '.join(sorted(writer))}")]
+        return []
+
+    @staticmethod
+    def _signal_key(cfg, comps, i: int, signal: str, role: str) -> tuple:
+        """The key of blocks[i] whose value names ``signal`` (or blocks[i] when none does)."""
+        block_cfg = comps[("blocks", i)]
+        for field, kind in signal_fields(type(block_cfg)).items():
+            value = getattr(block_cfg, field)
+            if value is None or not kind.startswith(role):
+                continue
+            if value == signal or (kind == "output_prefix" and signal.startswith(f"{value}_")) or (
+                    kind == "output" and signal.startswith(f"{value}_")):
+                return ("blocks", i, field)
+        return ("blocks", i)
+
+    # ------------------------------------------------------------------ running
+    def run(self, scenario, comps: dict[tuple, Any], run_indices: list[int], seed: int):
+        cfg: ClosedLoopConfig = scenario.config
+        plant, blocks = self.build(cfg, scenario.components, plant_cfg=comps[("plant",)])
+        result = self.simulator(cfg, plant, blocks).run(batch=len(run_indices), seed=seed, run_indices=run_indices)
+        return {"loop": result}, self.metrics(cfg, result)
+
+    @staticmethod
+    def metrics(cfg: ClosedLoopConfig, result: Result) -> dict[str, np.ndarray]:
+        """The ``metrics:`` of the config, per run (MetricSection's definitions)."""
+        out = {}
+        for m in cfg.metrics:
+            keep = result.time >= m.start - 1e-12
+            name, sl = signal_slice(m.signal)
+            err = result[name][:, keep][..., sl]
+            if m.reference is not None:
+                rname, rsl = signal_slice(m.reference)
+                err = err - result[rname][:, keep][..., rsl]
+            err = err.reshape(err.shape[0], err.shape[1], -1)
+            if m.kind == "rmse":
+                out[m.name] = np.sqrt(np.mean(np.sum(err**2, axis=-1), axis=-1))
+            elif m.kind == "max_abs":
+                out[m.name] = np.max(np.abs(err), axis=(1, 2))
+            elif m.kind == "mean_abs":
+                out[m.name] = np.mean(np.abs(err), axis=(1, 2))
+            else:
+                out[m.name] = np.sum(np.abs(err[:, -1]), axis=-1)
+        return out
+
+    def tables(self, outcome) -> list[str]:
+        return []
+
+    def figures(self, outcome, folder: Path) -> list[Path]:
+        """One panel per recorded bus signal of run 0, and the plant state."""
+        result = outcome.results["loop"]
+        t = result.time
+        panels = []
+        for name, values in result.signals.items():
+            v = values[0].reshape(len(t), -1)
+            labels = result.labels.get(name) or tuple(str(i) for i in range(v.shape[1]))
+            panels.append((name, result.units.get(name, ""), [(str(lab), v[:, i], "-") for i, lab in enumerate(labels)]))
+        fig = plotting.series_figure(t, panels, f"{outcome.scenario.name}: run 0")
+        return [plotting.save(fig, folder / "signals.png")]
+
+
+@registry("loop").register("closed_loop", ClosedLoopConfig)
+def closed_loop() -> ClosedLoop:
+    """Any plant and blocks, wired by signal name in YAML (scenario/closed_loop.py)."""
+    return ClosedLoop()
