@@ -1,4 +1,4 @@
-"""Pieces both benchmark scripts share: the table, the versions, the atomic JSON write.
+"""Pieces the benchmark scripts share: the table, the versions, the atomic JSON write, the child runs.
 
 Standard library only at module level: the scripts' child mode times the heavy imports itself.
 """
@@ -61,22 +61,57 @@ def median_time(fn, repeats: int) -> tuple[float, list[float]]:
     return statistics.median(times), times
 
 
-def run_child_twice(script: Path, repeats: int, cwd: Path | None = None) -> dict:
-    """Run ``script --child`` with an empty numba cache ("cold"), then again on it ("cached").
+def fresh_cache_env(root: str) -> dict:
+    """The environment with both of wheelsim's compile caches redirected under ``root``.
 
-    Each child prints one JSON line of its own timings; this adds its process wall time and, at the
-    end, how many cache files the first run wrote. The temporary cache is removed afterwards.
+    ``NUMBA_CACHE_DIR`` holds numba's compiled functions; ``WHEELSIM_CACHE_DIR`` the generated
+    source of the fused loops and batched steppers (numba caches a function only next to a module
+    it can import, so an emptied numba cache alone would still find the generated files). A cold
+    compile needs both empty.
+    """
+    return dict(os.environ, NUMBA_CACHE_DIR=os.path.join(root, "numba"), WHEELSIM_CACHE_DIR=os.path.join(root, "wheelsim"))
+
+
+def count_files(root: str) -> int:
+    return sum(len(files) for _, _, files in os.walk(root))
+
+
+def timed_calls(fn, repeats: int) -> tuple[list[float], list[float]]:
+    """Wall and CPU time (this process, every thread) of ``repeats`` calls of ``fn``, garbage
+    collected before each. CPU / wall near the number of threads the call runs on means it had
+    the cores; well below, it waited for them (a shared machine)."""
+    import gc
+    import time
+
+    walls, cpus = [], []
+    for _ in range(repeats):
+        gc.collect()
+        start, cpu = time.perf_counter(), time.process_time()
+        fn()
+        walls.append(time.perf_counter() - start)
+        cpus.append(time.process_time() - cpu)
+    return walls, cpus
+
+
+def run_child_twice(script: Path, repeats: int, cwd: Path | None = None) -> dict:
+    """Run ``script --child`` with empty compile caches ("cold"), then again on them ("cached").
+
+    Each child prints one JSON line of its own timings; this adds its process wall time, the load
+    average when it started and, at the end, how many cache files the first run wrote. The
+    temporary caches (numba's and wheelsim's generated modules, :func:`fresh_cache_env`) are
+    removed afterwards.
     """
     import shutil
     import subprocess
     import sys
     import time
 
-    cache = tempfile.mkdtemp(prefix="wheelsim-numba-cache-")
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+    cache = tempfile.mkdtemp(prefix="wheelsim-bench-cache-")
+    env = fresh_cache_env(cache)
     out: dict = {}
     try:
         for label in ("cold", "cached"):
+            load = os.getloadavg()[0]
             start = time.perf_counter()
             proc = subprocess.run(
                 [sys.executable, str(script), "--child", "--child-repeats", str(repeats)],
@@ -85,8 +120,10 @@ def run_child_twice(script: Path, repeats: int, cwd: Path | None = None) -> dict
             wall = time.perf_counter() - start
             if proc.returncode != 0:
                 raise RuntimeError(f"{label} child failed:\n{proc.stderr}")
-            out[label] = {**json.loads(proc.stdout.strip().splitlines()[-1]), "process_wall_s": wall}
-        out["cache_files"] = sum(len(files) for _, _, files in os.walk(cache))
+            out[label] = {**json.loads(proc.stdout.strip().splitlines()[-1]), "process_wall_s": wall,
+                          "load_average_1min": load}
+            if label == "cold":
+                out["cache_files"] = count_files(cache)
     finally:
         shutil.rmtree(cache, ignore_errors=True)
     return out
