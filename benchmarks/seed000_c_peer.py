@@ -2,8 +2,9 @@
 
 Usage::
 
-    python benchmarks/seed000_c_peer.py            # 10 s horizon, about 1 min
+    python benchmarks/seed000_c_peer.py            # 10 s horizon, about 1.5 min
     python benchmarks/seed000_c_peer.py --quick    # 2 s horizon, fewer repeats: about 15 s
+    python benchmarks/seed000_c_peer.py --rounds 3 # every measurement 3 times, interleaved; medians of all
 
 The C peer (``benchmarks/c/seed000_proposed.c``) is the loop that
 :func:`wheelsim.experiments.seed000_closed_loop.simulate_tracking` runs for the ``proposed`` case
@@ -20,10 +21,12 @@ come from the library, and the noise is drawn in Python from the generators whee
 (:func:`wheelsim.sim.run_generators`) and passed in, so the C trajectory can be compared with
 wheelsim's (``tests/test_benchmark_c_peer.py``: bitwise equal here).
 
-As a script it times the C loop (one thread) and wheelsim's ``simulate_tracking`` (and, while it
-exists, the hand-fused ``simulate_compiled``) on the same loop at B = 1 and B = 240 with numba on
-one and two threads, prints a table and writes ``benchmarks/results_seed000_c_peer.json``. Without
-a C compiler it says so and exits 0.
+As a script it times the C loop (one thread) and wheelsim's ``simulate_tracking`` on the same loop
+at B = 1 and B = 240, on the generated fused loop (the default path) and on the Python engine
+(``path="python"``), with numba on one and two threads; it splits the fused call into the
+generated function, the noise draws and the Python around them; it checks the issue's targets
+(fused on one thread at most 2x the C loop at B = 1 and 1.5x at B = 240), prints tables and
+writes ``benchmarks/results_seed000_c_peer.json``. Without a C compiler it says so and exits 0.
 """
 
 from __future__ import annotations
@@ -292,6 +295,10 @@ def _rows(value) -> int | None:
 
 
 # ------------------------------------------------------------------------------------- benchmark
+#: The issue's targets for the fused loop on ONE numba thread: at most this many times the C loop.
+TARGET_RATIO = {1: 2.0, 240: 1.5}
+
+
 def _load(duration: float):
     from wheelsim.scenario import load_scenario
 
@@ -309,14 +316,67 @@ def _with_threads(threads: int, fn):
         numba.set_num_threads(before)
 
 
+class _Breakdown:
+    """Where a ``simulate_tracking`` call spends its time: wraps (for the duration of a ``with``)
+    ``Simulator.run``, the generated loop's ``FusedLoop.run`` (the numba function, with the thread
+    pool that runs its chunks) and ``draw_normals`` (the noise, drawn up front), and sums them."""
+
+    def __enter__(self):
+        from wheelsim.sim import compiler, engine
+
+        self.spent = {"simulator_run": 0.0, "fused_loop_run": 0.0, "draw_normals": 0.0}
+        self._saved = [(engine.Simulator, "run", engine.Simulator.run), (compiler.FusedLoop, "run", compiler.FusedLoop.run),
+                       (engine, "draw_normals", engine.draw_normals)]
+        for (owner, attr, fn), key in zip(self._saved, self.spent):
+            setattr(owner, attr, self._timed(fn, key))
+        return self
+
+    def _timed(self, fn, key):
+        def wrapper(*args, **kwargs):
+            start = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.spent[key] += time.perf_counter() - start
+        return wrapper
+
+    def __exit__(self, *exc):
+        for owner, attr, fn in self._saved:
+            setattr(owner, attr, fn)
+        return False
+
+
+def _breakdown(call, repeats: int) -> dict:
+    """Per-call means (s) of the parts of ``call`` (a fused ``simulate_tracking``), over ``repeats`` calls."""
+    total = 0.0
+    with _Breakdown() as b:
+        for _ in range(repeats):
+            start = time.perf_counter()
+            call()
+            total += time.perf_counter() - start
+    sp = {k: v / repeats for k, v in b.spent.items()}
+    total /= repeats
+    return {
+        "total_s": total,
+        "fused_loop_run_s": sp["fused_loop_run"],  # the generated numba function (and its thread pool)
+        "draw_normals_s": sp["draw_normals"],  # the sensors' noise, every tick drawn up front
+        "simulator_setup_s": sp["simulator_run"] - sp["fused_loop_run"] - sp["draw_normals"],  # kernel_setup, tables, records, Result
+        "simulate_tracking_rest_s": total - sp["simulator_run"],  # building plant and blocks, target and force series
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     import argparse
+    import statistics
 
     sys.path.insert(0, str(HERE))
-    from _common import median_time, table, versions, write_json
+    from _common import table, timed_calls, versions, write_json
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="2 s horizon instead of 10 s, fewer repeats")
+    parser.add_argument("--rounds", type=int, default=1,
+                        help="measure everything this many times, interleaved; each figure is the median of all "
+                             "its calls (default: %(default)s)")
     parser.add_argument("--output", type=Path, default=DEFAULT_OUTPUT, help="JSON file (default: %(default)s)")
     args = parser.parse_args(argv)
     if find_compiler() is None:
@@ -324,6 +384,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"seed000_c_peer: no C compiler found ({wanted}); the C peer benchmark is SKIPPED (exit 0).")
         return 0
     started = time.perf_counter()
+    load_start = os.getloadavg()
     info = build_library()
     print(f"C peer built with: {info['command']}\n  ({info['version']})", flush=True)
 
@@ -332,81 +393,122 @@ def main(argv: list[str] | None = None) -> int:
     from wheelsim.experiments.seed000_closed_loop import simulate_tracking
     from wheelsim.experiments.seed000_target_tracking import case_inputs
 
-    try:
-        from wheelsim.experiments.seed000_compiled import simulate_compiled
-    except ImportError:  # the hand-fused loop is to be deleted; its rows are then skipped
-        simulate_compiled = None
-
     quick = args.quick
     horizon = 2.0 if quick else 10.0
     scenario = _load(horizon)
     max_threads = numba.config.NUMBA_NUM_THREADS
     thread_counts = sorted({1, min(2, max_threads)})
     batches = (1, 240)
-    rows: list[dict] = []
 
-    def c_reps(b):
-        return (5 if quick else 9) if b == 1 else (2 if quick else 3)
+    def reps(kind, b):
+        if kind == "python":
+            return 1 if quick else (3 if b == 1 else 2)
+        if b == 1:  # C and fused at B = 1 take milliseconds: many repeats
+            return 5 if quick else 15
+        return 2 if quick else (3 if kind == "c" else 5)
 
-    def ws_reps(b):
-        return 1 if quick else 3
-
+    # (path, batch, threads) -> {"all_s": [...], "loads": [...], "max_abs_state_difference_to_c": ...}
+    samples: dict = {}
+    inputs = {}
     for b in batches:
         runs = list(range(b))
         robot, setup, settings = case_inputs(scenario, CASE, runs)
-        n = round(setup.duration / setup.dt)
-        print(f"B = {b}: C peer ...", flush=True)
         loop = CPeerLoop(robot, settings, setup, runs)
-        ref = loop.run()  # warm-up, and the trajectory the others are compared with
-        med, times = median_time(loop.run, c_reps(b))
-        rows.append({"path": "C peer, run_loop only", "batch": b, "threads": 1, "horizon_s": horizon,
-                     "repeats": len(times), "wall_s": med, "all_s": times, "us_per_run_step": med / (b * n) * 1e6,
-                     "max_abs_state_difference_to_c": 0.0})
-        med, times = median_time(lambda: c_peer_run(robot, settings, setup, runs), c_reps(b))
-        rows.append({"path": "C peer, with Python set-up (blocks, noise draws)", "batch": b, "threads": 1,
-                     "horizon_s": horizon, "repeats": len(times), "wall_s": med, "all_s": times,
-                     "us_per_run_step": med / (b * n) * 1e6, "max_abs_state_difference_to_c": 0.0})
-        paths = [("simulate_tracking", simulate_tracking)]
-        if simulate_compiled is not None:
-            paths.append(("simulate_compiled", simulate_compiled))
-        for name, fn in paths:
-            for threads in thread_counts:
-                print(f"B = {b}: {name}, numba threads = {threads} ...", flush=True)
+        inputs[b] = (robot, setup, settings, runs, loop, loop.run())  # warm-up; the trajectory the others meet
 
-                def call(fn=fn):
-                    return fn(robot, settings, setup, runs)
+    def record(key, timing, diff):
+        entry = samples.setdefault(key, {"all_s": [], "cpu_s": [], "loads": [], "max_abs_state_difference_to_c": 0.0})
+        entry["all_s"] += timing[0]
+        entry["cpu_s"] += timing[1]
+        entry["loads"].append(os.getloadavg()[0])
+        entry["max_abs_state_difference_to_c"] = max(entry["max_abs_state_difference_to_c"], diff)
 
-                out = _with_threads(threads, call)  # warm-up (compiles or loads the numba cache)
-                med, times = _with_threads(threads, lambda call=call: median_time(call, ws_reps(b)))
-                rows.append({"path": name, "batch": b, "threads": threads, "horizon_s": horizon,
-                             "repeats": len(times), "wall_s": med, "all_s": times,
-                             "us_per_run_step": med / (b * n) * 1e6,
-                             "max_abs_state_difference_to_c": float(np.max(np.abs(np.asarray(out["state"]) - ref.state)))})
-        if simulate_compiled is None:
-            rows.append({"path": "simulate_compiled", "batch": b, "skipped": "not importable (ImportError)"})
+    timed = timed_calls
 
-    c_us = {r["batch"]: r["us_per_run_step"] for r in rows if r["path"] == "C peer, run_loop only"}
+    breakdowns: dict = {}
+    for rnd in range(args.rounds):
+        for b in batches:
+            robot, setup, settings, runs, loop, ref = inputs[b]
+            print(f"round {rnd + 1}/{args.rounds}, B = {b}: C peer (load {os.getloadavg()[0]:.2f}) ...", flush=True)
+            record(("C run_loop", b, 1), timed(loop.run, reps("c", b)), 0.0)
+            record(("C with Python set-up", b, 1),
+                   timed(functools.partial(c_peer_run, robot, settings, setup, runs), reps("c", b)), 0.0)
+            for path in ("fused", "python"):
+                for threads in thread_counts:
+                    print(f"round {rnd + 1}/{args.rounds}, B = {b}: simulate_tracking path={path}, numba threads = "
+                          f"{threads} (load {os.getloadavg()[0]:.2f}) ...", flush=True)
+
+                    def call(path=path, robot=robot, settings=settings, setup=setup, runs=runs):
+                        return simulate_tracking(robot, settings, setup, runs, path=path)
+
+                    out = _with_threads(threads, call)  # warm-up (compiles or loads the caches)
+                    diff = float(np.max(np.abs(np.asarray(out["state"]) - ref.state)))
+                    times = _with_threads(threads, lambda call=call: timed(call, reps(path, b)))
+                    record((path, b, threads), times, diff)
+                    if path == "fused":
+                        bd = _with_threads(threads, lambda call=call: _breakdown(call, reps(path, b)))
+                        breakdowns.setdefault((b, threads), []).append(bd)
+
+    names = {"C run_loop": "C peer, run_loop only", "C with Python set-up": "C peer, with Python set-up (blocks, noise draws)",
+             "fused": "simulate_tracking, fused (default)", "python": 'simulate_tracking, path="python"'}
+    rows: list[dict] = []
+    for (path, b, threads), e in samples.items():
+        n = round(inputs[b][1].duration / inputs[b][1].dt)
+        med = statistics.median(e["all_s"])
+        rows.append({"path": names[path], "key": path, "batch": b, "threads": threads, "horizon_s": horizon,
+                     "repeats": len(e["all_s"]), "wall_s": med, "all_s": e["all_s"], "load_average_1min": e["loads"],
+                     "cpu_over_wall": statistics.median(c / w for c, w in zip(e["cpu_s"], e["all_s"])),
+                     "us_per_run_step": med / (b * n) * 1e6,
+                     "max_abs_state_difference_to_c": e["max_abs_state_difference_to_c"]})
+    us = {(r["key"], r["batch"], r["threads"]): r["us_per_run_step"] for r in rows}
     for r in rows:
-        if "us_per_run_step" in r:
-            r["ratio_to_c_run_loop"] = r["us_per_run_step"] / c_us[r["batch"]]
-    table_rows = []
-    for r in rows:
-        if "skipped" in r:
-            table_rows.append([r["path"], str(r["batch"]), "-", "-", "-", "-", "-", r["skipped"]])
-            continue
-        table_rows.append([r["path"], str(r["batch"]), str(r["threads"]), f"{r['horizon_s']:g} s", f"{r['wall_s']:.3g} s",
-                           f"{r['us_per_run_step']:.3g}", f"{r['ratio_to_c_run_loop']:.3g}",
-                           f"{r['max_abs_state_difference_to_c']:.1e}"])
+        r["ratio_to_c_run_loop"] = r["us_per_run_step"] / us[("C run_loop", r["batch"], 1)]
+        r["ratio_to_c_with_setup"] = r["us_per_run_step"] / us[("C with Python set-up", r["batch"], 1)]
+    table_rows = [[r["path"], str(r["batch"]), str(r["threads"]), f"{r['horizon_s']:g} s", f"{r['wall_s']:.3g} s",
+                   f"{r['us_per_run_step']:.3g}", f"{r['ratio_to_c_run_loop']:.3g}", f"{r['ratio_to_c_with_setup']:.3g}",
+                   f"{r['max_abs_state_difference_to_c']:.1e}",
+                   f"{min(r['load_average_1min']):.2f}-{max(r['load_average_1min']):.2f}", f"{r['cpu_over_wall']:.2f}"]
+                  for r in rows]
+
+    targets = []
+    for b, limit in TARGET_RATIO.items():
+        ratio = us[("fused", b, 1)] / us[("C run_loop", b, 1)]
+        ratio_setup = us[("fused", b, 1)] / us[("C with Python set-up", b, 1)]
+        targets.append({"case": f"fused on ONE thread / C run_loop, B = {b}", "batch": b, "ratio": ratio,
+                        "ratio_to_c_with_setup": ratio_setup, "target": limit, "met": ratio <= limit})
+    target_rows = [[t["case"], f"{t['ratio']:.3g}", f"{t['ratio_to_c_with_setup']:.3g}", f"<= {t['target']:g}",
+                    "yes" if t["met"] else "NO"] for t in targets]
+
+    split = []
+    for (b, threads), bds in breakdowns.items():
+        n = round(inputs[b][1].duration / inputs[b][1].dt)
+        med = {k: statistics.median(d[k] for d in bds) for k in bds[0]}
+        split.append({"batch": b, "threads": threads, **med,
+                      **{k.replace("_s", "_us_per_run_step"): v / (b * n) * 1e6 for k, v in med.items()}})
+    split_rows = [[str(d["batch"]), str(d["threads"]), f"{d['total_s'] * 1e3:.3g} ms", f"{d['fused_loop_run_s'] * 1e3:.3g} ms",
+                   f"{d['draw_normals_s'] * 1e3:.3g} ms", f"{d['simulator_setup_s'] * 1e3:.3g} ms",
+                   f"{d['simulate_tracking_rest_s'] * 1e3:.3g} ms", f"{d['fused_loop_run_us_per_run_step']:.3g}"] for d in split]
+
     print()
-    print(table(["path", "B", "threads", "horizon", "wall (median)", "us/run-step", "/ C run_loop",
-                 "max |state - C|"], table_rows))
+    print(table(["path", "B", "threads", "horizon", "wall (median)", "us/run-step", "/ C run_loop", "/ C with set-up",
+                 "max |state - C|", "load avg", "CPU / wall"], table_rows))
+    print()
+    print(table(["target (issue)", "ratio to C run_loop", "ratio to C with set-up", "target", "met?"], target_rows))
+    print()
+    print(table(["B", "threads", "simulate_tracking", "FusedLoop.run (numba)", "draw_normals", "Simulator set-up",
+                 "simulate_tracking rest", "FusedLoop.run us/run-step"], split_rows))
     total = time.perf_counter() - started
-    print(f"\n{'quick' if quick else 'full'} benchmark took {total:.1f} s; C flags: {' '.join(info['flags'])}; "
+    load_end = os.getloadavg()
+    print(f"\n{'quick' if quick else 'full'} benchmark took {total:.1f} s; load average {load_start[0]:.2f} at the start, "
+          f"{load_end[0]:.2f} at the end (1 min, {os.cpu_count()} CPUs); C flags: {' '.join(info['flags'])}; "
           f"results in {args.output}")
     write_json(args.output, {
         "mode": "quick" if quick else "full",
+        "rounds": args.rounds,
         "timestamp": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count()},
+        "load_average_start": list(load_start),
+        "load_average_end": list(load_end),
         "versions": versions(),
         "compiler": info,
         "loop": f"seed 000 {CASE} case of {CONFIG.name}, {horizon:g} s at dt = 1 ms: omni3 + pulses + eq. (7) "
@@ -414,6 +516,8 @@ def main(argv: list[str] | None = None) -> int:
         "compensated LQR law",
         "numba_threads_available": max_threads,
         "rows": rows,
+        "targets": targets,
+        "fused_breakdown": split,
         "total_s": total,
     })
     return 0
