@@ -40,9 +40,11 @@ from collections.abc import Sequence
 import numpy as np
 from numba import njit
 
+from ..estimation.eso import input_gain_matrix
 from ..sim.kernel_block import KernelBlockMixin
 from ..sim.protocols import KernelSetup, SignalSpec
 from ..sim.views import matrix_view, vector_view
+from .lqr import lqr_gains
 
 __all__ = ["compensated_law", "compensated_law_run", "compensated_law_kernel", "DisturbanceRejectionController"]
 
@@ -165,8 +167,6 @@ def _per_run(value, batch: int, n: int, what: str) -> np.ndarray:
 
 
 def _square_gain(input_gain, batch: int, n: int) -> np.ndarray:
-    from ..estimation.eso import input_gain_matrix
-
     g = input_gain_matrix(input_gain, batch, n)
     if g.shape[2] != n:
         raise ValueError(f"the compensated law needs a square input gain ({n} x {n}), got {g.shape[1:]}")
@@ -276,8 +276,6 @@ class DisturbanceRejectionController(KernelBlockMixin):
     @classmethod
     def from_lqr(cls, position_weight, velocity_weight, input_weight, input_gain, period, **kwargs):
         """Build with K_p, K_d from the double-integrator LQR (:func:`wheelsim.control.lqr.lqr_gains`)."""
-        from .lqr import lqr_gains
-
         kp, kd = lqr_gains(position_weight, velocity_weight, input_weight)
         return cls(kp, kd, input_gain, period, **kwargs)
 

@@ -74,7 +74,7 @@ def lqr_gains(position_weight, velocity_weight=0.0, input_weight=1.0):
     python-control call per element: meant for setup time. For many candidates (a tuner's
     population) :func:`double_integrator_gains` gives the same numbers in closed form.
     """
-    import control
+    import control  # on demand: python-control takes ~1 s to import and only this set-up path needs it
 
     qp, qd, r = _weights(position_weight, velocity_weight, input_weight)
     A, B = double_integrator()

@@ -12,7 +12,6 @@ registered. :mod:`wheelsim.scenario` never imports an experiment.
 
 from __future__ import annotations
 
-from ..scenario.registry import registry
 from . import displacement_tests, motor_identification, seed000_bat_tuning, seed000_target_tracking, signal_filtering
 from . import speed_loop_tuning
 
@@ -24,8 +23,3 @@ __all__ = [
     "signal_filtering",
     "speed_loop_tuning",
 ]
-
-# The seed 000 modules do not register themselves yet (they are being reworked); until they carry
-# their own ``@registry("loop").register`` decorator, their loops are registered here.
-registry("loop").register("seed000_target_tracking", seed000_target_tracking.Config)(seed000_target_tracking.Loop)
-registry("loop").register("seed000_bat_tuning", seed000_bat_tuning.Config)(seed000_bat_tuning.Loop)

@@ -41,17 +41,22 @@ in a separate run of the same robots and noise (bitwise the same runs).
 """
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from datetime import date
 from pathlib import Path
 
+import matplotlib.pyplot as plt
 import numpy as np
 from pydantic import Field, model_validator
 
 from ..control.lqr import double_integrator_gains
 from ..errors import ConfigError, SimulationDiverged
+from ..plotting import save
 from ..report import table
+from ..scenario.registry import registry
+from ..scenario.runner import load_scenario
 from ..scenario.schema import CommonConfig, Strict
 from ..sim import Result
 from ..tuning.bat import bat_optimize
@@ -208,8 +213,6 @@ class TuningProblem:
         return np.tile(np.arange(self.S), n_bats).tolist()
 
     def robot(self, n_bats: int):
-        import dataclasses
-
 
         if n_bats not in self._robots:
             if self.S == 1:
@@ -283,8 +286,6 @@ def _resolve(name: str, config_file: str | None) -> Path:
 
 def load_base(cfg: Config, config_file: str | None):
     """The base scenario (the comparison with the tuning's overrides)."""
-    from ..scenario.runner import load_scenario
-
     path = _resolve(cfg.base.config, config_file)
     if not path.is_file():
         raise ConfigError("base config does not exist", file=config_file, key_path=("base", "config"))
@@ -342,6 +343,7 @@ def write_tuned_gains(path: Path, gains: dict[str, np.ndarray], header: str) -> 
 
 
 # ---------------------------------------------------------------------------------------- loop
+@registry("loop").register("seed000_bat_tuning", Config)
 class Loop:
     """Bat tuning of the seed 000 proposed controller: one 'tuning' case holding the convergence history."""
 
@@ -457,10 +459,6 @@ class Loop:
                 + (gfile or "")]
 
     def figures(self, outcome, folder: Path) -> list[Path]:
-        import matplotlib.pyplot as plt
-
-        from ..plotting import save
-
         res = outcome.results["tuning"]
         it = res.time
         fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)

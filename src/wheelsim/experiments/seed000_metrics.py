@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import matplotlib.pyplot as plt
 import numpy as np
 from numba import njit
 
@@ -58,6 +59,7 @@ from ..models.omni3 import (
     motor_currents,
     rotation_matrix,
 )
+from ..plotting import save
 from ..report import table
 from ..sim import Result
 
@@ -345,10 +347,6 @@ def _shade_events(ax, events) -> None:
 
 def case_figures(result: Result, case: str, folder) -> list:
     """xy paths (Figs. 1-4), errors over time, and the disturbance estimate (Fig. 6) of one case."""
-    import matplotlib.pyplot as plt
-
-    from ..plotting import save
-
     files = []
     t = result.time
     pos = result["state"][..., 0:2]
@@ -419,10 +417,6 @@ def case_figures(result: Result, case: str, folder) -> list:
 
 def comparison_figure(outcome, folder):
     """Fig. 5: tracking error of every case over time (run 0) and the per-run RMSE of each case."""
-    import matplotlib.pyplot as plt
-
-    from ..plotting import save
-
     names = list(outcome.results)
     fig, axes = plt.subplots(2, 1, figsize=(8, 7))
     for i, name in enumerate(names):

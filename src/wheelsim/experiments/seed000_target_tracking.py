@@ -68,11 +68,14 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from ..errors import ConfigError
 from ..models.omni3 import MAX_EVENTS, Omni3EventPlant, Omni3Params
+from ..scenario import shipped_configs_dirs
 from ..scenario.components import Omni3RobotConfig
-from ..scenario.registry import did_you_mean
+from ..scenario.registry import did_you_mean, registry
+from ..scenario.runner import perturbed_components
 from ..scenario.schema import step_problems
 from .seed000_closed_loop import (
     CHANNELS,
@@ -105,8 +108,6 @@ def load_gains_file(path: str | Path) -> dict[str, np.ndarray]:
 
     Raises ConfigError (naming the file and key) on a missing file, an unknown key or a bad value.
     """
-    import yaml
-
 
     path = Path(path)
     if not path.is_file():
@@ -139,8 +140,6 @@ def load_gains_file(path: str | Path) -> dict[str, np.ndarray]:
 
 def write_gains_file(path: str | Path, q_p, q_d, r, omega0, comment: str = "") -> Path:
     """Write {q_p, q_d, r, omega0} (each 3 values: x, y, theta) in the format :func:`load_gains_file` reads."""
-    import yaml
-
     path = Path(path)
     data = {k: [float(v) for v in np.broadcast_to(np.asarray(val, dtype=float), (3,))]
             for k, val in zip(GAINS_KEYS, (q_p, q_d, r, omega0))}
@@ -159,8 +158,6 @@ def _resolve_gains_path(name: str, config_file: str | None) -> Path:
     p = Path(name)
     if p.is_absolute():
         return p
-    from ..scenario import shipped_configs_dirs
-
     candidates = ([Path(config_file).resolve().parent / p] if config_file is not None else []) + [
         d / p for d in shipped_configs_dirs()
     ]
@@ -219,8 +216,6 @@ def case_inputs(scenario, case: str, run_indices: Sequence[int] | None = None):
     ``robot`` carries the Monte Carlo perturbation of ``run_indices`` when the case has parametric
     uncertainty (the same draws the scenario run uses), else the nominal robot.
     """
-    from ..scenario.runner import perturbed_components
-
     cfg: Config = scenario.config
     c = cfg.cases[case]
     nominal_cfg = scenario.components[("robot",)]
@@ -242,6 +237,7 @@ _DROPPED_SIGNALS = ("eso_state", "voltage_command", "lkf_position_std", "target_
 
 
 # ---------------------------------------------------------------------------------------- loop
+@registry("loop").register("seed000_target_tracking", Config)
 class Loop:
     """Target tracking by the seed 000 omni robot: every case one batch (Figs. 1-6, Tables 1-2)."""
 

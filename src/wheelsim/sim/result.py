@@ -179,7 +179,7 @@ class Result:
         axes
             Optional sequence of matplotlib axes, one per signal.
         """
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # on demand: wheelsim.sim does not load matplotlib to simulate
 
         if names is None:
             names = list(self.signals)
