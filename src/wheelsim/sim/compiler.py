@@ -89,7 +89,6 @@ def _source(st: LoopStructure) -> tuple[str, list]:
     L.append("p = pp[b]")
     L.append("n = x.shape[0]")
     L += ["k1 = np.empty(n)", "k2 = np.empty(n)", "k3 = np.empty(n)", "k4 = np.empty(n)", "tmp = np.empty(n)"]
-    L.append("empty = np.empty(0)")
     for i in range(len(st.signals)):
         L.append(f"sig_{i} = I_{i}[b].copy()")
     for i, (_, ins, outs, noise, table, latent) in enumerate(st.blocks):
@@ -123,8 +122,8 @@ def _source(st: LoopStructure) -> tuple[str, list]:
         W.append(f"    nx_{i} += per_{i}")
         targets = [f"q_{i}_{j}[tk_{i} % ns_{i}]" for j in range(len(outs))] if latent else [sig[o] for o in outs]
         call = [f"tk_{i}", "t", f"st_{i}", f"pa_{i}",
-                f"N_{i}[b, tk_{i}]" if noise else "empty",
-                f"T_{i}[tk_{i}]" if table else "empty"] + ["empty" if n is None else sig[n] for n in ins] + targets
+                f"N_{i}[b, tk_{i}]" if noise else "EMPTY",
+                f"T_{i}[tk_{i}]" if table else "EMPTY"] + ["EMPTY" if n is None else sig[n] for n in ins] + targets
         W.append(f"    kernel_{i}({', '.join(call)})")
         W.append(f"    tk_{i} += 1")
     W.append("if k == nr:")
@@ -181,6 +180,10 @@ def _source(st: LoopStructure) -> tuple[str, list]:
             "import numpy as np",
             "from numba import njit",
             *imports,
+            "",
+            "# unwired inputs, no noise, no table: a global array numba freezes into the code, so its",
+            "# length 0 is a compile-time constant and a kernel's branch on it is compiled away",
+            "EMPTY = np.empty(0)",
             "",
             "",
             "@njit(cache=True)",
