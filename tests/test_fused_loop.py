@@ -191,3 +191,24 @@ def test_a_second_process_loads_the_loop_from_the_cache(tmp_path):
     assert outs[0] == ["0", "1"]  # compiled
     assert outs[1] == ["1", "0"]  # loaded from the disk cache
     assert len(list(tmp_path.rglob("wheelsim_loop_*.py"))) == 1
+
+
+def test_the_cache_key_follows_every_kernel_and_intrinsic_it_inlines():
+    """Editing a kernel, a numba function it calls, or an intrinsic it uses changes the fingerprint."""
+    from wheelsim.estimation.eso import eso_block_kernel, eso_step_run
+    from wheelsim.sim import codegen, views
+
+    base = codegen.kernel_fingerprint(eso_block_kernel)
+    assert base == codegen.kernel_fingerprint(eso_block_kernel)  # deterministic
+    original_getsource = codegen.inspect.getsource
+
+    def edited(obj):
+        text = original_getsource(obj)
+        return text + "# edited\n" if obj in (target,) else text
+
+    for target in (eso_step_run.py_func, views.matrix_view._defn):
+        codegen.inspect.getsource = edited
+        try:
+            assert codegen.kernel_fingerprint(eso_block_kernel) != base
+        finally:
+            codegen.inspect.getsource = original_getsource

@@ -8,8 +8,8 @@ written once to ``<cache dir>/wheelsim_<kind>_<key>.py`` and imported by that na
 dir on ``sys.path``.
 
 The key is a hash of the generated source and of the source of every kernel it inlines, with
-the kernels they call in turn and the module-level constants they read (numba freezes those at
-compile time). Parameter values are never part of it: they are arguments. So a second process
+the kernels they call in turn, the intrinsics they use (:mod:`wheelsim.sim.views`) and the
+module-level constants they read (numba freezes those at compile time). Parameter values are never part of it: they are arguments. So a second process
 or a changed gain reuses the compiled module, a changed wiring compiles a new one once, and an
 edited kernel changes the key: a stale fused loop can never be loaded.
 
@@ -29,6 +29,7 @@ import types
 from pathlib import Path
 
 import numba
+from numba.core.extending import _Intrinsic
 from numba.core.registry import CPUDispatcher
 
 __all__ = ["cache_dir", "kernel_fingerprint", "load_generated", "qualified_name", "unbound"]
@@ -95,6 +96,8 @@ def kernel_fingerprint(*funcs) -> str:
             value = glb[name]
             if isinstance(value, CPUDispatcher):
                 stack.append(value)
+            elif isinstance(value, _Intrinsic):  # e.g. sim.views: its code generator is compiled in too
+                digest.update(f"{name}:".encode() + inspect.getsource(value._defn).encode())
             elif isinstance(value, types.ModuleType):
                 continue
             elif isinstance(value, _SIMPLE) or (isinstance(value, tuple) and all(isinstance(v, _SIMPLE) for v in value)):

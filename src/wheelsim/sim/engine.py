@@ -172,6 +172,8 @@ class Simulator:
         if path == "fused" and not self.fusable:
             raise ValueError(f"this loop cannot be fused: {self.fuse_reason}")
         self.path = "fused" if path == "fused" or (path == "auto" and self.fusable) else "python"
+        if path == "python" and self.fusable:
+            self.fuse_reason = "path='python' was asked for (the loop could be fused)"
 
     # ------------------------------------------------------------------ setup
     def _bound_vector(self, bound: float | Mapping[str, float]) -> np.ndarray:
