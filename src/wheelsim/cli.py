@@ -96,6 +96,9 @@ def _cmd_run(args) -> int:
     folder = write_outcome(outcome, out, plots=not args.no_plots, csv=args.csv, check_rows=rows)
     runs = len(outcome.run_indices)
     print(f"{scenario.name}: {len(outcome.results)} case(s) x {runs} run(s) in {wall:.2f} s (seed {outcome.seed})")
+    paths = {(r.meta["path"], r.meta.get("path_reason", "")) for r in outcome.results.values() if "path" in r.meta}
+    for path, reason in sorted(paths):
+        print(f"loop path: {path} ({reason})")
     print(metrics_table(outcome.metrics, scenario.loop.metric_units))
     for extra in scenario.loop.tables(outcome):
         print()
