@@ -132,3 +132,40 @@ def test_mismatched_batch_sizes_raise_model_error():
         dataclasses.replace(M, inertia=np.ones(3) * 1e-3, resistance=np.ones(2))
     with pytest.raises(ModelError):
         dataclasses.replace(M, inertia=np.ones(3) * 1e-3).vector(4)
+
+
+@pytest.mark.parametrize("plant_class", ["motor", "bench"])
+def test_rhs_is_the_arithmetic_deriv_wraps(plant_class):
+    """The fused loop inlines ``rhs``, the engine calls ``deriv``: the same numbers, bit for bit."""
+    from numba import njit
+
+    from wheelsim.models.motor import BenchMotorPlant, bench_motor_deriv, bench_motor_rhs, motor_deriv, motor_rhs
+
+    rhs, deriv, plant = ((motor_rhs, motor_deriv, MotorPlant(SEED001_LEFT_MOTOR, load_torque=1e-3)) if plant_class == "motor"
+                         else (bench_motor_rhs, bench_motor_deriv, BenchMotorPlant(SEED001_LEFT_MOTOR, load_torque=1e-3)))
+    assert plant.rhs is rhs
+    call = njit(lambda f, x, u, p, out: f(0.0, x, u, p, out))
+    p = plant.parameter_matrix(1)[0]
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        x = rng.normal(0.0, 10.0, 2)
+        u = np.array([rng.normal(0.0, 20.0), float(rng.integers(0, 2))])[: plant.input_size]
+        a, b = np.empty(2), np.empty(2)
+        rhs(0.0, x, u, p, a)
+        call(deriv, x, u, p, b)
+        assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("batch", [1, 5])
+def test_motor_loop_fuses_and_equals_the_python_engine(batch):
+    from wheelsim.planning.setpoints import Setpoint
+
+    params = dataclasses.replace(SEED001_LEFT_MOTOR, inertia=np.linspace(1.2e-3, 1.9e-3, batch))
+    voltage = Setpoint([[4.0], [-12.0], [7.5]], 0.01, times=[0.0, 0.4, 0.9], output="voltage", unit="V")
+    runs = {path: Simulator(MotorPlant(params, initial_speed=0.5), [voltage], dt=1e-3, duration=1.5, record_period=0.002,
+                            path=path).run(batch=batch) for path in ("auto", "python")}
+    assert runs["auto"].meta["path"] == "fused" and runs["python"].meta["path"] == "python"
+    for name in runs["auto"].signals:
+        assert np.array_equal(runs["auto"][name], runs["python"][name]), name
+    assert np.all(runs["auto"]["state.speed"][:, 0] == 0.5)
+    assert batch == 1 or np.ptp(runs["auto"]["state.speed"][:, -1]) > 0  # the per-run inertias really differ

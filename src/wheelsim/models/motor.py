@@ -23,12 +23,21 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 import numpy as np
-from numba import cfunc
+from numba import cfunc, njit
 
 from ._params import as_batch, batch_size_of, require
 from .signature import DERIV_SIGNATURE
 
-__all__ = ["DCMotorParams", "MotorPlant", "BenchMotorPlant", "SEED001_LEFT_MOTOR", "motor_deriv", "bench_motor_deriv"]
+__all__ = [
+    "DCMotorParams",
+    "MotorPlant",
+    "BenchMotorPlant",
+    "SEED001_LEFT_MOTOR",
+    "motor_rhs",
+    "motor_deriv",
+    "bench_motor_rhs",
+    "bench_motor_deriv",
+]
 
 
 @dataclass(frozen=True)
@@ -148,11 +157,13 @@ SEED001_LEFT_MOTOR = DCMotorParams(
 )
 
 
-@cfunc(DERIV_SIGNATURE, cache=True)
-def motor_deriv(t, x, u, p, out):
+@njit(cache=True, inline="always")
+def motor_rhs(t, x, u, p, out):
     """One motor, state [w, phi] (output shaft speed and angle), input [V], params see MotorPlant.
 
     J dw/dt = K_t (V - K_e w) / R_a - B w - tau_load   (seed 001 eqs. 1-7, 10)
+
+    with V clipped to +-V_max. The loop compiler inlines it; :func:`motor_deriv` wraps it for the engine.
     """
     resistance, kt, ke, visc, inertia, vmax, load = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
     volts = min(max(u[0], -vmax), vmax)
@@ -161,8 +172,17 @@ def motor_deriv(t, x, u, p, out):
     out[1] = x[0]
 
 
+@cfunc(DERIV_SIGNATURE, cache=True)
+def motor_deriv(t, x, u, p, out):
+    """:func:`motor_rhs` as the engine's compiled-function plant derivative."""
+    motor_rhs(t, x, u, p, out)
+
+
 class MotorPlant:
     """A single motor as an engine plant (bench tests, identification): state [speed, angle].
+
+    A compiled plant (:class:`wheelsim.sim.protocols.CompiledPlant`): the engine integrates
+    :func:`motor_deriv`, the loop compiler inlines :func:`motor_rhs`, the same arithmetic.
 
     Parameters
     ----------
@@ -181,6 +201,7 @@ class MotorPlant:
     state_units = ("rad/s", "rad")
     input_size = 1
     deriv = motor_deriv
+    rhs = staticmethod(motor_rhs)
 
     def __init__(
         self,
@@ -201,12 +222,14 @@ class MotorPlant:
         return np.column_stack([as_batch(self.initial_speed, batch, "initial_speed"), np.zeros(batch)])
 
 
-@cfunc(DERIV_SIGNATURE, cache=True)
-def bench_motor_deriv(t, x, u, p, out):
+@njit(cache=True, inline="always")
+def bench_motor_rhs(t, x, u, p, out):
     """One motor on the bench, input [V, connected]; with connected = 0 the armature is open.
 
-    connected != 0:  J dw/dt = K_t (V - K_e w) / R_a - B w - tau_load   (as :func:`motor_deriv`)
+    connected != 0:  J dw/dt = K_t (V - K_e w) / R_a - B w - tau_load   (as :func:`motor_rhs`)
     connected == 0:  i = 0, so J dw/dt = -B w - tau_load                (seed 001 eq. 7)
+
+    The loop compiler inlines it; :func:`bench_motor_deriv` wraps it for the engine.
     """
     resistance, kt, ke, visc, inertia, vmax, load = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
     current = 0.0
@@ -215,6 +238,12 @@ def bench_motor_deriv(t, x, u, p, out):
         current = (volts - ke * x[0]) / resistance
     out[0] = (kt * current - visc * x[0] - load) / inertia
     out[1] = x[0]
+
+
+@cfunc(DERIV_SIGNATURE, cache=True)
+def bench_motor_deriv(t, x, u, p, out):
+    """:func:`bench_motor_rhs` as the engine's compiled-function plant derivative."""
+    bench_motor_rhs(t, x, u, p, out)
 
 
 class BenchMotorPlant(MotorPlant):
@@ -232,6 +261,7 @@ class BenchMotorPlant(MotorPlant):
     name = "bench_motor"
     input_size = 2
     deriv = bench_motor_deriv
+    rhs = staticmethod(bench_motor_rhs)
 
     def __init__(
         self,
