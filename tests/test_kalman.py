@@ -227,3 +227,26 @@ def test_invalid_settings_are_refused():
         first_order_filter(np.ones(5), 0.0, 0.05)
     with pytest.raises(RuntimeError, match="reset"):
         ScalarKalmanFilter(0.05, 1.0).step(np.ones(2))
+
+
+def test_filter_blocks_step_the_same_filters_as_the_objects_bit_for_bit():
+    """Per-run parameters over C = 2 channels, NaN samples included: the kernel blocks' Python face
+    gives exactly the ScalarKalmanFilter / FirstOrderFilter objects run on the (B * C) scalars."""
+    batch, channels, ts = 4, 2, 0.05
+    rng = np.random.default_rng(5)
+    z = rng.normal(1.0, 0.5, (60, batch, channels))
+    z[[3, 17, 18], 1, 0] = np.nan
+    tau = np.array([0.0674, 0.02, 0.3, 1.0])
+    kf = ScalarKalmanBlock("z", "z_kf", ts, Q, R, P0, X0, channels=channels)
+    lp = FirstOrderFilterBlock("z", "z_lp", ts, tau, initial_output=X0, channels=channels)
+    ref_kf = ScalarKalmanFilter(np.repeat(Q, channels), np.repeat(R, channels), np.repeat(P0, channels), np.repeat(X0, channels))
+    ref_lp = FirstOrderFilter(np.repeat(tau, channels), ts, np.repeat(X0, channels))
+    assert np.array_equal(kf.reset(batch)["z_kf"].ravel(), ref_kf.reset(batch * channels))
+    assert np.array_equal(lp.reset(batch)["z_lp"].ravel(), ref_lp.reset(batch * channels))
+    for k in range(z.shape[0]):
+        bus = {"z": z[k]}
+        assert np.array_equal(kf.update(k * ts, None, bus)["z_kf"].ravel(), ref_kf.step(z[k].ravel()))
+        assert np.array_equal(lp.update(k * ts, None, bus)["z_lp"].ravel(), ref_lp.step(z[k].ravel()))
+        assert np.array_equal(kf.covariance.ravel(), ref_kf.covariance)
+        assert np.array_equal(kf.gain.ravel(), ref_kf.gain)
+    assert np.array_equal(kf.estimate.ravel(), ref_kf.estimate)

@@ -43,7 +43,10 @@ filter delayed by one sample.) The seed compares the Kalman filter with tau = 0.
 Both filters are compiled kernels (numba, explicit loops over the batch; DESIGN.md
 "Performance"); :class:`ScalarKalmanFilter` and :class:`FirstOrderFilter` are the readable
 ``reset``/``step`` faces, :func:`scalar_kalman_filter` and :func:`first_order_filter` run whole
-(B, T) records, and :class:`ScalarKalmanBlock` / :class:`FirstOrderFilterBlock` run in the engine.
+(B, T) records, and :class:`ScalarKalmanBlock` / :class:`FirstOrderFilterBlock` are kernel blocks
+(:mod:`wheelsim.sim.protocols`) for the engine and the fused loop. One step of either filter is
+written once, in the per-run functions :func:`scalar_kalman_step_run` and
+:func:`first_order_step_run`, which the batched steps and the block kernels call.
 Parameters may be scalars or per-run (B,) arrays.
 
 The constant-velocity Kalman filter of seed 000 lives in :mod:`wheelsim.estimation.cv_kalman`;
@@ -52,13 +55,14 @@ its names are re-exported here.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
 
-from ..sim.protocols import SignalSpec
+from ..sim.kernel_block import KernelBlockMixin
+from ..sim.protocols import KernelSetup, SignalSpec
+from ..sim.views import vector_view
 from .cv_kalman import (  # re-exported: the constant-velocity filter's home is cv_kalman
     ConstantVelocityKalman,
     ConstantVelocityKalmanBlock,
@@ -68,10 +72,14 @@ from .cv_kalman import (  # re-exported: the constant-velocity filter's home is 
 )
 
 __all__ = [
+    "scalar_kalman_step_run",
     "scalar_kalman_step",
     "scalar_kalman_run",
+    "scalar_kalman_kernel",
+    "first_order_step_run",
     "first_order_step",
     "first_order_run",
+    "first_order_kernel",
     "ScalarKalmanOutput",
     "scalar_kalman_filter",
     "innovation_log_likelihood",
@@ -94,23 +102,36 @@ __all__ = [
 
 
 # ---------------------------------------------------------------------------------------- kernels
+@njit(cache=True, inline="always")
+def scalar_kalman_step_run(z, estimate, covariance, process_var, measurement_var, gain):
+    """One filter step (eqs. 21-25) for ONE run, every channel, in place; all arguments (C,) arrays.
+
+    ``estimate`` and ``covariance`` hold x^+_{k-1}, P^+_{k-1} on entry and x^+_k, P^+_k on exit;
+    ``gain`` receives K_k (0 where z_k is NaN and the update is skipped). Every channel is its own
+    scalar filter, so the batched :func:`scalar_kalman_step` (runs as channels) and the block's
+    :func:`scalar_kalman_kernel` both call this and evaluate the same expressions.
+    """
+    for c in range(z.shape[0]):
+        p_prior = covariance[c] + process_var[c]  # (22); (21) leaves the estimate as it is
+        if z[c] != z[c]:  # NaN: no measurement, prediction only
+            covariance[c] = p_prior
+            gain[c] = 0.0
+            continue
+        k = p_prior / (p_prior + measurement_var[c])  # (23)
+        estimate[c] = estimate[c] + k * (z[c] - estimate[c])  # (24)
+        covariance[c] = (1.0 - k) * p_prior  # (25)
+        gain[c] = k
+
+
 @njit(cache=True)
 def scalar_kalman_step(z, estimate, covariance, process_var, measurement_var, gain):
     """One filter step (eqs. 21-25) for every run, in place; all arguments are (B,) arrays.
 
     ``estimate`` and ``covariance`` hold x^+_{k-1}, P^+_{k-1} on entry and x^+_k, P^+_k on exit;
-    ``gain`` receives K_k (0 where z_k is NaN and the update is skipped).
+    ``gain`` receives K_k (0 where z_k is NaN and the update is skipped). The runs are independent
+    scalar filters: this is :func:`scalar_kalman_step_run` with the runs as its channels.
     """
-    for b in range(z.shape[0]):
-        p_prior = covariance[b] + process_var[b]  # (22); (21) leaves the estimate as it is
-        if z[b] != z[b]:  # NaN: no measurement, prediction only
-            covariance[b] = p_prior
-            gain[b] = 0.0
-            continue
-        k = p_prior / (p_prior + measurement_var[b])  # (23)
-        estimate[b] = estimate[b] + k * (z[b] - estimate[b])  # (24)
-        covariance[b] = (1.0 - k) * p_prior  # (25)
-        gain[b] = k
+    scalar_kalman_step_run(z, estimate, covariance, process_var, measurement_var, gain)
 
 
 @njit(cache=True)
@@ -148,12 +169,53 @@ def scalar_kalman_run(z, x0, p0, process_var, measurement_var, estimate, covaria
         loglik[b] = total
 
 
+@njit(cache=True, inline="always")
+def first_order_step_run(z, output, alpha):
+    """y_k = y_{k-1} + alpha (z_k - y_{k-1}) for ONE run, every channel (C,), in place; NaN input holds y.
+
+    The batched :func:`first_order_step` (runs as channels) and :func:`first_order_kernel` call this.
+    """
+    for c in range(z.shape[0]):
+        if z[c] == z[c]:
+            output[c] = output[c] + alpha[c] * (z[c] - output[c])
+
+
 @njit(cache=True)
 def first_order_step(z, output, alpha):
-    """y_k = y_{k-1} + alpha (z_k - y_{k-1}) for every run, in place; NaN input holds y."""
-    for b in range(z.shape[0]):
-        if z[b] == z[b]:
-            output[b] = output[b] + alpha[b] * (z[b] - output[b])
+    """y_k = y_{k-1} + alpha (z_k - y_{k-1}) for every run, in place; NaN input holds y.
+
+    All arguments (B,); :func:`first_order_step_run` with the runs as its channels.
+    """
+    first_order_step_run(z, output, alpha)
+
+
+@njit(cache=True, inline="always")
+def scalar_kalman_kernel(tick, t, state, params, noise, table, z, estimate_out):
+    """Kernel of :class:`ScalarKalmanBlock` for one run (contract: :mod:`wheelsim.sim.protocols`).
+
+    :func:`scalar_kalman_step_run` on the C channels of the measurement z, then y = x^+_k.
+    params = [sigma_Q^2 (C), sigma_R^2 (C)]; state = [x^+ (C), P^+ (C), K (C)].
+    """
+    n_chan = z.shape[0]
+    estimate = vector_view(state, 0, n_chan)
+    covariance = vector_view(state, n_chan, n_chan)
+    gain = vector_view(state, 2 * n_chan, n_chan)
+    process_var = vector_view(params, 0, n_chan)
+    measurement_var = vector_view(params, n_chan, n_chan)
+    scalar_kalman_step_run(z, estimate, covariance, process_var, measurement_var, gain)
+    for c in range(n_chan):
+        estimate_out[c] = estimate[c]
+
+
+@njit(cache=True, inline="always")
+def first_order_kernel(tick, t, state, params, noise, table, z, output):
+    """Kernel of :class:`FirstOrderFilterBlock` for one run: :func:`first_order_step_run` on the C channels.
+
+    params = [alpha (C)]; state = [y (C)].
+    """
+    first_order_step_run(z, state, params)
+    for c in range(z.shape[0]):
+        output[c] = state[c]
 
 
 @njit(cache=True)
@@ -378,10 +440,10 @@ class FirstOrderFilter:
         return self.output.copy()
 
 
-class _FilterBlock:
+class _FilterBlock(KernelBlockMixin):
     """Engine block applying a batched scalar filter to every component of one bus signal.
 
-    A signal of shape (C,) per run is filtered as B*C independent scalars; per-run parameters
+    A signal of shape (C,) per run is filtered as C independent scalars; per-run parameters
     apply to all components of their run.
     """
 
@@ -394,13 +456,13 @@ class _FilterBlock:
         self.inputs = (measurement,)
         self.outputs = {output: SignalSpec((self.channels,), unit, tuple(labels))}
 
-    def _flat_param(self, value, batch: int, name: str) -> np.ndarray:
-        return np.repeat(_per_run(value, batch, name), self.channels)
+    def _channel_param(self, value, batch: int, name: str) -> np.ndarray:
+        """A scalar or (B,) parameter repeated over the channels, (B, C)."""
+        return np.repeat(_per_run(value, batch, name), self.channels).reshape(batch, self.channels)
 
-    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        z = np.asarray(bus[self.measurement], dtype=float).reshape(-1)
-        out = self.filter.step(z)
-        return {self.output: out.reshape(-1, self.channels)}
+    def _state_view(self, i: int) -> np.ndarray | None:
+        state = getattr(self, "_kstate", None)
+        return None if state is None else state[:, i * self.channels:(i + 1) * self.channels]
 
 
 class ScalarKalmanBlock(_FilterBlock):
@@ -414,7 +476,12 @@ class ScalarKalmanBlock(_FilterBlock):
         Sample period [s]: the filter runs every period, on the latest measurement.
     process_variance, measurement_variance, initial_covariance, initial_estimate
         As in :class:`ScalarKalmanFilter`; scalars or per run (B,).
+
+    In a loop it runs its kernel, :func:`scalar_kalman_kernel` (one :func:`scalar_kalman_step_run`
+    per tick); the filter's x^+, P^+ and K are :attr:`estimate`, :attr:`covariance`, :attr:`gain`.
     """
+
+    kernel = staticmethod(scalar_kalman_kernel)
 
     def __init__(
         self,
@@ -434,15 +501,36 @@ class ScalarKalmanBlock(_FilterBlock):
         _check_variances(process_variance, measurement_variance, initial_covariance)
         self.params = (process_variance, measurement_variance, initial_covariance, initial_estimate)
 
-    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
+    def kernel_setup(self, batch: int) -> KernelSetup:
+        """x^+_0, P^+_0 and K = 0 of ``batch`` runs and their variances; the layout of :func:`scalar_kalman_kernel`."""
         names = ("process_variance", "measurement_variance", "initial_covariance", "initial_estimate")
-        flat = [self._flat_param(v, batch, n) for v, n in zip(self.params, names)]
-        self.filter = ScalarKalmanFilter(*flat)
-        return {self.output: self.filter.reset(batch * self.channels).reshape(batch, self.channels)}
+        q, r, p0, x0 = (self._channel_param(v, batch, n) for v, n in zip(self.params, names))
+        state = np.hstack([x0, p0, np.zeros_like(x0)])
+        return KernelSetup(state, np.hstack([q, r]), {self.output: x0.copy()})
+
+    @property
+    def estimate(self) -> np.ndarray | None:
+        """x^+_k of every run and channel (B, C), a view of the kernel state (None before ``reset``)."""
+        return self._state_view(0)
+
+    @property
+    def covariance(self) -> np.ndarray | None:
+        """P^+_k (B, C), a view of the kernel state."""
+        return self._state_view(1)
+
+    @property
+    def gain(self) -> np.ndarray | None:
+        """K_k of the last step (B, C), a view of the kernel state."""
+        return self._state_view(2)
 
 
 class FirstOrderFilterBlock(_FilterBlock):
-    """The first-order filter as an engine block; ``time_constant`` scalar or per run (B,)."""
+    """The first-order filter as an engine block; ``time_constant`` scalar or per run (B,).
+
+    In a loop it runs its kernel, :func:`first_order_kernel` (one :func:`first_order_step_run` per tick).
+    """
+
+    kernel = staticmethod(first_order_kernel)
 
     def __init__(
         self,
@@ -460,8 +548,9 @@ class FirstOrderFilterBlock(_FilterBlock):
         first_order_coefficient(time_constant, period)  # validates
         self.time_constant, self.initial_output = time_constant, initial_output
 
-    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
-        tau = self._flat_param(self.time_constant, batch, "time_constant")
-        y0 = self._flat_param(self.initial_output, batch, "initial_output")
-        self.filter = FirstOrderFilter(tau, self.period, y0)
-        return {self.output: self.filter.reset(batch * self.channels).reshape(batch, self.channels)}
+    def kernel_setup(self, batch: int) -> KernelSetup:
+        """y_{-1} of ``batch`` runs and alpha = 1 - exp(-T_s / tau); the layout of :func:`first_order_kernel`."""
+        tau = self._channel_param(self.time_constant, batch, "time_constant")
+        y0 = self._channel_param(self.initial_output, batch, "initial_output")
+        alpha = first_order_coefficient(tau.reshape(-1), self.period).reshape(batch, self.channels)
+        return KernelSetup(y0.copy(), np.ascontiguousarray(alpha), {self.output: y0.copy()})
