@@ -212,3 +212,22 @@ def test_the_cache_key_follows_every_kernel_and_intrinsic_it_inlines():
             assert codegen.kernel_fingerprint(eso_block_kernel) != base
         finally:
             codegen.inspect.getsource = original_getsource
+
+
+class _ReadOnlyNoisyPosition(NoisyPosition):
+    """The same block handing the engine read-only arrays (what np.broadcast_to gives)."""
+
+    def kernel_setup(self, batch):
+        setup = super().kernel_setup(batch)
+        setup.params = np.broadcast_to(setup.params, setup.params.shape)
+        setup.state = np.broadcast_to(setup.state, setup.state.shape)
+        return setup
+
+
+def test_read_only_setup_arrays_do_not_compile_the_loop_again():
+    sims = [_loop("fused"), Simulator(Oscillator(), [_ReadOnlyNoisyPosition(3 * DT, 0.01), Schedule(5 * DT), ToyPI(10 * DT)],
+                                      dt=DT, duration=0.5, record_period=2 * DT, path="fused")]
+    results = [s.run(batch=2, seed=3) for s in sims]
+    assert np.array_equal(results[0]["state"], results[1]["state"])
+    loaded = [m.fused for m in FusedLoop._loaded.values()]
+    assert all(len(f.signatures) == 1 for f in loaded), [f.signatures for f in loaded]

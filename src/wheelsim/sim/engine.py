@@ -37,7 +37,7 @@ from .integrators import METHODS, integrate_span
 from .protocols import Block, CompiledPlant, KernelBlock, Plant, SignalSpec
 from .result import Result
 
-__all__ = ["Simulator", "steps_of", "run_generators", "draw_normals", "PATHS"]
+__all__ = ["Simulator", "steps_of", "run_generators", "draw_normals", "writable", "PATHS"]
 
 #: How :meth:`Simulator.run` may run a loop: ``"auto"`` fuses it when it can.
 PATHS = ("auto", "fused", "python")
@@ -57,6 +57,15 @@ def _compiled_span(args: tuple):
     signature = tuple(numba.typeof(a) for a in args)
     overload = integrate_span.overloads.get(signature)
     return overload.entry_point if overload is not None else integrate_span
+
+
+def writable(a) -> np.ndarray:
+    """``a`` as a C-contiguous, writable float64 array, copied only when it is not one already.
+
+    Every array handed to compiled code goes through here: a read-only array (``np.broadcast_to``
+    makes them) is another numba type, and would compile the whole fused loop a second time.
+    """
+    return np.require(a, dtype=float, requirements=("C", "W"))
 
 
 def steps_of(seconds: float, dt: float, what: str) -> int:
@@ -237,8 +246,8 @@ class Simulator:
         """The reference path: blocks stepped from Python, the plant by the compiled integrator."""
         dt, n_steps, every = self.dt, self.n_steps, self.record_every
         plant = self.plant
-        x = np.ascontiguousarray(plant.initial_state(batch), dtype=float).copy()
-        p = np.ascontiguousarray(plant.parameter_matrix(batch), dtype=float)
+        x = np.array(plant.initial_state(batch), dtype=float, order="C")
+        p = writable(plant.parameter_matrix(batch))
         n_rec = n_steps // every + 1
         state_rec = np.full((batch, n_rec, x.shape[1]), np.nan)
         state_rec[:, 0] = x
@@ -279,7 +288,7 @@ class Simulator:
                     rec[:, r0:r1] = bus[name][:, None]
             if k >= n_steps:
                 break
-            u = np.ascontiguousarray(bus[plant.input_signal], dtype=float)
+            u = writable(bus[plant.input_signal])
             args = (plant.deriv, method, x, u, p, k, k_next - k, dt, self.bound, state_rec, every, fail)
             if span is None:
                 span = _compiled_span(args)
@@ -294,8 +303,8 @@ class Simulator:
         """The loop compiler's path: one generated numba call per chunk of runs."""
         dt, n_steps, every = self.dt, self.n_steps, self.record_every
         plant = self.plant
-        x0 = np.ascontiguousarray(plant.initial_state(batch), dtype=float).copy()
-        params = np.ascontiguousarray(plant.parameter_matrix(batch), dtype=float)
+        x0 = np.array(plant.initial_state(batch), dtype=float, order="C")
+        params = writable(plant.parameter_matrix(batch))
         n_rec = n_steps // every + 1
         signals = tuple(self.specs)
         latent = [lat > 0 for lat in self.latencies]
@@ -318,13 +327,12 @@ class Simulator:
             initial.update(self._checked(block, setup.outputs, batch))
             table = np.zeros((1, 0))
             if block.table_width:
-                table = np.ascontiguousarray(block.kernel_table((np.arange(n_ticks) * per) * dt), dtype=float)
+                table = writable(block.kernel_table((np.arange(n_ticks) * per) * dt))
                 if table.shape != (n_ticks, block.table_width):
                     raise RuntimeError(f"block {block.name!r} table has shape {table.shape}, "
                                        f"expected ({n_ticks}, {block.table_width})")
-            per_block.append((np.ascontiguousarray(setup.state, dtype=float).copy(),
-                              np.ascontiguousarray(setup.params, dtype=float), table))
-        flat = {n: np.ascontiguousarray(v.reshape(batch, -1)) for n, v in initial.items()}
+            per_block.append((np.array(setup.state, dtype=float, order="C"), writable(setup.params), table))
+        flat = {n: writable(v.reshape(batch, -1)) for n, v in initial.items()}
 
         state_rec = np.full((batch, n_rec, x0.shape[1]), np.nan)
         bus_rec = {n: np.full((batch, n_rec, self.specs[n].size), np.nan) for n in self.record}

@@ -80,9 +80,9 @@ class KernelBlockMixin:
 
     def reset(self, batch: int, rngs: Sequence[np.random.Generator] | None = None) -> dict[str, np.ndarray]:
         setup = self.kernel_setup(batch)
-        self._kstate = np.ascontiguousarray(setup.state, dtype=float)
-        self._kparams = np.ascontiguousarray(setup.params, dtype=float)
-        self._kout = {n: np.ascontiguousarray(setup.outputs[n], dtype=float).reshape(batch, -1).copy()
+        self._kstate = np.array(setup.state, dtype=float, order="C")
+        self._kparams = np.array(setup.params, dtype=float, order="C")
+        self._kout = {n: np.array(setup.outputs[n], dtype=float, order="C").reshape(batch, -1)
                       for n in self.outputs}
         self._ktick = 0
         self._kbatch = batch
@@ -108,7 +108,7 @@ class KernelBlockMixin:
     def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
         batch = self._kbatch
         ins = [self._kempty if n is None else
-               np.ascontiguousarray((state if n == "state" else bus[n]).reshape(batch, -1), dtype=float)
+               np.require((state if n == "state" else bus[n]).reshape(batch, -1), dtype=float, requirements=("C", "W"))
                for n in self.kernel_inputs]
         table = (np.ascontiguousarray(self.kernel_table(np.array([t]))[0], dtype=float) if self.table_width
                  else np.zeros(0))

@@ -31,7 +31,10 @@ noise : (d,) float64
     numbers do not depend on its batch.
 table : (W,) float64
     This tick's row of a table shared by every run (``kernel_table``; empty when W = 0), for a
-    known function of time such as a target's position.
+    known function of time such as a target's position. The Python path evaluates it one tick at
+    a time and the fused loop all ticks at once, so ``kernel_table`` must give row i bitwise the
+    same either way (numpy squares a float64 scalar with ``pow`` and an array by multiplying:
+    ``Path.sample_each`` shows how to keep to it).
 in_i : (n_i,) float64
     The input signals in the order of ``kernel_inputs``, each flattened C-order; the plant state is
     the signal ``"state"``. A ``None`` entry is an optional input left unwired: the kernel gets an
@@ -40,6 +43,10 @@ out_j : (m_j,) float64
     The output signals in the order of ``outputs``, written completely on every tick. A kernel
     must not read them (with latency they are slots of a delay line): what it needs from its last
     tick it keeps in ``state``.
+
+The fused loop keeps every run's block state inside the compiled call: after a fused run a
+block's Python attributes (an observer's ``state``, a PI's ``integral``) still hold what its last
+``reset`` or Python-path run left, not the fused run's final values.
 
 A plant kernel (:class:`CompiledPlant`) is ``rhs(t, x, u, p, out)`` for one run, the function the
 plant's ``deriv`` cfunc wraps, so the fused loop inlines exactly the engine's arithmetic.
