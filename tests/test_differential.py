@@ -19,7 +19,7 @@ from wheelsim.models.differential import (
     wheel_speeds,
 )
 from wheelsim.sim import Simulator
-from wheelsim.sim.engine import SignalSpec
+from wheelsim.sim.protocols import SignalSpec
 
 R = SEED001_ROBOT
 M = R.motor_left

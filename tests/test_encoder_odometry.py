@@ -11,7 +11,7 @@ from wheelsim.models.differential import SEED001_ROBOT, DifferentialDrivePlant
 from wheelsim.models.signature import DERIV_SIGNATURE
 from wheelsim.sensors.encoder import HallEncoder
 from wheelsim.sim import Simulator
-from wheelsim.sim.engine import SignalSpec
+from wheelsim.sim.protocols import SignalSpec
 
 DT = 1e-3
 

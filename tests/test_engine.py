@@ -154,7 +154,7 @@ class _Volts:
     inputs = ()
 
     def __init__(self, v):
-        from wheelsim.sim.engine import SignalSpec
+        from wheelsim.sim.protocols import SignalSpec
 
         self.v = np.asarray(v, float)
         self.outputs = {"voltage": SignalSpec((2,), "V", ("right", "left"))}

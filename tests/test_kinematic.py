@@ -12,7 +12,7 @@ from wheelsim.estimation.odometry import PoseSensor
 from wheelsim.models.differential import UnicyclePlant, body_velocity, point_velocity
 from wheelsim.planning.paths import Circle, Line
 from wheelsim.sim import Simulator
-from wheelsim.sim.engine import SignalSpec
+from wheelsim.sim.protocols import SignalSpec
 
 A = 0.15
 GAINS = np.array([1.0, 0.8])

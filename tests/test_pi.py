@@ -138,7 +138,7 @@ class _Speed:
     inputs = ("state",)
 
     def __init__(self, period):
-        from wheelsim.sim.engine import SignalSpec
+        from wheelsim.sim.protocols import SignalSpec
 
         self.name, self.period, self.latency = "speed_sensor", period, 0.0
         self.outputs = {"speed": SignalSpec((1,), "rad/s", ("w",))}

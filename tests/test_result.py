@@ -15,7 +15,7 @@ from matplotlib.figure import Figure  # noqa: E402
 from wheelsim.models.differential import SEED001_ROBOT, DifferentialDrivePlant  # noqa: E402
 from wheelsim.sensors.encoder import HallEncoder  # noqa: E402
 from wheelsim.sim import Result, Simulator  # noqa: E402
-from wheelsim.sim.engine import SignalSpec  # noqa: E402
+from wheelsim.sim.protocols import SignalSpec  # noqa: E402
 
 
 class Volts:

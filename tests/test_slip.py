@@ -14,7 +14,7 @@ from wheelsim.models.differential import SEED001_ROBOT, DifferentialDrivePlant
 from wheelsim.models.signature import DERIV_SIGNATURE
 from wheelsim.sensors.encoder import HallEncoder
 from wheelsim.sim import Simulator
-from wheelsim.sim.engine import SignalSpec
+from wheelsim.sim.protocols import SignalSpec
 
 R = SEED001_ROBOT
 M = R.motor_left
