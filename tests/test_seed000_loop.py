@@ -72,10 +72,19 @@ def test_event_plant_is_the_omni3_model_with_the_pulse_added_to_its_constant_dis
         omni3_deriv(t, x, u, ref.parameter_matrix(1)[0], want)
         np.testing.assert_array_equal(got, want)
         np.testing.assert_allclose(plant.external_force([t], 1)[0, 0], total, rtol=0, atol=1e-15)
-    # without events it is the plain plant, same kernel and parameters
+    # without events its kernel gives the plain plant's derivative bit for bit (so it can always
+    # use the event kernel, and cases with and without pulses share one fused loop)
     plain = Omni3EventPlant(REFERENCE_OMNI3, base)
-    assert plain.deriv is omni3_deriv
-    np.testing.assert_array_equal(plain.parameter_matrix(3), Omni3Plant(REFERENCE_OMNI3, base).parameter_matrix(3))
+    ref_p = Omni3Plant(REFERENCE_OMNI3, base).parameter_matrix(1)[0]
+    p0 = plain.parameter_matrix(1)[0].copy()
+    np.testing.assert_array_equal(p0[: ref_p.size], ref_p)
+    for t in (0.0, 0.7, 3.1):
+        x = rng.normal(size=9)
+        u = rng.uniform(-12, 12, 3)
+        got, want = np.empty(9), np.empty(9)
+        plain.deriv(t, x, u, p0, got)
+        omni3_deriv(t, x, u, ref_p, want)
+        np.testing.assert_array_equal(got, want)
     with pytest.raises(ValueError, match="duration"):
         DisturbanceEvent(1.0, 0.0)
 

@@ -444,7 +444,7 @@ def omni3_event_deriv(t, x, u, p, out):
 class Omni3EventPlant(Omni3Plant):
     """:class:`~wheelsim.models.omni3.Omni3Plant` plus force/torque pulses (:class:`DisturbanceEvent`).
 
-    Without events it is the plain plant (same kernel, same parameter matrix).
+    Without events it computes the plain plant's numbers bit for bit.
     """
 
     name = "omni3_events"
@@ -455,13 +455,15 @@ class Omni3EventPlant(Omni3Plant):
         self.events = tuple(events)
         if len(self.events) > MAX_EVENTS:
             raise ValueError(f"at most {MAX_EVENTS} disturbance events, got {len(self.events)}")
-        self.deriv = omni3_event_deriv if self.events else omni3_deriv
-        self.rhs = omni3_event_rhs if self.events else omni3_plant_rhs
+
+    # With no events the event kernel computes exactly the plain model (the constant disturbance
+    # is copied, no pulse is added: tests/test_seed000_loop.py), so the plant always uses it and a
+    # case with pulses and one without share one fused loop.
+    deriv = omni3_event_deriv
+    rhs = omni3_event_rhs
 
     def parameter_matrix(self, batch: int) -> np.ndarray:
-        """The plain omni3 matrix without events; the :func:`omni3_event_rhs` layout with them."""
-        if not self.events:
-            return super().parameter_matrix(batch)
+        """The :func:`omni3_event_rhs` layout (:meth:`event_parameter_matrix`)."""
         return self.event_parameter_matrix(batch)
 
     def event_parameter_matrix(self, batch: int) -> np.ndarray:
