@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from wheelsim.control.open_loop import BenchCommand
 from wheelsim.experiments.motor_identification import (
     SEED001_TABLE1,
-    BenchCommand,
     EncoderSection,
     bench_batch,
     identify_records,

@@ -1,8 +1,8 @@
 """Odometry-vs-LIDAR displacement monitoring: the reusable parts of seed 001's Table 3 tests.
 
-A delayed reference and an open-loop velocity command for a straight-line test, the test's
-timeline and measurement windows, the scanner's view of a moving target, and the two errors of
-the tests. :mod:`wheelsim.experiments.displacement_tests` builds the seed's experiment on them.
+A delayed reference for a straight-line test (the open-loop velocity command that follows it is
+:class:`wheelsim.control.open_loop.OpenLoopVelocity`), the test's timeline and measurement
+windows, the scanner's view of a moving target, and the two errors of the tests. :mod:`wheelsim.experiments.displacement_tests` builds the seed's experiment on them.
 
 Notes
 -----
@@ -25,7 +25,6 @@ wheelsim.sensors.lidar : the simulated scanner and its segmentation.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,11 +32,9 @@ import numpy as np
 from ..planning.paths import Line
 from ..planning.paths import Path as ReferencePath
 from ..sensors.lidar import LidarScanner, Room, segment_target
-from ..sim.protocols import SignalSpec
 
 __all__ = [
     "Delayed",
-    "OpenLoopVelocity",
     "TestTimeline",
     "percent_error",
     "monitoring_error",
@@ -62,33 +59,6 @@ class Delayed(ReferencePath):
 
     def sample(self, t):
         return self.inner.sample(np.asarray(t, dtype=float) - self.delay)
-
-
-class OpenLoopVelocity:
-    """Velocity command without position feedback: v = |p_d'(t)|, Omega = 0.
-
-    Mode 2 of Table 3: the robot is pointed along the line and its wheel PI loops follow the
-    reference speed; nothing corrects the position.
-    """
-
-    inputs: tuple[str, ...] = ()
-
-    def __init__(self, path: ReferencePath, period: float, output: str = "velocity_command", name: str = "open_loop_command"):
-        self.name = name
-        self.path = path
-        self.period = float(period)
-        self.latency = 0.0
-        self.output = output
-        self.outputs = {output: SignalSpec((2,), "m/s, rad/s", ("v", "omega"))}
-
-    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
-        return {self.output: np.zeros((batch, 2))}
-
-    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        speed = float(np.linalg.norm(self.path.velocity(t)))
-        out = np.zeros((state.shape[0], 2))
-        out[:, 0] = speed
-        return {self.output: out}
 
 
 @dataclass(frozen=True)

@@ -38,6 +38,7 @@ from pydantic import Field, model_validator
 
 from .. import plotting
 from ..control.kinematic import MartinsTanhController, WheelSpeedReference
+from ..control.open_loop import OpenLoopVelocity
 from ..control.pi import PIController
 from ..estimation.odometry import Odometry
 from ..models.differential import DifferentialDrivePlant
@@ -66,7 +67,6 @@ from ..sensors.lidar import (
 from ..sim import Result, Simulator, run_generators
 from .displacement_monitoring import (
     Delayed,
-    OpenLoopVelocity,
     TestTimeline,
     interpolate_poses,
     lidar_track,
@@ -78,7 +78,6 @@ from .displacement_monitoring import (
 __all__ = [
     "SEED001_TABLE3",
     "Delayed",
-    "OpenLoopVelocity",
     "TestTimeline",
     "percent_error",
     "monitoring_error",

@@ -1,7 +1,8 @@
 """Seed 001's simulated motor test bench (sec. 3.2): voltage steps, run-downs, identification.
 
 The suspended, unloaded motor (:class:`~wheelsim.models.motor.BenchMotorPlant`) is driven open
-loop, one batch row per voltage. Each run's voltage is held until the speed is steady, then
+loop by the bench driver (:class:`~wheelsim.control.open_loop.BenchCommand`), one batch row per
+voltage. Each run's voltage is held until the speed is steady, then
 removed: the armature opens and the motor coasts (eq. 7). The speed is what the Hall-pulse
 encoder reports (6 pulses per motor revolution, 1:64 gear), with Gaussian noise.
 :func:`wheelsim.models.motor_identification.identify_motor` then finds B of every level by
@@ -16,85 +17,22 @@ wheelsim.models.motor_identification : the identification routine, usable on rea
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
+from ..control.open_loop import BenchCommand, ConstantVoltage
 from ..models.motor import BenchMotorPlant, DCMotorParams, MotorPlant
 from ..models.motor_identification import MotorIdentification, identify_motor
 from ..sensors.encoder import HallEncoder
-from ..sim import Result, SignalSpec, Simulator
+from ..sim import Result, Simulator
 
 __all__ = [
-    "BenchCommand",
     "simulate_bench",
     "bench_records",
     "steady_speeds",
     "identify_records",
 ]
-
-
-class BenchCommand:
-    """The bench's motor driver as an engine block: a voltage step, then the voltage removed.
-
-    Writes ``[voltage, connected]`` for :class:`~wheelsim.models.motor.BenchMotorPlant`: from
-    ``step_time`` to ``removal_time`` the run's own ``voltage`` with the armature connected; before
-    and after, 0 V with the armature open (``armature_open=True``, the coasting of seed 001 eq. 7)
-    or shorted through the bridge (``armature_open=False``).
-
-    Parameters
-    ----------
-    voltage
-        Step voltage of every run, shape (B,) [V].
-    step_time, removal_time
-        When the voltage is applied and removed [s]; whole multiples of ``period``.
-    period
-        Block period [s].
-    """
-
-    inputs: tuple[str, ...] = ()
-
-    def __init__(
-        self,
-        voltage,
-        step_time: float,
-        removal_time: float,
-        period: float,
-        armature_open: bool = True,
-        name: str = "bench_driver",
-        output: str = "bench_command",
-    ) -> None:
-        self.voltage = np.asarray(voltage, dtype=float).reshape(-1)
-        self.period = float(period)
-        self.latency = 0.0
-        self.name = name
-        self.output = output
-        self.armature_open = bool(armature_open)
-        self.ticks = []
-        for what, value in (("step_time", step_time), ("removal_time", removal_time)):
-            n = round(value / self.period)
-            if abs(n * self.period - value) > 1e-9 * max(1.0, value):
-                raise ValueError(f"{what} = {value!r} s is not a whole multiple of the driver period {period!r} s")
-            self.ticks.append(n)
-        if not self.ticks[0] < self.ticks[1]:
-            raise ValueError("the voltage must be removed after it is applied")
-        self.outputs = {output: SignalSpec((2,), "V, 1", ("voltage", "connected"))}
-
-    def _command(self, tick: int) -> np.ndarray:
-        on = self.ticks[0] <= tick < self.ticks[1]
-        out = np.zeros((self.voltage.size, 2))
-        if on:
-            out[:, 0] = self.voltage
-        out[:, 1] = 1.0 if (on or not self.armature_open) else 0.0
-        return out
-
-    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
-        if batch != self.voltage.size:
-            raise ValueError(f"the driver has {self.voltage.size} voltages for a batch of {batch}")
-        return {self.output: self._command(-1)}
-
-    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        return {self.output: self._command(round(t / self.period))}
 
 
 def simulate_bench(
@@ -163,18 +101,8 @@ def steady_speeds(motor: DCMotorParams, voltage, duration: float, dt: float = 1e
     steady state K_t V / (R_a B + K_t K_e) of eq. (10).
     """
     voltage = np.asarray(voltage, dtype=float).reshape(-1)
-
-    class _Hold:
-        name, period, latency, inputs = "voltage_source", duration, 0.0, ()
-        outputs = {"voltage": SignalSpec((1,), "V", ("motor",))}
-
-        def reset(self, batch, rngs=None):
-            return {"voltage": voltage[:, None].copy()}
-
-        def update(self, t, state, bus):
-            return {"voltage": voltage[:, None].copy()}
-
-    sim = Simulator(MotorPlant(motor), [_Hold()], dt=dt, duration=duration, record_period=duration)
+    hold = ConstantVoltage(voltage, duration, labels=("motor",))
+    sim = Simulator(MotorPlant(motor), [hold], dt=dt, duration=duration, record_period=duration)
     return sim.run(batch=voltage.size)["state.speed"][:, -1]
 
 

@@ -35,7 +35,6 @@ from ..scenario.schema import SimSettings, step_problems
 from ..sim import Result
 from . import motor_identification_figures
 from .motor_bench import (
-    BenchCommand,
     bench_records,
     identify_records,
     simulate_bench,
@@ -65,7 +64,6 @@ __all__ = [
     "SEED001_TABLE2",
     "pwm_to_voltage",
     "sensor_error_pct",
-    "BenchCommand",
     "simulate_bench",
     "bench_records",
     "steady_speeds",
