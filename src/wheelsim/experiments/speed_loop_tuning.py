@@ -26,7 +26,7 @@ where the design is exact: the response must be 1 - exp(-t / T_c).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Literal
 
@@ -37,11 +37,13 @@ from pydantic import Field, model_validator
 from .. import plotting
 from ..control.pi import PIController, direct_synthesis
 from ..models.motor import DCMotorParams, MotorPlant
+from ..planning.speed_reference import SpeedReference
 from ..report import table
 from ..scenario.registry import registry
 from ..scenario.schema import CommonConfig, SimSettings, Strict, step_problems
 from ..sensors.encoder import HallEncoder
-from ..sim import Result, SignalSpec, Simulator
+from ..sensors.ideal import IdealSpeedSensor
+from ..sim import Result, Simulator
 from .motor_identification import (
     BenchSection,
     DriverSection,
@@ -54,8 +56,6 @@ from .motor_identification import (
 
 __all__ = [
     "first_order_plant",
-    "SpeedReference",
-    "IdealSpeedSensor",
     "simulate_speed_loop",
     "step_response_metrics",
     "DesignSection",
@@ -76,72 +76,6 @@ def first_order_plant(viscous_friction, inertia, torque_constant, back_emf_const
     """
     damping = np.asarray(viscous_friction, dtype=float) + torque_constant * back_emf_constant / resistance
     return torque_constant / (resistance * damping), np.asarray(inertia, dtype=float) / damping
-
-
-# ---------------------------------------------------------------------------------------- blocks
-class SpeedReference:
-    """Speed reference of every run: 0 before ``step_time``, then min(R, a (t - step_time)).
-
-    ``acceleration`` a = inf gives the plain step. Per-run ``amplitude`` R and ``acceleration``
-    are (B,) arrays (or scalars). ``step_time`` must be a whole number of periods.
-    """
-
-    inputs: tuple[str, ...] = ()
-
-    def __init__(self, amplitude, acceleration, step_time: float, period: float, name: str = "speed_reference",
-                 output: str = "speed_reference") -> None:
-        self.amplitude = np.atleast_1d(np.asarray(amplitude, dtype=float))
-        self.acceleration = np.atleast_1d(np.asarray(acceleration, dtype=float))
-        if np.any(self.acceleration <= 0):
-            raise ValueError("the reference acceleration must be positive (inf for a step)")
-        self.period = float(period)
-        self.latency = 0.0
-        self.name = name
-        self.output = output
-        n = round(step_time / self.period)
-        if n < 0 or abs(n * self.period - step_time) > 1e-9 * max(1.0, step_time):
-            raise ValueError(f"step_time = {step_time!r} s is not a whole multiple of the period {period!r} s")
-        self.step_tick = n
-        self.outputs = {output: SignalSpec((1,), "rad/s", ("motor",))}
-
-    def value(self, tick: int, batch: int) -> np.ndarray:
-        """The reference at an integer tick, (B, 1)."""
-        amp = np.broadcast_to(self.amplitude, (batch,))
-        acc = np.broadcast_to(self.acceleration, (batch,))
-        elapsed = (tick - self.step_tick) * self.period
-        if elapsed < 0:
-            return np.zeros((batch, 1))
-        ramp = np.full(batch, np.inf)
-        finite = np.isfinite(acc)
-        ramp[finite] = acc[finite] * elapsed
-        return np.minimum(amp, ramp)[:, None]
-
-    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
-        return {self.output: np.zeros((batch, 1))}
-
-    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        return {self.output: self.value(round(t / self.period), state.shape[0])}
-
-
-class IdealSpeedSensor:
-    """Reads the plant's speed state exactly at each tick (no quantisation, no delay)."""
-
-    inputs = ("state",)
-
-    def __init__(self, period: float, speed_state: int = 0, name: str = "ideal_speed_sensor",
-                 output: str = "speed_measured") -> None:
-        self.period = float(period)
-        self.latency = 0.0
-        self.name = name
-        self.output = output
-        self.speed_state = int(speed_state)
-        self.outputs = {output: SignalSpec((1,), "rad/s", ("motor",))}
-
-    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
-        return {self.output: np.zeros((batch, 1))}
-
-    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        return {self.output: state[:, [self.speed_state]].copy()}
 
 
 def simulate_speed_loop(
@@ -179,7 +113,7 @@ def simulate_speed_loop(
         When the reference leaves 0 [s].
     sensor
         ``"hall"``: :class:`~wheelsim.sensors.encoder.HallEncoder` through the motor's gear;
-        ``"ideal"``: :class:`IdealSpeedSensor`.
+        ``"ideal"``: :class:`~wheelsim.sensors.ideal.IdealSpeedSensor`.
 
     Returns
     -------
