@@ -19,8 +19,8 @@ The experiment, in simulation:
 2. **Evaluation runs.** The motor (:data:`~wheelsim.models.motor.SEED001_LEFT_MOTOR`, no load)
    starts at rest with the voltage applied at t = 0; every T_s the microcontroller samples the
    current sensor (:class:`~wheelsim.sensors.current.CurrentSensor`) and the Hall encoder (plus
-   additive white noise, :class:`AdditiveNoise`), and runs both filters on both signals, as the
-   seed's robot does after the design.
+   additive white noise, :class:`~wheelsim.sensors.noise.AdditiveNoise`), and runs both filters on
+   both signals, as the seed's robot does after the design.
 3. **Metrics** against the true current and speed at the sample instants (:func:`filter_metrics`).
 
 In steady state both filters are exponential smoothers y_k = (1 - g) y_{k-1} + g z_k, with
@@ -40,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from ..control.open_loop import ConstantVoltage
 from ..estimation.kalman import (
     FirstOrderFilterBlock,
     ScalarKalmanBlock,
@@ -54,7 +55,8 @@ from ..scenario.registry import registry
 from ..scenario.schema import step_problems
 from ..sensors.current import CurrentSensor, aliased_frequency
 from ..sensors.encoder import HallEncoder
-from ..sim import Result, SignalSpec, Simulator
+from ..sensors.noise import AdditiveNoise
+from ..sim import Result, Simulator
 from . import signal_filtering_figures
 from .signal_filtering_schema import (
     SIGNALS,
@@ -78,8 +80,6 @@ __all__ = [
     "DesignSection",
     "AnalysisSection",
     "Config",
-    "ConstantVoltage",
-    "AdditiveNoise",
     "FilterDesign",
     "SIGNALS",
     "recorded_series",
@@ -93,49 +93,6 @@ __all__ = [
     "steady_state_ordering",
     "Loop",
 ]
-
-# ---------------------------------------------------------------------------------------- blocks
-class ConstantVoltage:
-    """Writes the same voltage (1,) for every run from t = 0 (open loop, from rest)."""
-
-    inputs: tuple[str, ...] = ()
-
-    def __init__(self, voltage: float, period: float, output: str = "voltage", name: str = "voltage_source") -> None:
-        self.voltage = float(voltage)
-        self.name = name
-        self.period = float(period)
-        self.latency = 0.0
-        self.output = output
-        self.outputs = {output: SignalSpec((1,), "V")}
-
-    def reset(self, batch: int, rngs=None) -> dict[str, np.ndarray]:
-        return {self.output: np.full((batch, 1), self.voltage)}
-
-    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        return {self.output: np.full((state.shape[0], 1), self.voltage)}
-
-
-class AdditiveNoise:
-    """z = signal + std * n, n ~ N(0, 1) drawn per run and sample from that run's own generator."""
-
-    def __init__(self, signal: str, output: str, std: float, period: float, shape=(1,), unit: str = "", name: str = "noise") -> None:
-        self.signal, self.output = signal, output
-        self.std = float(std)
-        self.shape = tuple(shape)
-        self.name = name
-        self.period = float(period)
-        self.latency = 0.0
-        self.inputs = (signal,)
-        self.outputs = {output: SignalSpec(self.shape, unit)}
-
-    def reset(self, batch: int, rngs) -> dict[str, np.ndarray]:
-        self._rngs = list(rngs)
-        return {self.output: np.zeros((batch,) + self.shape)}
-
-    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        noise = np.stack([g.standard_normal(self.shape) for g in self._rngs])
-        return {self.output: np.asarray(bus[self.signal], dtype=float) + self.std * noise}
-
 
 # ---------------------------------------------------------------------------------------- design
 @dataclass(frozen=True)
