@@ -169,6 +169,15 @@ class CurrentSensor:
         Bus signal of shape (1,) holding the motor voltage.
     speed_state
         Index of the motor speed in the plant state (0 for :class:`~wheelsim.models.motor.MotorPlant`).
+
+    Notes
+    -----
+    A plain Python block (no kernel), so a loop that holds it runs on the Python engine path. Its
+    numbers are, from each run's stream, the PWM phase (ONE uniform draw at reset) and then one
+    standard normal per sample. A kernel block gets only standard normals, drawn per tick from a
+    fresh stream (:mod:`wheelsim.sim.protocols`); the uniform shifts the stream by one 64-bit
+    draw, and no function of those normals gives back the phase and the shifted normals exactly,
+    so a kernel would change the numbers of every seed.
     """
 
     def __init__(
