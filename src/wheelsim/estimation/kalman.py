@@ -49,8 +49,7 @@ written once, in the per-run functions :func:`scalar_kalman_step_run` and
 :func:`first_order_step_run`, which the batched steps and the block kernels call.
 Parameters may be scalars or per-run (B,) arrays.
 
-The constant-velocity Kalman filter of seed 000 lives in :mod:`wheelsim.estimation.cv_kalman`;
-its names are re-exported here.
+The constant-velocity Kalman filter of seed 000 lives in :mod:`wheelsim.estimation.cv_kalman`.
 """
 
 from __future__ import annotations
@@ -63,13 +62,6 @@ from numba import njit
 from ..sim.kernel_block import KernelBlockMixin
 from ..sim.protocols import KernelSetup, SignalSpec
 from ..sim.views import vector_view
-from .cv_kalman import (  # re-exported: the constant-velocity filter's home is cv_kalman
-    ConstantVelocityKalman,
-    ConstantVelocityKalmanBlock,
-    cv_kalman_predict,
-    cv_kalman_update,
-    cv_process_noise,
-)
 
 __all__ = [
     "scalar_kalman_step_run",
@@ -92,12 +84,6 @@ __all__ = [
     "FirstOrderFilter",
     "ScalarKalmanBlock",
     "FirstOrderFilterBlock",
-    # re-exported from wheelsim.estimation.cv_kalman
-    "cv_process_noise",
-    "cv_kalman_predict",
-    "cv_kalman_update",
-    "ConstantVelocityKalman",
-    "ConstantVelocityKalmanBlock",
 ]
 
 
