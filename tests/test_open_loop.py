@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from wheelsim.control.open_loop import BenchCommand, ConstantVoltage, OpenLoopVelocity
+from wheelsim.experiments.displacement_monitoring import Delayed
 from wheelsim.models.differential import UnicyclePlant
 from wheelsim.models.motor import SEED001_LEFT_MOTOR, BenchMotorPlant, MotorPlant
 from wheelsim.planning.paths import Circle, Line
@@ -51,19 +52,25 @@ def test_bench_command_validation():
         BenchCommand([1.0, 2.0], 0.0, 1.0, 0.01).reset(3)
 
 
-def test_open_loop_velocity_is_the_path_speed_at_each_tick():
-    line = Line((0.0, 0.0), (1.0, 0.5), 0.2, 0.1)
-    cmd = OpenLoopVelocity(line, 0.02)
-    times = np.arange(200) * 0.02
+@pytest.mark.parametrize("delay", [None, 2.0])
+def test_open_loop_velocity_is_the_path_speed_at_each_tick(delay):
+    """Row i of the table is the norm of the path's velocity at that time alone, bit for bit (as the
+    block computed it before it had a table), whether the path is a Line or the displacement tests'
+    delayed Line."""
+    line = Line((0.1, 0.2), (1.5, 0.6), 0.33, 0.05)
+    path = line if delay is None else Delayed(line, delay)
+    cmd = OpenLoopVelocity(path, 0.02)
+    times = np.arange(700) * 0.02
     table = cmd.kernel_table(times)
-    assert table.shape == (200, 1)
+    assert table.shape == (700, 1)
     for t, row in zip(times, table):
-        assert row[0] == float(np.linalg.norm(line.velocity(float(t))))
+        assert row[0] == float(np.linalg.norm(path.velocity(float(t))))
+        assert row[0] == cmd.kernel_table(np.array([t]))[0, 0]
     assert np.array_equal(cmd.reset(2)["velocity_command"], np.zeros((2, 2)))
-    for k in (0, 7, 60):  # the Python face tabulates at the update's own time
+    for k in (0, 7, 160, 400):  # the Python face tabulates at the update's own time
         out = cmd.update(k * 0.02, None, {})["velocity_command"]
-        assert np.array_equal(out, np.tile([float(np.linalg.norm(line.velocity(k * 0.02))), 0.0], (2, 1)))
-    assert table[60, 0] > 0.1
+        assert np.array_equal(out, np.tile([table[k, 0], 0.0], (2, 1)))
+    assert table[:, 0].max() > 0.2
     assert cmd.kernel_table(np.zeros(0)).shape == (0, 1)
 
 

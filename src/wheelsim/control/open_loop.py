@@ -176,8 +176,10 @@ class OpenLoopVelocity(KernelBlockMixin):
     def kernel_table(self, times: np.ndarray) -> np.ndarray:
         """|p_d'(t)| at ``times``, (T, 1).
 
-        Each time is evaluated on its own, as a Python float: numpy does not always compute an
-        array the way it computes each element as a scalar (:meth:`wheelsim.planning.paths.Path.sample_each`).
+        The velocities come from :meth:`~wheelsim.planning.paths.Path.sample_each`, row i bitwise
+        what the path gives at ``float(times[i])`` alone, and each row's norm is taken on its own
+        (``np.linalg.norm`` of that (2,) vector), so a row does not depend on how many times are
+        asked at once (:mod:`wheelsim.sim.protocols`, ``table``).
         """
-        speeds = [float(np.linalg.norm(self.path.velocity(float(t)))) for t in np.asarray(times, dtype=float).reshape(-1)]
-        return np.array(speeds, dtype=float).reshape(-1, 1)
+        _, velocity = self.path.sample_each(np.asarray(times, dtype=float).reshape(-1))
+        return np.array([float(np.linalg.norm(v)) for v in velocity], dtype=float).reshape(-1, 1)

@@ -60,6 +60,11 @@ class Delayed(ReferencePath):
     def sample(self, t):
         return self.inner.sample(np.asarray(t, dtype=float) - self.delay)
 
+    def sample_each(self, times):
+        """The inner path's :meth:`~wheelsim.planning.paths.Path.sample_each` at ``times - delay``
+        (a subtraction, elementwise the same on an array as on each scalar)."""
+        return self.inner.sample_each(np.asarray(times, dtype=float).reshape(-1) - self.delay)
+
 
 @dataclass(frozen=True)
 class TestTimeline:
