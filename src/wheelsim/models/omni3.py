@@ -127,9 +127,13 @@ from .omni3_matrices import (
     wheel_speeds,
 )
 from .omni3_params import (
+    DISTURBANCE_COLUMNS,
     N_DISTURBANCE_PARAMS,
     N_ROBOT_PARAMS,
     NO_DISTURBANCE,
+    OMNI3_DISTURBANCE_LAYOUT,
+    OMNI3_PLANT_LAYOUT,
+    OMNI3_ROBOT_LAYOUT,
     REFERENCE_MOTOR,
     REFERENCE_OMNI3,
     REFERENCE_OMNI3_WITH_FRICTION,
@@ -139,6 +143,9 @@ from .omni3_params import (
 from .signature import DERIV_SIGNATURE
 
 __all__ = [
+    "OMNI3_ROBOT_LAYOUT",
+    "OMNI3_DISTURBANCE_LAYOUT",
+    "OMNI3_PLANT_LAYOUT",
     "N_ROBOT_PARAMS",
     "N_DISTURBANCE_PARAMS",
     "Omni3Params",
@@ -182,6 +189,42 @@ WHEEL_PLACEMENT_ANGLES = (np.pi / 6.0, 5.0 * np.pi / 6.0, 3.0 * np.pi / 2.0)
 STATE_NAMES = ("x", "y", "theta", "x_dot", "y_dot", "theta_dot", "phi_1", "phi_2", "phi_3")
 STATE_UNITS = ("m", "m", "rad", "m/s", "m/s", "rad/s", "rad", "rad", "rad")
 
+# ---------------------------------------------------------------------------- columns
+# The kernel's column indices, read from OMNI3_PLANT_LAYOUT (robot, then disturbance). Module-level
+# ints: numba freezes them at compile time, so p[_MASS] compiles to the same code as p[0].
+_MASS = OMNI3_PLANT_LAYOUT.index("mass")
+_YAW_INERTIA = OMNI3_PLANT_LAYOUT.index("yaw_inertia")
+_WHEEL_RADIUS = OMNI3_PLANT_LAYOUT.index("wheel_radius")
+_D_IN = OMNI3_PLANT_LAYOUT.index("contact_radius_inner")
+_D_OUT = OMNI3_PLANT_LAYOUT.index("contact_radius_outer")
+_SWITCHING = OMNI3_PLANT_LAYOUT.index("contact_switching")
+_RESISTANCE = OMNI3_PLANT_LAYOUT.index("motor.resistance")
+_TORQUE_CONSTANT = OMNI3_PLANT_LAYOUT.index("motor.torque_constant")
+_BACK_EMF_CONSTANT = OMNI3_PLANT_LAYOUT.index("motor.back_emf_constant")
+_MOTOR_VISCOUS = OMNI3_PLANT_LAYOUT.index("motor.viscous_friction")
+_ROTOR_INERTIA = OMNI3_PLANT_LAYOUT.index("motor.inertia")
+_VOLTAGE_LIMIT = OMNI3_PLANT_LAYOUT.index("motor.voltage_limit")
+_WHEEL_VISCOUS = OMNI3_PLANT_LAYOUT.index("wheel_viscous_friction")
+_WHEEL_COULOMB = OMNI3_PLANT_LAYOUT.index("wheel_coulomb_friction")
+_COULOMB_SMOOTHING = OMNI3_PLANT_LAYOUT.index("coulomb_smoothing")
+_CONST_X = OMNI3_PLANT_LAYOUT.index("constant[0]")
+_CONST_Y = OMNI3_PLANT_LAYOUT.index("constant[1]")
+_CONST_Z = OMNI3_PLANT_LAYOUT.index("constant[2]")
+_STEP_X = OMNI3_PLANT_LAYOUT.index("step[0]")
+_STEP_Y = OMNI3_PLANT_LAYOUT.index("step[1]")
+_STEP_Z = OMNI3_PLANT_LAYOUT.index("step[2]")
+_STEP_TIME = OMNI3_PLANT_LAYOUT.index("step_time")
+_SINE_AMP_X = OMNI3_PLANT_LAYOUT.index("sine_amplitude[0]")
+_SINE_AMP_Y = OMNI3_PLANT_LAYOUT.index("sine_amplitude[1]")
+_SINE_AMP_Z = OMNI3_PLANT_LAYOUT.index("sine_amplitude[2]")
+_SINE_FREQ_X = OMNI3_PLANT_LAYOUT.index("sine_frequency[0]")
+_SINE_FREQ_Y = OMNI3_PLANT_LAYOUT.index("sine_frequency[1]")
+_SINE_FREQ_Z = OMNI3_PLANT_LAYOUT.index("sine_frequency[2]")
+_SINE_PHASE_X = OMNI3_PLANT_LAYOUT.index("sine_phase[0]")
+_SINE_PHASE_Y = OMNI3_PLANT_LAYOUT.index("sine_phase[1]")
+_SINE_PHASE_Z = OMNI3_PLANT_LAYOUT.index("sine_phase[2]")
+
+
 # ---------------------------------------------------------------------------- eq. (7)
 # The kernel's scalar form; the numpy contact_radius / contact_radii live in omni3_matrices.
 @njit(cache=True)
@@ -201,16 +244,19 @@ def omni3_rhs(t, x, u, p, const_x, const_y, const_z, out):
     """Right-hand side of the full model (module docstring), one run, as a plain compiled function.
 
     x = [X, Y, theta, X', Y', theta', phi_1, phi_2, phi_3], u = three motor voltages,
-    p = [Omni3Params.vector() | Omni3Disturbance.vector()] (31 columns; more are ignored).
+    p = [Omni3Params.vector() | Omni3Disturbance.vector()] (31 columns of OMNI3_PLANT_LAYOUT, read
+    through the module's column constants; more are ignored).
     (const_x, const_y, const_z) is the constant part of the world-frame disturbance d, which
     :func:`omni3_deriv` reads from p[15:18]; a caller that adds its own forces (seed 000's pulses)
     passes its sum instead. Solves M1 z = B1 u - C1 V - M1 (dR^T/dt) q' + Q_f + R^T d for
     z = R^T q'' (seed 000 eq. (10)). Compiled loops call it directly (no function pointer), so
     numba can inline it; :func:`omni3_deriv` is the engine's cfunc around it.
     """
-    mass, inertia, r, d_in, d_out, switching = p[0], p[1], p[2], p[3], p[4], p[5]
-    res, kt, ke, visc, rotor, vmax = p[6], p[7], p[8], p[9], p[10], p[11]
-    bw, tc, eps = p[12], p[13], p[14]
+    mass, inertia, r = p[_MASS], p[_YAW_INERTIA], p[_WHEEL_RADIUS]
+    d_in, d_out, switching = p[_D_IN], p[_D_OUT], p[_SWITCHING]
+    res, kt, ke = p[_RESISTANCE], p[_TORQUE_CONSTANT], p[_BACK_EMF_CONSTANT]
+    visc, rotor, vmax = p[_MOTOR_VISCOUS], p[_ROTOR_INERTIA], p[_VOLTAGE_LIMIT]
+    bw, tc, eps = p[_WHEEL_VISCOUS], p[_WHEEL_COULOMB], p[_COULOMB_SMOOTHING]
     th, xd, yd, w = x[2], x[3], x[4], x[5]
     c = np.cos(th)
     s = np.sin(th)
@@ -251,17 +297,17 @@ def omni3_rhs(t, x, u, p, const_x, const_y, const_z, out):
         f2 = bw * w2 / r
         f3 = bw * w3 / r
     # disturbance, world frame
-    on = 1.0 if t >= p[21] else 0.0
+    on = 1.0 if t >= p[_STEP_TIME] else 0.0
     two_pi_t = 2.0 * np.pi * t
-    dx = const_x + on * p[18]
-    dy = const_y + on * p[19]
-    dz = const_z + on * p[20]
-    if p[22] != 0.0:
-        dx += p[22] * np.sin(two_pi_t * p[25] + p[28])
-    if p[23] != 0.0:
-        dy += p[23] * np.sin(two_pi_t * p[26] + p[29])
-    if p[24] != 0.0:
-        dz += p[24] * np.sin(two_pi_t * p[27] + p[30])
+    dx = const_x + on * p[_STEP_X]
+    dy = const_y + on * p[_STEP_Y]
+    dz = const_z + on * p[_STEP_Z]
+    if p[_SINE_AMP_X] != 0.0:
+        dx += p[_SINE_AMP_X] * np.sin(two_pi_t * p[_SINE_FREQ_X] + p[_SINE_PHASE_X])
+    if p[_SINE_AMP_Y] != 0.0:
+        dy += p[_SINE_AMP_Y] * np.sin(two_pi_t * p[_SINE_FREQ_Y] + p[_SINE_PHASE_Y])
+    if p[_SINE_AMP_Z] != 0.0:
+        dz += p[_SINE_AMP_Z] * np.sin(two_pi_t * p[_SINE_FREQ_Z] + p[_SINE_PHASE_Z])
     u1 = min(max(u[0], -vmax), vmax)
     u2 = min(max(u[1], -vmax), vmax)
     u3 = min(max(u[2], -vmax), vmax)
@@ -302,8 +348,8 @@ def omni3_rhs(t, x, u, p, const_x, const_y, const_z, out):
 
 @njit(cache=True, inline="always")
 def omni3_plant_rhs(t, x, u, p, out):
-    """The plant's right-hand side: :func:`omni3_rhs` with the constant disturbance p[15:18]."""
-    omni3_rhs(t, x, u, p, p[15], p[16], p[17], out)
+    """The plant's right-hand side: :func:`omni3_rhs` with the layout's constant disturbance (p[15:18])."""
+    omni3_rhs(t, x, u, p, p[_CONST_X], p[_CONST_Y], p[_CONST_Z], out)
 
 
 @cfunc(DERIV_SIGNATURE, cache=True)
@@ -368,8 +414,8 @@ class Omni3Plant:
 # ---------------------------------------------------------------------------------------- events
 #: Most force/torque events one run may carry (columns reserved in the parameter matrix).
 MAX_EVENTS = 16
-_EVENT_BASE = N_ROBOT_PARAMS + N_DISTURBANCE_PARAMS  # 31: the Omni3Plant parameter columns
-_EVENT_CONST = N_ROBOT_PARAMS  # 15: first column of Omni3Disturbance.constant in that layout
+_EVENT_BASE = OMNI3_PLANT_LAYOUT.size  # 31: the Omni3Plant parameter columns come first
+_EVENT_CONST = _CONST_X  # 15: first column of Omni3Disturbance.constant in that layout
 
 
 @dataclass(frozen=True)
@@ -480,10 +526,10 @@ class Omni3EventPlant(Omni3Plant):
         """d(t) = Omni3Disturbance + events, (B, T, 3) [N, N, N m], world frame."""
         t = np.asarray(time, dtype=float)
         v = self.disturbance.vector(batch)
-        on = (t[None, :] >= v[:, 6:7]).astype(float)[..., None]
-        d = v[:, None, 0:3] + on * v[:, None, 3:6] + v[:, None, 7:10] * np.sin(
-            2.0 * np.pi * v[:, None, 10:13] * t[None, :, None] + v[:, None, 13:16]
-        )
+        c, st, a, f, ph = (v[:, None, DISTURBANCE_COLUMNS[n]] for n in ("constant", "step", "sine_amplitude", "sine_frequency", "sine_phase"))
+        step_time = OMNI3_DISTURBANCE_LAYOUT.index("step_time")
+        on = (t[None, :] >= v[:, step_time:step_time + 1]).astype(float)[..., None]
+        d = c + on * st + a * np.sin(2.0 * np.pi * f * t[None, :, None] + ph)
         for ev in self.events:
             d = d + ev.value(t)[None]
         return d

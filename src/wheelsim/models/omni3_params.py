@@ -4,7 +4,10 @@ force and torque), with the documented reference robot.
 
 Both are frozen dataclasses that validate themselves and flatten into the parameter vector the
 compiled kernel :func:`wheelsim.models.omni3.omni3_rhs` reads (``vector``: 15 robot columns, then
-16 disturbance columns). The equations they parameterise are in :mod:`wheelsim.models.omni3`.
+16 disturbance columns). That layout (field -> column, unit, bounds) is declared once, in
+:data:`OMNI3_ROBOT_LAYOUT` and :data:`OMNI3_DISTURBANCE_LAYOUT`: the matrices, the validation, the
+kernel's column constants and the YAML schema all read it. The equations they parameterise are in
+:mod:`wheelsim.models.omni3`.
 """
 
 from __future__ import annotations
@@ -14,11 +17,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ModelError
-from ._params import as_batch, batch_size_of, require
+from ._params import Column, ParameterBoundError, ParameterLayout, batch_size_of, motor_columns, require
 from .motor import DCMotorParams
 
 __all__ = [
+    "OMNI3_ROBOT_LAYOUT",
+    "OMNI3_DISTURBANCE_LAYOUT",
+    "OMNI3_PLANT_LAYOUT",
+    "DISTURBANCE_COLUMNS",
     "N_ROBOT_PARAMS",
     "N_DISTURBANCE_PARAMS",
     "Omni3Params",
@@ -30,9 +36,47 @@ __all__ = [
 ]
 
 
+# ---------------------------------------------------------------------------- layouts
+#: Columns of :meth:`Omni3Params.vector`, in order. The motor's columns are part of the robot's
+#: layout (constants at the wheel shaft, the bounds of :class:`DCMotorParams`).
+OMNI3_ROBOT_LAYOUT = ParameterLayout("omni3", [
+    Column("mass", "kg", "m, total mass", gt=0),
+    Column("yaw_inertia", "kg m^2", "I_v, yaw inertia, rotors excluded", gt=0),
+    Column("wheel_radius", "m", "r, wheel radius", gt=0),
+    Column("contact_radius_inner", "m", "D_in, contact radius of the inner roller row (seed 000 eq. 7)", gt=0),
+    Column("contact_radius_outer", "m", "D_out >= D_in, contact radius of the outer roller row", gt=0),
+    Column("contact_switching", "1", "eq. (7) switching on (1) or off (0)", finite=False),
+    *motor_columns("motor"),
+    Column("wheel_viscous_friction", "N m s/rad", "b_w, viscous friction at each wheel shaft", ge=0),
+    Column("wheel_coulomb_friction", "N m", "tau_c, Coulomb friction at each wheel shaft", ge=0),
+    Column("coulomb_smoothing", "rad/s", "eps of tau_c tanh(phi' / eps)", gt=0),
+])
+
+_XYZ = (("x", "N"), ("y", "N"), ("z", "N m"))
+
+#: Columns of :meth:`Omni3Disturbance.vector`: the world-frame [F_X, F_Y, tau_z] components of
+#: each three-vector field, and the step time.
+OMNI3_DISTURBANCE_LAYOUT = ParameterLayout("omni3 disturbance", [
+    *(Column("constant", u, f"constant part, {a}", component=k) for k, (a, u) in enumerate(_XYZ)),
+    *(Column("step", u, f"step amplitude, {a}", component=k) for k, (a, u) in enumerate(_XYZ)),
+    Column("step_time", "s", "t0 of the step"),
+    *(Column("sine_amplitude", u, f"sine amplitude, {a}", component=k) for k, (a, u) in enumerate(_XYZ)),
+    *(Column("sine_frequency", "Hz", f"sine frequency, {a}", ge=0, component=k) for k, (a, _) in enumerate(_XYZ)),
+    *(Column("sine_phase", "rad", f"sine phase, {a}", component=k) for k, (a, _) in enumerate(_XYZ)),
+])
+
+#: Column slice of each three-vector field of :data:`OMNI3_DISTURBANCE_LAYOUT`.
+DISTURBANCE_COLUMNS = {
+    n: slice(OMNI3_DISTURBANCE_LAYOUT.index(f"{n}[0]"), OMNI3_DISTURBANCE_LAYOUT.index(f"{n}[2]") + 1)
+    for n in ("constant", "step", "sine_amplitude", "sine_frequency", "sine_phase")
+}
+
+#: The columns :class:`~wheelsim.models.omni3.Omni3Plant` hands its kernel: robot, then disturbance.
+OMNI3_PLANT_LAYOUT = OMNI3_ROBOT_LAYOUT.then(OMNI3_DISTURBANCE_LAYOUT)
+
 #: Number of columns of :meth:`Omni3Params.vector` and :meth:`Omni3Disturbance.vector`.
-N_ROBOT_PARAMS = 15
-N_DISTURBANCE_PARAMS = 16
+N_ROBOT_PARAMS = OMNI3_ROBOT_LAYOUT.size
+N_DISTURBANCE_PARAMS = OMNI3_DISTURBANCE_LAYOUT.size
 
 
 # ---------------------------------------------------------------------------- parameters
@@ -88,22 +132,17 @@ class Omni3Params:
     _FRICTION = ("wheel_viscous_friction", "wheel_coulomb_friction", "coulomb_smoothing")
 
     def __post_init__(self) -> None:
-        require(np.asarray(self.mass) > 0, "omni3 mass must be positive")
-        require(np.asarray(self.yaw_inertia) > 0, "omni3 yaw_inertia must be positive")
-        require(np.asarray(self.wheel_radius) > 0, "omni3 wheel_radius must be positive")
-        require(np.asarray(self.contact_radius_inner) > 0, "omni3 contact_radius_inner (D_in) must be positive")
-        require(
-            np.asarray(self.contact_radius_outer) >= np.asarray(self.contact_radius_inner),
-            "omni3 contact_radius_outer (D_out) must be at least contact_radius_inner (D_in)",
-        )
-        require(np.asarray(self.wheel_viscous_friction) >= 0, "omni3 wheel_viscous_friction must be non-negative")
-        require(np.asarray(self.wheel_coulomb_friction) >= 0, "omni3 wheel_coulomb_friction must be non-negative")
-        require(np.asarray(self.coulomb_smoothing) > 0, "omni3 coulomb_smoothing must be positive")
         require(isinstance(self.motor, DCMotorParams), "omni3 motor must be a DCMotorParams")
         require(isinstance(self.contact_switching, (bool, np.bool_)), "omni3 contact_switching must be True or False")
         for name in self._BODY + self._FRICTION:
             require(np.ndim(getattr(self, name)) <= 1, f"omni3 {name} must be a scalar or a (B,) array")
-            require(np.all(np.isfinite(getattr(self, name))), f"omni3 {name} must be finite")
+        OMNI3_ROBOT_LAYOUT.validate(self)
+        ok = np.asarray(np.asarray(self.contact_radius_outer) >= np.asarray(self.contact_radius_inner))
+        if not np.all(ok):
+            run = None if ok.ndim == 0 else int(np.flatnonzero(~ok)[0])
+            outer = np.broadcast_to(np.asarray(self.contact_radius_outer, dtype=float), ok.shape)
+            raise ParameterBoundError("omni3", "contact_radius_outer", ">= contact_radius_inner (D_out >= D_in)",
+                                      float(outer if run is None else outer[run]), run, "m")
         self.batch_size  # noqa: B018  (raises when per-run fields disagree)
 
     def _numeric(self) -> list:
@@ -136,19 +175,11 @@ class Omni3Params:
         return np.asarray(mot.torque_constant) / (np.asarray(self.wheel_radius) * np.asarray(mot.resistance))
 
     def vector(self, batch: int) -> np.ndarray:
-        """(B, 15) matrix in the layout :func:`omni3_deriv` reads.
+        """(B, 15) matrix in the layout :func:`omni3_deriv` reads (:data:`OMNI3_ROBOT_LAYOUT`).
 
         Columns: m, I_v, r, D_in, D_out, switching (1/0), R_a, K_t, K_e, B, J, V_max, b_w, tau_c, eps.
         """
-        mot = self.motor
-        cols = [as_batch(getattr(self, n), batch, n) for n in self._BODY]
-        cols.append(np.full(batch, 1.0 if self.contact_switching else 0.0))
-        cols += [
-            as_batch(getattr(mot, n), batch, n)
-            for n in ("resistance", "torque_constant", "back_emf_constant", "viscous_friction", "inertia", "voltage_limit")
-        ]
-        cols += [as_batch(getattr(self, n), batch, n) for n in self._FRICTION]
-        return np.column_stack(cols)
+        return OMNI3_ROBOT_LAYOUT.matrix(self, batch)
 
 
 def _axes3(value, name: str) -> np.ndarray:
@@ -191,9 +222,8 @@ class Omni3Disturbance:
     def __post_init__(self) -> None:
         for name in self._VECTORS:
             _axes3(getattr(self, name), name)
-        require(np.all(_axes3(self.sine_frequency, "sine_frequency") >= 0), "disturbance sine_frequency must be non-negative")
         require(np.ndim(self.step_time) <= 1, "disturbance step_time must be a scalar or a (B,) array")
-        require(np.all(np.isfinite(self.step_time)), "disturbance step_time must be finite")
+        OMNI3_DISTURBANCE_LAYOUT.validate(self)
         self.batch_size  # noqa: B018
 
     @property
@@ -205,30 +235,17 @@ class Omni3Disturbance:
         require(len(sizes) <= 1, f"disturbance fields disagree on the batch size: {sorted(sizes)}")
         return sizes.pop() if sizes else None
 
-    def _rows(self, name: str, batch: int) -> np.ndarray:
-        arr = _axes3(getattr(self, name), name)
-        if arr.ndim == 2 and arr.shape[0] != batch:
-            raise ModelError(f"disturbance {name!r} has shape {arr.shape}; expected (3,) or ({batch}, 3)")
-        return np.array(np.broadcast_to(arr, (batch, 3)))
-
     def vector(self, batch: int) -> np.ndarray:
-        """(B, 16): constant (3), step (3), step_time, sine amplitude (3), frequency (3), phase (3)."""
-        return np.column_stack(
-            [
-                self._rows("constant", batch),
-                self._rows("step", batch),
-                as_batch(self.step_time, batch, "step_time"),
-                self._rows("sine_amplitude", batch),
-                self._rows("sine_frequency", batch),
-                self._rows("sine_phase", batch),
-            ]
-        )
+        """(B, 16) in :data:`OMNI3_DISTURBANCE_LAYOUT`: constant (3), step (3), step_time, sine
+        amplitude (3), frequency (3), phase (3)."""
+        return OMNI3_DISTURBANCE_LAYOUT.matrix(self, batch)
 
     def evaluate(self, t: float, batch: int = 1) -> np.ndarray:
         """d(t) for every run, shape (B, 3), world frame (the kernel computes the same)."""
         v = self.vector(batch)
-        on = (t >= v[:, 6]).astype(float)[:, None]
-        return v[:, 0:3] + on * v[:, 3:6] + v[:, 7:10] * np.sin(2.0 * np.pi * v[:, 10:13] * t + v[:, 13:16])
+        c, st, a, f, ph = (v[:, DISTURBANCE_COLUMNS[n]] for n in ("constant", "step", "sine_amplitude", "sine_frequency", "sine_phase"))
+        on = (t >= v[:, OMNI3_DISTURBANCE_LAYOUT.index("step_time")]).astype(float)[:, None]
+        return c + on * st + a * np.sin(2.0 * np.pi * f * t + ph)
 
 
 NO_DISTURBANCE = Omni3Disturbance()

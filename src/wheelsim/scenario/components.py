@@ -16,7 +16,7 @@ from ..control.kinematic import MartinsTanhController
 from ..control.pi import PIController, direct_synthesis
 from ..models.differential import SEED001_ROBOT, DifferentialDriveParams, DifferentialDrivePlant, UnicyclePlant
 from ..models.motor import DCMotorParams
-from ..models.omni3 import REFERENCE_OMNI3, REFERENCE_OMNI3_WITH_FRICTION, Omni3Params
+from ..models.omni3 import OMNI3_ROBOT_LAYOUT, REFERENCE_OMNI3, REFERENCE_OMNI3_WITH_FRICTION, Omni3Params
 from ..planning.paths import Circle, FigureEight, Line
 from ..planning.targets import SEED000_START_POSE
 from ..sensors.encoder import HallEncoder
@@ -140,34 +140,44 @@ _OMNI3_FIELDS = ("mass", "yaw_inertia", "wheel_radius", "contact_radius_inner", 
 _OMNI3_MOTOR_FIELDS = ("resistance", "torque_constant", "viscous_friction", "inertia", "gear_ratio", "voltage_limit")
 
 
-class Omni3MotorSection(Strict):
-    """``robot.motor:``: the drive motor, constants at the WHEEL shaft (:class:`DCMotorParams`); null = preset."""
+_OMNI3 = OMNI3_ROBOT_LAYOUT.schema  # bounds, unit and description of a field, from the model's layout
 
-    resistance: float | None = Field(None, gt=0, description="armature resistance R_a [ohm]")
-    torque_constant: float | None = Field(None, gt=0, description="K_t = n k_t at the wheel [N m/A]")
-    back_emf_constant: float | None = Field(
-        None, gt=0, description="K_e = n k_b at the wheel [V s/rad]; null: equal to torque_constant (an SI-ideal motor, "
-        "as the preset's), so a perturbed K_t perturbs K_e with it")
-    viscous_friction: float | None = Field(None, ge=0, description="B = n^2 b0 [N m s/rad]")
-    inertia: float | None = Field(None, gt=0, description="J = n^2 I0 [kg m^2]")
+
+class Omni3MotorSection(Strict):
+    """``robot.motor:``: the drive motor, constants at the WHEEL shaft (:class:`DCMotorParams`); null = preset.
+
+    Bounds and units come from :data:`~wheelsim.models.omni3.OMNI3_ROBOT_LAYOUT`.
+    """
+
+    resistance: float | None = Field(None, **_OMNI3("motor.resistance"))
+    torque_constant: float | None = Field(None, **_OMNI3("motor.torque_constant"))
+    back_emf_constant: float | None = Field(None, **_OMNI3(
+        "motor.back_emf_constant", note="null: equal to torque_constant (an SI-ideal motor, as the preset's), so a "
+        "perturbed K_t perturbs K_e with it"))
+    viscous_friction: float | None = Field(None, **_OMNI3("motor.viscous_friction"))
+    inertia: float | None = Field(None, **_OMNI3("motor.inertia"))
+    # not a kernel column (the constants are at the wheel); DCMotorParams' bound
     gear_ratio: float | None = Field(None, gt=0, description="n (informational; the constants are at the wheel)")
-    voltage_limit: float | None = Field(None, gt=0, description="V_max [V]")
+    voltage_limit: float | None = Field(None, **_OMNI3("motor.voltage_limit"))
 
 
 class Omni3RobotConfig(Strict):
-    """``robot: {type: omni3}``: the seed 000 robot; numbers left out come from ``preset``."""
+    """``robot: {type: omni3}``: the seed 000 robot; numbers left out come from ``preset``.
+
+    Bounds and units come from :data:`~wheelsim.models.omni3.OMNI3_ROBOT_LAYOUT`.
+    """
 
     preset: Literal["reference", "reference_with_friction"] = Field(
         "reference", description="REFERENCE_OMNI3 (an assumed 10 kg robot, docs/omni3_model.md) or the same with wheel friction")
-    mass: float | None = Field(None, gt=0, description="m [kg]")
-    yaw_inertia: float | None = Field(None, gt=0, description="I_v [kg m^2], rotors excluded")
-    wheel_radius: float | None = Field(None, gt=0, description="r [m]")
-    contact_radius_inner: float | None = Field(None, gt=0, description="D_in [m] (seed 000 eq. 7)")
-    contact_radius_outer: float | None = Field(None, gt=0, description="D_out [m]")
+    mass: float | None = Field(None, **_OMNI3("mass"))
+    yaw_inertia: float | None = Field(None, **_OMNI3("yaw_inertia"))
+    wheel_radius: float | None = Field(None, **_OMNI3("wheel_radius"))
+    contact_radius_inner: float | None = Field(None, **_OMNI3("contact_radius_inner"))
+    contact_radius_outer: float | None = Field(None, **_OMNI3("contact_radius_outer"))
     contact_switching: bool | None = Field(None, description="eq. (7) switching on (null: preset, on)")
-    wheel_viscous_friction: float | None = Field(None, ge=0, description="b_w [N m s/rad]")
-    wheel_coulomb_friction: float | None = Field(None, ge=0, description="tau_c [N m]")
-    coulomb_smoothing: float | None = Field(None, gt=0, description="eps [rad/s]")
+    wheel_viscous_friction: float | None = Field(None, **_OMNI3("wheel_viscous_friction"))
+    wheel_coulomb_friction: float | None = Field(None, **_OMNI3("wheel_coulomb_friction"))
+    coulomb_smoothing: float | None = Field(None, **_OMNI3("coulomb_smoothing"))
     motor: Omni3MotorSection = Field(default_factory=Omni3MotorSection)
     initial_pose: tuple[float, float, float] = Field(SEED000_START_POSE, description="start pose [m, m, rad]; seed 000: q = [1; 0; pi/2]")
 

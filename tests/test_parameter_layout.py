@@ -1,0 +1,147 @@
+"""The parameter layouts (models/_params.py): declared once, read by matrices, kernels, validation and YAML.
+
+The reference matrices here are written out column by column in the order the models used before
+the layouts existed (the independent reference: a layout that reorders a column fails).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import wheelsim.models.omni3 as omni3
+from wheelsim.errors import ConfigError, ModelError
+from wheelsim.models._params import Column, ParameterBoundError, ParameterLayout
+from wheelsim.models.omni3 import (
+    OMNI3_DISTURBANCE_LAYOUT,
+    OMNI3_PLANT_LAYOUT,
+    OMNI3_ROBOT_LAYOUT,
+    REFERENCE_OMNI3_WITH_FRICTION,
+    DisturbanceEvent,
+    Omni3Disturbance,
+    Omni3EventPlant,
+    Omni3Plant,
+)
+from wheelsim.scenario.components import Omni3RobotConfig
+from wheelsim.scenario.schema import validate_section
+
+B = 4
+RNG = np.random.default_rng(7)
+
+
+def per_run(value, spread=0.1):
+    return float(value) * (1.0 + spread * RNG.uniform(-1.0, 1.0, B))
+
+
+# ---------------------------------------------------------------------------------------- the layout itself
+def test_layout_matrix_index_and_bounds_on_a_toy():
+    layout = ParameterLayout("toy", [Column("a", "kg", "the a", gt=0), Column("b.c", "m", "the c", ge=0, lt=1),
+                                     Column("v", "N", "v x", component=0), Column("v", "N", "v y", component=1)])
+    assert layout.names == ("a", "b.c", "v[0]", "v[1]") and layout.index("b.c") == 1 and layout.size == 4
+    params = {"a": np.array([1.0, 2.0]), "b": {"c": 0.5}, "v": np.array([[1.0, 2.0], [3.0, 4.0]])}
+    np.testing.assert_array_equal(layout.matrix(params, 2), [[1.0, 0.5, 1.0, 2.0], [2.0, 0.5, 3.0, 4.0]])
+    layout.validate(params)
+    with pytest.raises(ParameterBoundError) as info:
+        layout.validate({"a": np.array([1.0, -2.0])})
+    err = info.value
+    assert (err.field, err.bound, err.value, err.run) == ("a", "finite and > 0", -2.0, 1)
+    assert isinstance(err, ModelError) and "toy a must be finite and > 0; got -2.0 kg (run 1 of the batch)" in str(err)
+    with pytest.raises(ParameterBoundError, match=r"b\.c must be finite and >= 0 and < 1; got 1\.0"):
+        layout.validate({"b.c": 1.0})
+    assert layout.schema("b.c") == {"ge": 0, "lt": 1, "description": "the c [m]"}
+    with pytest.raises(KeyError, match="no column 'z'"):
+        layout.index("z")
+
+
+# ---------------------------------------------------------------------------------------- omni3
+def old_omni3_robot_matrix(p, batch):
+    """Omni3Params.vector as written before the layout: m, I_v, r, D_in, D_out, switching, R_a, K_t,
+    K_e, B, J, V_max, b_w, tau_c, eps."""
+    m = p.motor
+    cols = [p.mass, p.yaw_inertia, p.wheel_radius, p.contact_radius_inner, p.contact_radius_outer,
+            1.0 if p.contact_switching else 0.0, m.resistance, m.torque_constant, m.back_emf_constant,
+            m.viscous_friction, m.inertia, m.voltage_limit, p.wheel_viscous_friction, p.wheel_coulomb_friction,
+            p.coulomb_smoothing]
+    return np.column_stack([np.broadcast_to(np.asarray(c, dtype=float), (batch,)) for c in cols])
+
+
+def old_disturbance_matrix(d, batch):
+    """Omni3Disturbance.vector before the layout: constant (3), step (3), step_time, amplitude, frequency, phase."""
+    rows = lambda v: np.broadcast_to(np.asarray(v, dtype=float), (batch, 3))  # noqa: E731
+    return np.column_stack([rows(d.constant), rows(d.step), np.broadcast_to(np.asarray(d.step_time, float), (batch,)),
+                            rows(d.sine_amplitude), rows(d.sine_frequency), rows(d.sine_phase)])
+
+
+def perturbed_omni3():
+    p = REFERENCE_OMNI3_WITH_FRICTION
+    motor = dataclasses.replace(p.motor, resistance=per_run(p.motor.resistance), inertia=per_run(p.motor.inertia))
+    return dataclasses.replace(p, mass=per_run(p.mass), contact_radius_inner=per_run(p.contact_radius_inner, 0.01),
+                               coulomb_smoothing=per_run(p.coulomb_smoothing), motor=motor)
+
+
+DISTURBANCE = Omni3Disturbance(constant=(1.0, -2.0, 0.3), step=RNG.normal(size=(B, 3)), step_time=np.arange(B) * 0.5,
+                               sine_amplitude=(0.5, 0.0, 0.2), sine_frequency=(2.0, 1.0, 0.5), sine_phase=(0.1, 0.2, 0.3))
+
+
+@pytest.mark.parametrize("params", [REFERENCE_OMNI3_WITH_FRICTION, perturbed_omni3()], ids=["scalar", "per-run"])
+def test_omni3_matrices_equal_the_old_column_order(params):
+    np.testing.assert_array_equal(params.vector(B), old_omni3_robot_matrix(params, B))
+    for dist in (Omni3Disturbance(), DISTURBANCE):
+        np.testing.assert_array_equal(dist.vector(B), old_disturbance_matrix(dist, B))
+        plant = Omni3Plant(params, dist).parameter_matrix(B)
+        np.testing.assert_array_equal(plant, np.hstack([old_omni3_robot_matrix(params, B), old_disturbance_matrix(dist, B)]))
+
+
+def test_omni3_kernel_constants_are_the_old_literal_columns():
+    old = dict(_MASS=0, _YAW_INERTIA=1, _WHEEL_RADIUS=2, _D_IN=3, _D_OUT=4, _SWITCHING=5, _RESISTANCE=6,
+               _TORQUE_CONSTANT=7, _BACK_EMF_CONSTANT=8, _MOTOR_VISCOUS=9, _ROTOR_INERTIA=10, _VOLTAGE_LIMIT=11,
+               _WHEEL_VISCOUS=12, _WHEEL_COULOMB=13, _COULOMB_SMOOTHING=14, _CONST_X=15, _CONST_Y=16, _CONST_Z=17,
+               _STEP_X=18, _STEP_Y=19, _STEP_Z=20, _STEP_TIME=21, _SINE_AMP_X=22, _SINE_AMP_Y=23, _SINE_AMP_Z=24,
+               _SINE_FREQ_X=25, _SINE_FREQ_Y=26, _SINE_FREQ_Z=27, _SINE_PHASE_X=28, _SINE_PHASE_Y=29,
+               _SINE_PHASE_Z=30, _EVENT_BASE=31, _EVENT_CONST=15)
+    for name, column in old.items():
+        value = getattr(omni3, name)
+        assert type(value) is int and value == column, name  # a plain int: numba freezes it as a constant
+    assert (OMNI3_ROBOT_LAYOUT.size, OMNI3_DISTURBANCE_LAYOUT.size, OMNI3_PLANT_LAYOUT.size) == (15, 16, 31)
+    assert (omni3.N_ROBOT_PARAMS, omni3.N_DISTURBANCE_PARAMS) == (15, 16)
+
+
+def test_omni3_event_matrix_keeps_its_layout():
+    dist = Omni3Disturbance(constant=(1.0, -2.0, 0.3))
+    plant = Omni3EventPlant(REFERENCE_OMNI3_WITH_FRICTION, dist, events=[DisturbanceEvent(1.0, 0.5, (2.0, 3.0), 0.4)])
+    p = plant.event_parameter_matrix(2)
+    base = np.hstack([old_omni3_robot_matrix(REFERENCE_OMNI3_WITH_FRICTION, 2), old_disturbance_matrix(dist, 2)])
+    np.testing.assert_array_equal(p[:, :31], base)
+    np.testing.assert_array_equal(p[:, 31:34], base[:, 15:18])
+    np.testing.assert_array_equal(p[:, 34:40], np.broadcast_to([1.0, 1.0, 0.5, 2.0, 3.0, 0.4], (2, 6)))
+
+
+@pytest.mark.parametrize(
+    "change, field, bound",
+    [(dict(mass=-1.0), "mass", "> 0"), (dict(coulomb_smoothing=np.array([0.01, 0.0])), "coulomb_smoothing", "> 0"),
+     (dict(wheel_coulomb_friction=-0.1), "wheel_coulomb_friction", ">= 0"),
+     (dict(contact_radius_inner=0.21), "contact_radius_outer", ">= contact_radius_inner")],
+)
+def test_omni3_bound_errors_name_the_field(change, field, bound):
+    with pytest.raises(ParameterBoundError) as info:
+        dataclasses.replace(REFERENCE_OMNI3_WITH_FRICTION, **change)
+    assert info.value.field == field and bound in info.value.bound and field in str(info.value)
+    with pytest.raises(ParameterBoundError) as info:
+        Omni3Disturbance(sine_frequency=(0.0, -1.0, 0.0))
+    assert info.value.field == "sine_frequency[1]" and ">= 0" in str(info.value)
+
+
+def test_omni3_yaml_bounds_come_from_the_layout():
+    for section, prefix in ((Omni3RobotConfig, ""), (Omni3RobotConfig.model_fields["motor"].annotation, "motor.")):
+        for name, info in section.model_fields.items():
+            if f"{prefix}{name}" not in OMNI3_ROBOT_LAYOUT.names or name == "contact_switching":
+                continue
+            column = OMNI3_ROBOT_LAYOUT.column(f"{prefix}{name}")
+            got = {k: getattr(m, k) for m in info.metadata for k in ("gt", "ge", "lt", "le") if hasattr(m, k)}
+            assert got == column.bounds, f"{prefix}{name}"
+            assert f"[{column.unit}]" in info.description
+    with pytest.raises(ConfigError) as err:
+        validate_section(Omni3RobotConfig, {"motor": {"inertia": -1e-3}}, path=("robot",))
+    assert err.value.key_path == ("robot", "motor", "inertia") and "greater than 0" in err.value.message
