@@ -11,6 +11,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+import wheelsim.models.differential as differential
 import wheelsim.models.omni3 as omni3
 from wheelsim.errors import ConfigError, ModelError
 from wheelsim.models._params import Column, ParameterBoundError, ParameterLayout
@@ -24,7 +25,8 @@ from wheelsim.models.omni3 import (
     Omni3EventPlant,
     Omni3Plant,
 )
-from wheelsim.scenario.components import Omni3RobotConfig
+from wheelsim.models.differential import DIFFDRIVE_LAYOUT, SEED001_ROBOT, DifferentialDrivePlant
+from wheelsim.scenario.components import DifferentialDriveConfig, MotorConfig, Omni3RobotConfig
 from wheelsim.scenario.schema import validate_section
 
 B = 4
@@ -139,9 +141,71 @@ def test_omni3_yaml_bounds_come_from_the_layout():
             if f"{prefix}{name}" not in OMNI3_ROBOT_LAYOUT.names or name == "contact_switching":
                 continue
             column = OMNI3_ROBOT_LAYOUT.column(f"{prefix}{name}")
-            got = {k: getattr(m, k) for m in info.metadata for k in ("gt", "ge", "lt", "le") if hasattr(m, k)}
-            assert got == column.bounds, f"{prefix}{name}"
+            assert schema_bounds(info) == column.bounds, f"{prefix}{name}"
             assert f"[{column.unit}]" in info.description
     with pytest.raises(ConfigError) as err:
         validate_section(Omni3RobotConfig, {"motor": {"inertia": -1e-3}}, path=("robot",))
     assert err.value.key_path == ("robot", "motor", "inertia") and "greater than 0" in err.value.message
+
+
+def schema_bounds(info) -> dict:
+    return {k: getattr(m, k) for m in info.metadata for k in ("gt", "ge", "lt", "le") if hasattr(m, k)}
+
+
+# ---------------------------------------------------------------------------------------- differential drive
+def old_diffdrive_matrix(p, batch):
+    """DifferentialDriveParams.vector before the layout: mass, I, r_R, r_L, track, right motor
+    [R_a, K_t, K_e, B, J, V_max], left motor, slip_right, slip_left."""
+    motor = lambda m: [m.resistance, m.torque_constant, m.back_emf_constant, m.viscous_friction, m.inertia,  # noqa: E731
+                       m.voltage_limit]
+    cols = [p.mass, p.yaw_inertia, p.wheel_radius_right, p.wheel_radius_left, p.track, *motor(p.motor_right),
+            *motor(p.motor_left), p.slip_right, p.slip_left]
+    return np.column_stack([np.broadcast_to(np.asarray(c, dtype=float), (batch,)) for c in cols])
+
+
+def perturbed_diffdrive():
+    p = SEED001_ROBOT
+    right = dataclasses.replace(p.motor_right, inertia=per_run(p.motor_right.inertia), back_emf_constant=per_run(3.49e-3))
+    left = dataclasses.replace(p.motor_left, resistance=per_run(p.motor_left.resistance))
+    return dataclasses.replace(p, mass=per_run(p.mass), wheel_radius_left=per_run(0.061, 0.01), motor_right=right,
+                               motor_left=left, slip_right=np.linspace(0.0, 0.1, B), slip_left=0.02)
+
+
+@pytest.mark.parametrize("params", [SEED001_ROBOT, perturbed_diffdrive()], ids=["scalar", "per-run"])
+def test_diffdrive_matrix_equals_the_old_column_order(params):
+    np.testing.assert_array_equal(params.vector(B), old_diffdrive_matrix(params, B))
+    np.testing.assert_array_equal(DifferentialDrivePlant(params).parameter_matrix(B), old_diffdrive_matrix(params, B))
+
+
+def test_diffdrive_kernel_constants_are_the_old_literal_columns():
+    old = dict(_MASS=0, _YAW_INERTIA=1, _RADIUS_R=2, _RADIUS_L=3, _TRACK=4, _RESISTANCE_R=5, _TORQUE_CONSTANT_R=6,
+               _BACK_EMF_R=7, _VISCOUS_R=8, _INERTIA_R=9, _VOLTAGE_LIMIT_R=10, _RESISTANCE_L=11, _TORQUE_CONSTANT_L=12,
+               _BACK_EMF_L=13, _VISCOUS_L=14, _INERTIA_L=15, _VOLTAGE_LIMIT_L=16, _SLIP_R=17, _SLIP_L=18)
+    for name, column in old.items():
+        value = getattr(differential, name)
+        assert type(value) is int and value == column, name
+    assert DIFFDRIVE_LAYOUT.size == 19
+
+
+@pytest.mark.parametrize(
+    "change, field, bound",
+    [(dict(mass=np.array([18.5, -1.0])), "mass", "> 0"), (dict(track=0.0), "track", "> 0"),
+     (dict(slip_left=1.0), "slip_left", ">= 0 and < 1"), (dict(slip_right=-0.01), "slip_right", ">= 0 and < 1")],
+)
+def test_diffdrive_bound_errors_name_the_field(change, field, bound):
+    with pytest.raises(ParameterBoundError) as info:
+        dataclasses.replace(SEED001_ROBOT, **change)
+    assert info.value.field == field and bound in info.value.bound and f"differential drive {field} must be" in str(info.value)
+
+
+def test_diffdrive_yaml_bounds_come_from_the_layout():
+    for name, info in DifferentialDriveConfig.model_fields.items():
+        if name in DIFFDRIVE_LAYOUT.names:
+            assert schema_bounds(info) == DIFFDRIVE_LAYOUT.column(name).bounds, name
+    for name, info in MotorConfig.model_fields.items():
+        for side in ("motor_right", "motor_left"):
+            if f"{side}.{name}" in DIFFDRIVE_LAYOUT.names:
+                assert schema_bounds(info) == DIFFDRIVE_LAYOUT.column(f"{side}.{name}").bounds, name
+    with pytest.raises(ConfigError) as err:
+        validate_section(DifferentialDriveConfig, {"slip_left": 1.0}, path=("robot",))
+    assert err.value.key_path == ("robot", "slip_left") and "less than 1" in err.value.message

@@ -39,11 +39,12 @@ from dataclasses import dataclass
 import numpy as np
 from numba import cfunc, njit
 
-from ._params import as_batch, batch_size_of, require
+from ._params import Column, ParameterLayout, batch_size_of, motor_columns
 from .motor import SEED001_LEFT_MOTOR, DCMotorParams
 from .signature import DERIV_SIGNATURE
 
 __all__ = [
+    "DIFFDRIVE_LAYOUT",
     "DifferentialDriveParams",
     "DifferentialDrivePlant",
     "UnicyclePlant",
@@ -61,6 +62,42 @@ __all__ = [
 
 STATE_NAMES = ("x", "y", "theta", "v", "omega", "phi_right", "phi_left")
 STATE_UNITS = ("m", "m", "rad", "m/s", "rad/s", "rad", "rad")
+
+#: Columns of :meth:`DifferentialDriveParams.vector`, in order: the parameter layout of the
+#: differential drive, declared once (matrix, validation, :func:`diffdrive_rhs`'s column constants
+#: and the YAML schema read it). The two motors' columns are part of it.
+DIFFDRIVE_LAYOUT = ParameterLayout("differential drive", [
+    Column("mass", "kg", "body mass m, wheels and motors included", gt=0),
+    Column("yaw_inertia", "kg m^2", "yaw inertia I about the axle centre", gt=0),
+    Column("wheel_radius_right", "m", "r_R, right wheel radius", gt=0),
+    Column("wheel_radius_left", "m", "r_L, left wheel radius", gt=0),
+    Column("track", "m", "wheel separation d", gt=0),
+    *motor_columns("motor_right"),
+    *motor_columns("motor_left"),
+    Column("slip_right", "1", "longitudinal slip s_R: ground speed (1 - s) r w", ge=0, lt=1),
+    Column("slip_left", "1", "longitudinal slip s_L of the left wheel", ge=0, lt=1),
+])
+
+# The kernel's column indices (module-level ints: numba freezes them, so p[_MASS] compiles to p[0]).
+_MASS = DIFFDRIVE_LAYOUT.index("mass")
+_YAW_INERTIA = DIFFDRIVE_LAYOUT.index("yaw_inertia")
+_RADIUS_R = DIFFDRIVE_LAYOUT.index("wheel_radius_right")
+_RADIUS_L = DIFFDRIVE_LAYOUT.index("wheel_radius_left")
+_TRACK = DIFFDRIVE_LAYOUT.index("track")
+_RESISTANCE_R = DIFFDRIVE_LAYOUT.index("motor_right.resistance")
+_TORQUE_CONSTANT_R = DIFFDRIVE_LAYOUT.index("motor_right.torque_constant")
+_BACK_EMF_R = DIFFDRIVE_LAYOUT.index("motor_right.back_emf_constant")
+_VISCOUS_R = DIFFDRIVE_LAYOUT.index("motor_right.viscous_friction")
+_INERTIA_R = DIFFDRIVE_LAYOUT.index("motor_right.inertia")
+_VOLTAGE_LIMIT_R = DIFFDRIVE_LAYOUT.index("motor_right.voltage_limit")
+_RESISTANCE_L = DIFFDRIVE_LAYOUT.index("motor_left.resistance")
+_TORQUE_CONSTANT_L = DIFFDRIVE_LAYOUT.index("motor_left.torque_constant")
+_BACK_EMF_L = DIFFDRIVE_LAYOUT.index("motor_left.back_emf_constant")
+_VISCOUS_L = DIFFDRIVE_LAYOUT.index("motor_left.viscous_friction")
+_INERTIA_L = DIFFDRIVE_LAYOUT.index("motor_left.inertia")
+_VOLTAGE_LIMIT_L = DIFFDRIVE_LAYOUT.index("motor_left.voltage_limit")
+_SLIP_R = DIFFDRIVE_LAYOUT.index("slip_right")
+_SLIP_L = DIFFDRIVE_LAYOUT.index("slip_left")
 
 
 @dataclass(frozen=True)
@@ -99,14 +136,7 @@ class DifferentialDriveParams:
     slip_left: float | np.ndarray = 0.0
 
     def __post_init__(self) -> None:
-        require(np.asarray(self.mass) > 0, "robot mass must be positive")
-        require(np.asarray(self.yaw_inertia) > 0, "robot yaw_inertia must be positive")
-        require(np.asarray(self.wheel_radius_right) > 0, "wheel_radius_right must be positive")
-        require(np.asarray(self.wheel_radius_left) > 0, "wheel_radius_left must be positive")
-        require(np.asarray(self.track) > 0, "robot track must be positive")
-        for name in ("slip_right", "slip_left"):
-            slip = np.asarray(getattr(self, name))
-            require((slip >= 0) & (slip < 1), f"{name} must lie in [0, 1)")
+        DIFFDRIVE_LAYOUT.validate(self)
         batch_size_of(self._numeric())
 
     def _numeric(self) -> list:
@@ -123,22 +153,12 @@ class DifferentialDriveParams:
         return batch_size_of(self._numeric())
 
     def vector(self, batch: int) -> np.ndarray:
-        """(B, 19) parameter matrix in the layout :func:`diffdrive_deriv` reads.
+        """(B, 19) parameter matrix in the layout :func:`diffdrive_deriv` reads (:data:`DIFFDRIVE_LAYOUT`).
 
         Columns: 0 mass, 1 yaw inertia, 2 r_R, 3 r_L, 4 track, 5-10 right motor and 11-16 left
         motor (each [R_a, K_t, K_e, B, J, V_max]), 17 slip_right, 18 slip_left.
         """
-        body = np.column_stack(
-            [
-                as_batch(self.mass, batch, "mass"),
-                as_batch(self.yaw_inertia, batch, "yaw_inertia"),
-                as_batch(self.wheel_radius_right, batch, "wheel_radius_right"),
-                as_batch(self.wheel_radius_left, batch, "wheel_radius_left"),
-                as_batch(self.track, batch, "track"),
-            ]
-        )
-        slip = np.column_stack([as_batch(self.slip_right, batch, "slip_right"), as_batch(self.slip_left, batch, "slip_left")])
-        return np.hstack([body, self.motor_right.vector(batch), self.motor_left.vector(batch), slip])
+        return DIFFDRIVE_LAYOUT.matrix(self, batch)
 
 
 #: Seed 001's robot (REFERENCES.md): 18.5 kg, 1:64 gear, wheel radius 0.061 m and track 0.63 m from
@@ -189,21 +209,21 @@ def diffdrive_rhs(t, x, u, p, out):
     x = [x, y, theta, v, omega, phi_R, phi_L], u = [V_R, V_L], p = DifferentialDriveParams.vector().
     The loop compiler inlines it; :func:`diffdrive_deriv` wraps it for the engine.
     """
-    mass, inertia, r_r, r_l, track = p[0], p[1], p[2], p[3], p[4]
+    mass, inertia, r_r, r_l, track = p[_MASS], p[_YAW_INERTIA], p[_RADIUS_R], p[_RADIUS_L], p[_TRACK]
     # rolling radii rho = (1 - s) r; with s = 0 they equal r exactly, so the rolling model is
     # reproduced bit for bit
-    rho_r = (1.0 - p[17]) * r_r
-    rho_l = (1.0 - p[18]) * r_l
+    rho_r = (1.0 - p[_SLIP_R]) * r_r
+    rho_l = (1.0 - p[_SLIP_L]) * r_l
     theta, v, omega = x[2], x[3], x[4]
     w_r = (v + 0.5 * track * omega) / rho_r
     w_l = (v - 0.5 * track * omega) / rho_l
-    # right motor: p[5:11] = R_a, K_t, K_e, B, J, V_max
-    volts_r = min(max(u[0], -p[10]), p[10])
-    tau_r = p[6] * (volts_r - p[7] * w_r) / p[5] - p[8] * w_r
-    volts_l = min(max(u[1], -p[16]), p[16])
-    tau_l = p[12] * (volts_l - p[13] * w_l) / p[11] - p[14] * w_l
-    jr = p[9] / (rho_r * r_r)
-    jl = p[15] / (rho_l * r_l)
+    # each motor: tau = K_t (V - K_e w) / R_a - B w, V clipped to +-V_max
+    volts_r = min(max(u[0], -p[_VOLTAGE_LIMIT_R]), p[_VOLTAGE_LIMIT_R])
+    tau_r = p[_TORQUE_CONSTANT_R] * (volts_r - p[_BACK_EMF_R] * w_r) / p[_RESISTANCE_R] - p[_VISCOUS_R] * w_r
+    volts_l = min(max(u[1], -p[_VOLTAGE_LIMIT_L]), p[_VOLTAGE_LIMIT_L])
+    tau_l = p[_TORQUE_CONSTANT_L] * (volts_l - p[_BACK_EMF_L] * w_l) / p[_RESISTANCE_L] - p[_VISCOUS_L] * w_l
+    jr = p[_INERTIA_R] / (rho_r * r_r)
+    jl = p[_INERTIA_L] / (rho_l * r_l)
     m11 = mass + jr + jl
     m12 = 0.5 * track * (jr - jl)
     m22 = inertia + 0.25 * track * track * (jr + jl)

@@ -14,7 +14,13 @@ from pydantic import Field, model_validator
 
 from ..control.kinematic import MartinsTanhController
 from ..control.pi import PIController, direct_synthesis
-from ..models.differential import SEED001_ROBOT, DifferentialDriveParams, DifferentialDrivePlant, UnicyclePlant
+from ..models.differential import (
+    DIFFDRIVE_LAYOUT,
+    SEED001_ROBOT,
+    DifferentialDriveParams,
+    DifferentialDrivePlant,
+    UnicyclePlant,
+)
 from ..models.motor import DCMotorParams
 from ..models.omni3 import OMNI3_ROBOT_LAYOUT, REFERENCE_OMNI3, REFERENCE_OMNI3_WITH_FRICTION, Omni3Params
 from ..planning.paths import Circle, FigureEight, Line
@@ -52,16 +58,24 @@ _MOTOR_FIELDS = ("resistance", "torque_constant", "back_emf_constant", "viscous_
 
 
 # ---------------------------------------------------------------------------------------- robots
-class MotorConfig(Strict):
-    """A DC motor, constants at the wheel shaft (see :mod:`wheelsim.models.motor`)."""
+_DIFF = DIFFDRIVE_LAYOUT.schema  # bounds, unit and description of a field, from the model's layout
 
-    resistance: float | None = Field(None, gt=0, description="armature resistance R_a [ohm]")
-    torque_constant: float | None = Field(None, gt=0, description="K_t at the wheel [N m/A]")
-    back_emf_constant: float | None = Field(None, ge=0, description="K_e at the wheel [V s/rad]")
-    viscous_friction: float | None = Field(None, ge=0, description="B [N m s/rad]")
-    inertia: float | None = Field(None, gt=0, description="J at the wheel [kg m^2]")
+
+class MotorConfig(Strict):
+    """A DC motor, constants at the wheel shaft (see :mod:`wheelsim.models.motor`).
+
+    Bounds and units come from the motor columns of :data:`~wheelsim.models.differential.DIFFDRIVE_LAYOUT`
+    (both motors have the same).
+    """
+
+    resistance: float | None = Field(None, **_DIFF("motor_right.resistance"))
+    torque_constant: float | None = Field(None, **_DIFF("motor_right.torque_constant"))
+    back_emf_constant: float | None = Field(None, **_DIFF("motor_right.back_emf_constant"))
+    viscous_friction: float | None = Field(None, **_DIFF("motor_right.viscous_friction"))
+    inertia: float | None = Field(None, **_DIFF("motor_right.inertia"))
+    # not a kernel column (the encoders use it); DCMotorParams' bound
     gear_ratio: float | None = Field(None, gt=0, description="motor revolutions per wheel revolution")
-    voltage_limit: float | None = Field(None, gt=0, description="supply voltage limit [V]")
+    voltage_limit: float | None = Field(None, **_DIFF("motor_right.voltage_limit"))
 
     def filled_from(self, base: DCMotorParams) -> "MotorConfig":
         values = {f: getattr(self, f) if getattr(self, f) is not None else float(getattr(base, f)) for f in _MOTOR_FIELDS}
@@ -72,18 +86,21 @@ class MotorConfig(Strict):
 
 
 class DifferentialDriveConfig(Strict):
-    """Motor-driven differential drive; keys left out come from ``preset``."""
+    """Motor-driven differential drive; keys left out come from ``preset``.
+
+    Bounds and units come from :data:`~wheelsim.models.differential.DIFFDRIVE_LAYOUT`.
+    """
 
     preset: Literal["seed001"] = "seed001"
-    mass: float | None = Field(None, gt=0, description="body mass [kg]")
-    yaw_inertia: float | None = Field(None, gt=0, description="yaw inertia about the axle centre [kg m^2]")
-    wheel_radius_right: float | None = Field(None, gt=0, description="[m]")
-    wheel_radius_left: float | None = Field(None, gt=0, description="[m]")
-    track: float | None = Field(None, gt=0, description="wheel separation d [m]")
+    mass: float | None = Field(None, **_DIFF("mass"))
+    yaw_inertia: float | None = Field(None, **_DIFF("yaw_inertia"))
+    wheel_radius_right: float | None = Field(None, **_DIFF("wheel_radius_right"))
+    wheel_radius_left: float | None = Field(None, **_DIFF("wheel_radius_left"))
+    track: float | None = Field(None, **_DIFF("track"))
     motor_right: MotorConfig = Field(default_factory=MotorConfig)
     motor_left: MotorConfig = Field(default_factory=MotorConfig)
-    slip_right: float = Field(0.0, ge=0, lt=1, description="longitudinal slip s: ground speed (1 - s) r w")
-    slip_left: float = Field(0.0, ge=0, lt=1, description="longitudinal slip of the left wheel")
+    slip_right: float = Field(0.0, **_DIFF("slip_right"))
+    slip_left: float = Field(0.0, **_DIFF("slip_left"))
     initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     @model_validator(mode="after")
