@@ -7,9 +7,11 @@ the layouts existed (the independent reference: a layout that reorders a column 
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 import wheelsim.models.differential as differential
 import wheelsim.models.omni3 as omni3
@@ -26,8 +28,11 @@ from wheelsim.models.omni3 import (
     Omni3Plant,
 )
 from wheelsim.models.differential import DIFFDRIVE_LAYOUT, SEED001_ROBOT, DifferentialDrivePlant
+from wheelsim.scenario import load_scenario, scenario_from_dict
 from wheelsim.scenario.components import DifferentialDriveConfig, MotorConfig, Omni3RobotConfig
+from wheelsim.scenario.runner import PerturbedComponent, perturbed_components
 from wheelsim.scenario.schema import validate_section
+from wheelsim.sim import run_generators
 
 B = 4
 RNG = np.random.default_rng(7)
@@ -209,3 +214,70 @@ def test_diffdrive_yaml_bounds_come_from_the_layout():
     with pytest.raises(ConfigError) as err:
         validate_section(DifferentialDriveConfig, {"slip_left": 1.0}, path=("robot",))
     assert err.value.key_path == ("robot", "slip_left") and "less than 1" in err.value.message
+
+
+# ---------------------------------------------------------------------------------------- Monte Carlo
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+RUNS = [0, 3, 5, 9]
+
+
+def relative_normal(nominal: float, std: float, seed: int, key: str, runs=RUNS) -> np.ndarray:
+    """The per-run draw of a ``{dist: normal, relative: true}`` perturbation, written out independently."""
+    return nominal * (1.0 + np.array([0.0 + std * g.standard_normal() for g in run_generators(seed, runs, f"monte_carlo/{key}")]))
+
+
+def test_perturbed_diffdrive_is_the_validated_params_with_the_same_draws():
+    scenario = load_scenario(CONFIGS / "seed001_monte_carlo.yaml")
+    nominal_cfg = scenario.components[("robot",)]
+    robot = perturbed_components(scenario, RUNS)[("robot",)]
+    assert isinstance(robot, PerturbedComponent) and not isinstance(robot, type(nominal_cfg))
+    nominal = nominal_cfg.params()
+    mass = relative_normal(18.5, 0.05, 7, "robot.mass")
+    inertia_r = relative_normal(float(nominal.motor_right.inertia), 0.1, 7, "robot.motor_right.inertia")
+    np.testing.assert_array_equal(robot.params().mass, mass)
+    np.testing.assert_array_equal(robot.mass, mass)
+    np.testing.assert_array_equal(robot.motor_right.inertia, inertia_r)
+    assert robot.initial_pose == nominal_cfg.initial_pose and robot.preset == "seed001"
+    expected = old_diffdrive_matrix(robot.params(), len(RUNS))
+    assert expected[:, 9].tolist() == inertia_r.tolist() and expected[:, 0].tolist() == mass.tolist()
+    np.testing.assert_array_equal(DifferentialDrivePlant(robot.params()).parameter_matrix(len(RUNS)), expected)
+    # the nominal config is untouched: no field of a pydantic model was overwritten
+    assert nominal_cfg.mass == 18.5 and np.ndim(nominal_cfg.motor_right.inertia) == 0
+
+
+def test_perturbed_omni3_keeps_the_back_emf_with_the_torque_constant():
+    scenario = load_scenario(CONFIGS / "seed000_comparison.yaml")
+    robot = perturbed_components(scenario, RUNS)[("robot",)].params()
+    kt = relative_normal(float(scenario.components[("robot",)].motor.torque_constant), 0.10, 2024,
+                         "robot.motor.torque_constant")
+    np.testing.assert_array_equal(robot.motor.torque_constant, kt)
+    np.testing.assert_array_equal(robot.motor.back_emf_constant, kt)
+    np.testing.assert_array_equal(robot.mass, relative_normal(10.0, 0.10, 2024, "robot.mass"))
+
+
+@pytest.mark.parametrize(
+    "config, key, field",
+    [("seed001_monte_carlo.yaml", "robot.mass", "mass"),
+     ("seed001_monte_carlo.yaml", "robot.motor_right.inertia", "motor_right.inertia"),
+     ("seed000_comparison.yaml", "robot.mass", "mass"),
+     ("seed000_comparison.yaml", "robot.motor.resistance", "motor.resistance")],
+)
+def test_a_perturbation_out_of_bounds_is_a_config_error_naming_its_key(config, key, field):
+    data = yaml.safe_load((CONFIGS / config).read_text())
+    data["monte_carlo"]["perturb"][key] = {"dist": "normal", "std": 3.0, "relative": True}
+    scenario = scenario_from_dict(data)
+    with pytest.raises(ConfigError) as info:
+        perturbed_components(scenario, list(range(20)))
+    err = info.value
+    assert err.key_path == ("monte_carlo", "perturb", key), err
+    assert "a perturbed run is not physical: in run " in err.message and f"{field} = -" in err.message
+    assert f"{field} must be finite and > 0" in err.message
+
+
+def test_a_perturbation_breaking_a_cross_field_bound_names_the_key():
+    scenario = load_scenario(CONFIGS / "seed000_comparison.yaml",
+                             ["monte_carlo.perturb={robot.contact_radius_inner: {dist: uniform, low: 0.3, high: 0.4}}"])
+    with pytest.raises(ConfigError) as info:
+        perturbed_components(scenario, [0, 1])
+    assert info.value.key_path == ("monte_carlo", "perturb", "robot.contact_radius_inner")
+    assert "contact_radius_outer must be >= contact_radius_inner" in info.value.message

@@ -8,7 +8,8 @@ resolved config written to a run folder shows the numbers actually simulated.
 from __future__ import annotations
 
 import math
-from typing import Literal
+from collections.abc import Mapping
+from typing import Any, Literal
 
 from pydantic import Field, model_validator
 
@@ -58,6 +59,21 @@ _MOTOR_FIELDS = ("resistance", "torque_constant", "back_emf_constant", "viscous_
 
 
 # ---------------------------------------------------------------------------------------- robots
+def _reader(cfg: Any, per_run: Mapping[str, Any] | None):
+    """``value(path)``: the per-run value of a dotted field path if given, else the config's own."""
+    per_run = per_run or {}
+
+    def value(path: str):
+        if path in per_run:
+            return per_run[path]
+        node = cfg
+        for part in path.split("."):
+            node = getattr(node, part)
+        return node
+
+    return value
+
+
 _DIFF = DIFFDRIVE_LAYOUT.schema  # bounds, unit and description of a field, from the model's layout
 
 
@@ -113,18 +129,30 @@ class DifferentialDriveConfig(Strict):
         object.__setattr__(self, "motor_left", self.motor_left.filled_from(base.motor_left))
         return self
 
-    def params(self) -> DifferentialDriveParams:
+    def params(self, per_run: Mapping[str, Any] | None = None) -> DifferentialDriveParams:
+        """The robot as a validated :class:`DifferentialDriveParams`.
+
+        ``per_run`` maps dotted field paths of this section (``"mass"``, ``"motor_right.inertia"``)
+        to (B,) arrays that replace the config's value (a Monte Carlo perturbation); they are checked
+        against :data:`DIFFDRIVE_LAYOUT`'s bounds first, so an error names the field.
+        """
+        DIFFDRIVE_LAYOUT.validate(dict(per_run or {}))
+        value = _reader(self, per_run)
+
+        def motor(side: str, label: str) -> DCMotorParams:
+            return DCMotorParams(**{f: value(f"{side}.{f}") for f in _MOTOR_FIELDS}, source=f"preset {self.preset}, {label}")
+
         return DifferentialDriveParams(
-            mass=self.mass,
-            yaw_inertia=self.yaw_inertia,
-            wheel_radius_right=self.wheel_radius_right,
-            wheel_radius_left=self.wheel_radius_left,
-            track=self.track,
-            motor_right=self.motor_right.params(f"preset {self.preset}, right motor"),
-            motor_left=self.motor_left.params(f"preset {self.preset}, left motor"),
+            mass=value("mass"),
+            yaw_inertia=value("yaw_inertia"),
+            wheel_radius_right=value("wheel_radius_right"),
+            wheel_radius_left=value("wheel_radius_left"),
+            track=value("track"),
+            motor_right=motor("motor_right", "right motor"),
+            motor_left=motor("motor_left", "left motor"),
             source=f"config, preset {self.preset}",
-            slip_right=self.slip_right,
-            slip_left=self.slip_left,
+            slip_right=value("slip_right"),
+            slip_left=value("slip_left"),
         )
 
     @property
@@ -212,15 +240,23 @@ class Omni3RobotConfig(Strict):
                 object.__setattr__(motor, name, float(getattr(base.motor, name)))
         return self
 
-    def params(self) -> Omni3Params:
-        """The robot as an :class:`Omni3Params` (fields may be per-run arrays after a perturbation)."""
-        m = self.motor
-        kt = m.torque_constant
-        motor = DCMotorParams(resistance=m.resistance, torque_constant=kt,
-                              back_emf_constant=kt if m.back_emf_constant is None else m.back_emf_constant,
-                              viscous_friction=m.viscous_friction, inertia=m.inertia, gear_ratio=m.gear_ratio,
-                              voltage_limit=m.voltage_limit, source=f"config, preset {self.preset}")
-        return Omni3Params(**{n: getattr(self, n) for n in _OMNI3_FIELDS}, motor=motor,
+    def params(self, per_run: Mapping[str, Any] | None = None) -> Omni3Params:
+        """The robot as a validated :class:`Omni3Params`.
+
+        ``per_run`` maps dotted field paths of this section (``"mass"``, ``"motor.torque_constant"``)
+        to (B,) arrays that replace the config's value (a Monte Carlo perturbation); they are checked
+        against :data:`OMNI3_ROBOT_LAYOUT`'s bounds first, so an error names the field.
+        """
+        OMNI3_ROBOT_LAYOUT.validate(dict(per_run or {}))
+        value = _reader(self, per_run)
+        kt = value("motor.torque_constant")
+        ke = value("motor.back_emf_constant")
+        motor = DCMotorParams(resistance=value("motor.resistance"), torque_constant=kt,
+                              back_emf_constant=kt if ke is None else ke,
+                              viscous_friction=value("motor.viscous_friction"), inertia=value("motor.inertia"),
+                              gear_ratio=value("motor.gear_ratio"), voltage_limit=value("motor.voltage_limit"),
+                              source=f"config, preset {self.preset}")
+        return Omni3Params(**{n: value(n) for n in _OMNI3_FIELDS}, motor=motor,
                            contact_switching=bool(self.contact_switching), source=f"config, preset {self.preset}")
 
 

@@ -16,6 +16,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..errors import ConfigError, ModelError
+from ..models._params import ParameterBoundError
 from ..sim import Result, run_generators
 from . import components  # noqa: F401  (registers the components)
 from . import tracking  # noqa: F401  (registers the tracking loop)
@@ -33,6 +34,7 @@ __all__ = [
     "scenario_from_dict",
     "run_scenario",
     "perturbed_components",
+    "PerturbedComponent",
     "check_expectations",
     "metric_statistics",
 ]
@@ -171,6 +173,8 @@ def _perturbed_leaf(scenario: Scenario, key: str) -> tuple[tuple, tuple[str, ...
     if section[0] not in scenario.loop.perturbable:
         raise ConfigError(f"only parameters of {', '.join(scenario.loop.perturbable)} can be perturbed, not {key!r}", **err)
     node: Any = scenario.components[section]
+    if not callable(getattr(node, "params", None)):
+        raise ConfigError(f"{section[0]} of this type has no parameters to perturb, not {key!r}", **err)
     for part in parts[1:]:
         fields = getattr(type(node), "model_fields", {})
         if part not in fields:
@@ -191,43 +195,90 @@ def _draw(p: Perturbation, nominal: float, rngs: list[np.random.Generator]) -> n
     return nominal * (1.0 + values) if p.relative else values
 
 
-def _set_leaf(model: Any, fields: tuple[str, ...], value: Any) -> Any:
-    """A copy of ``model`` with the nested field replaced (no re-validation: value may be an array)."""
-    copy_ = model.model_copy()
-    if len(fields) == 1:
-        object.__setattr__(copy_, fields[0], value)
-    else:
-        object.__setattr__(copy_, fields[0], _set_leaf(getattr(model, fields[0]), fields[1:], value))
-    return copy_
+class PerturbedComponent:
+    """A component whose parameters differ per run: its validated parameter set and its config.
+
+    ``params()`` returns the model's parameter dataclass built by the config's own
+    ``params(per_run)`` from the drawn (B,) arrays, so it passed the model's validation (the
+    layout's bounds) exactly as a YAML value would. Attribute access reads a perturbed field (or
+    the sub-model holding one, e.g. ``motor_right``) from those parameters, anything else
+    (``initial_pose``, ...) from the nominal config: the loops use it where they used the config.
+
+    Parameters
+    ----------
+    config
+        The nominal, validated config of the section.
+    per_run
+        Dotted field path (as in the perturb key, without the section) -> (B,) values.
+    params
+        ``config.params(per_run)``.
+    """
+
+    def __init__(self, config: Any, per_run: dict[str, np.ndarray], params: Any) -> None:
+        self.config = config
+        self.per_run = dict(per_run)
+        self._params = params
+
+    def params(self) -> Any:
+        """The validated parameter set with per-run arrays."""
+        return self._params
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("__") or name in ("config", "per_run", "_params"):
+            raise AttributeError(name)  # not yet set (unpickling): never recurse
+        if any(path == name or path.startswith(f"{name}.") for path in self.per_run):
+            return getattr(self._params, name)
+        return getattr(self.config, name)
+
+    def __repr__(self) -> str:
+        return f"PerturbedComponent({type(self.config).__name__}, per run: {', '.join(self.per_run)})"
 
 
 def perturbed_components(scenario: Scenario, run_indices: list[int]) -> dict[tuple, Any]:
     """The components with every ``monte_carlo.perturb`` parameter as a per-run (B,) array.
 
-    Each run draws from its own stream, so run i gets the same values in any batch.
+    Each run draws from its own stream, so run i gets the same values in any batch. A perturbed
+    section becomes a :class:`PerturbedComponent` whose parameters were built and validated by
+    the section's own ``params(per_run)``; a drawn value that violates a bound of the model's
+    layout (a negative mass) is a ConfigError naming ``monte_carlo.perturb.<key>`` and the run.
     """
     comps = dict(scenario.components)
     mc = scenario.config.monte_carlo
     if mc is None or not mc.perturb:
         return comps
     seed = scenario.config.seed if mc.seed is None else mc.seed
+    draws: dict[tuple, dict[str, tuple[str, np.ndarray]]] = {}
     for key, pert in mc.perturb.items():
         section, fields, nominal = _perturbed_leaf(scenario, key)
         values = _draw(pert, nominal, run_generators(seed, run_indices, f"monte_carlo/{key}"))
-        comps[section] = _set_leaf(comps[section], fields, values)
-    for section in {_perturbed_leaf(scenario, key)[0] for key in mc.perturb}:
-        _check_physical(comps[section], scenario)
+        draws.setdefault(section, {})[".".join(fields)] = (key, values)
+    for section, leaves in draws.items():
+        per_run = {path: values for path, (_, values) in leaves.items()}
+        try:
+            params = comps[section].params(per_run)
+        except ModelError as exc:
+            raise _not_physical(exc, scenario, leaves, run_indices) from None
+        comps[section] = PerturbedComponent(comps[section], per_run, params)
     return comps
 
 
-def _check_physical(component: Any, scenario: Scenario) -> None:
-    """A perturbation must not produce a non-physical model (negative mass, ...)."""
-    if not hasattr(component, "params"):
-        return
-    try:
-        component.params()
-    except ModelError as exc:
-        raise ConfigError(f"a perturbed run is not physical: {exc}", file=scenario.file, key_path=("monte_carlo", "perturb")) from None
+def _not_physical(exc: ModelError, scenario: Scenario, leaves: dict[str, tuple[str, np.ndarray]],
+                  run_indices: list[int]) -> ConfigError:
+    """The ConfigError for a perturbed parameter set the model refused, at the key that caused it."""
+    keys = [key for key, _ in leaves.values()]
+    if isinstance(exc, ParameterBoundError) and exc.field in leaves:
+        keys = [leaves[exc.field][0]]
+    where = ("monte_carlo", "perturb", keys[0]) if len(keys) == 1 else ("monte_carlo", "perturb")
+    if isinstance(exc, ParameterBoundError):
+        run = "" if exc.run is None else f"in run {run_indices[exc.run]}, "
+        unit = f" {exc.unit}" if exc.unit and exc.unit != "1" else ""
+        what = f"{run}{exc.field} = {exc.value:g}{unit}, but {exc.field} must be {exc.bound}"
+    else:
+        what = str(exc)
+    if len(keys) > 1:
+        what += f" (perturbed: {', '.join(keys)})"
+    return ConfigError(f"a perturbed run is not physical: {what}", file=scenario.file, key_path=where,
+                       line=scenario.lines.line(where))
 
 
 # ---------------------------------------------------------------------------------------- running
