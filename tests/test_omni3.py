@@ -11,12 +11,9 @@ import pytest
 
 from wheelsim.errors import ModelError
 from wheelsim.models.motor import DCMotorParams
-from wheelsim.models.omni3 import (
-    REFERENCE_OMNI3,
-    REFERENCE_OMNI3_WITH_FRICTION,
-    Omni3Disturbance,
-    Omni3Params,
-    Omni3Plant,
+from wheelsim.models.omni3 import Omni3Plant, omni3_deriv
+from wheelsim.models.omni3_lumped import Omni3LumpedPlant, lumped_coefficients, omni3_lumped_deriv
+from wheelsim.models.omni3_matrices import (
     body_coriolis_matrix,
     body_input_matrix,
     body_mass_matrix,
@@ -28,11 +25,10 @@ from wheelsim.models.omni3 import (
     kinetic_energy,
     mass_matrix,
     motor_currents,
-    omni3_deriv,
     rotation_matrix,
     wheel_speeds,
 )
-from wheelsim.models.omni3_lumped import Omni3LumpedPlant, lumped_coefficients, omni3_lumped_deriv
+from wheelsim.models.omni3_params import REFERENCE_OMNI3, REFERENCE_OMNI3_WITH_FRICTION, Omni3Disturbance, Omni3Params
 from wheelsim.sim import SignalSpec, Simulator
 from wheelsim.sim.integrators import METHODS, integrate_span
 

@@ -17,15 +17,15 @@ import wheelsim.models.differential as differential
 import wheelsim.models.omni3 as omni3
 from wheelsim.errors import ConfigError, ModelError
 from wheelsim.models._params import Column, ParameterBoundError, ParameterLayout
-from wheelsim.models.omni3 import (
+from wheelsim.models.omni3 import DisturbanceEvent, Omni3EventPlant, Omni3Plant
+from wheelsim.models.omni3_params import (
+    N_DISTURBANCE_PARAMS,
+    N_ROBOT_PARAMS,
     OMNI3_DISTURBANCE_LAYOUT,
     OMNI3_PLANT_LAYOUT,
     OMNI3_ROBOT_LAYOUT,
     REFERENCE_OMNI3_WITH_FRICTION,
-    DisturbanceEvent,
     Omni3Disturbance,
-    Omni3EventPlant,
-    Omni3Plant,
 )
 from wheelsim.models.differential import DIFFDRIVE_LAYOUT, SEED001_ROBOT, DifferentialDrivePlant
 from wheelsim.scenario import load_scenario, scenario_from_dict
@@ -112,7 +112,7 @@ def test_omni3_kernel_constants_are_the_old_literal_columns():
         value = getattr(omni3, name)
         assert type(value) is int and value == column, name  # a plain int: numba freezes it as a constant
     assert (OMNI3_ROBOT_LAYOUT.size, OMNI3_DISTURBANCE_LAYOUT.size, OMNI3_PLANT_LAYOUT.size) == (15, 16, 31)
-    assert (omni3.N_ROBOT_PARAMS, omni3.N_DISTURBANCE_PARAMS) == (15, 16)
+    assert (N_ROBOT_PARAMS, N_DISTURBANCE_PARAMS) == (15, 16)
 
 
 def test_omni3_event_matrix_keeps_its_layout():

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from wheelsim.experiments.seed000_closed_loop import ControllerSettings, TrackingSetup, settings_from_table, simulate_tracking
-from wheelsim.models.omni3 import REFERENCE_OMNI3, REFERENCE_OMNI3_WITH_FRICTION, DisturbanceEvent, Omni3Disturbance
+from wheelsim.models.omni3 import DisturbanceEvent
+from wheelsim.models.omni3_params import REFERENCE_OMNI3, REFERENCE_OMNI3_WITH_FRICTION, Omni3Disturbance
 from wheelsim.planning.targets import ten_targets
 
 TARGET = ten_targets()

@@ -25,14 +25,8 @@ from wheelsim.experiments.seed000_closed_loop import (
     tracking_costs,
     tracking_rmse,
 )
-from wheelsim.models.omni3 import (
-    REFERENCE_OMNI3,
-    DisturbanceEvent,
-    Omni3Disturbance,
-    Omni3EventPlant,
-    Omni3Plant,
-    omni3_deriv,
-)
+from wheelsim.models.omni3 import DisturbanceEvent, Omni3EventPlant, Omni3Plant, omni3_deriv
+from wheelsim.models.omni3_params import REFERENCE_OMNI3, Omni3Disturbance
 from wheelsim.planning.targets import ten_targets
 from wheelsim.scenario import load_scenario, run_scenario, scenario_from_dict
 

@@ -22,7 +22,9 @@ from ..control.disturbance_rejection import DisturbanceRejectionController
 from ..control.lqr import double_integrator_gains, lqr_gains
 from ..estimation.cv_kalman import ConstantVelocityKalmanBlock
 from ..estimation.eso import ExtendedStateObserver
-from ..models.omni3 import REFERENCE_OMNI3, DisturbanceEvent, Omni3Disturbance, Omni3EventPlant, Omni3Params, input_gain
+from ..models.omni3 import DisturbanceEvent, Omni3EventPlant
+from ..models.omni3_matrices import input_gain
+from ..models.omni3_params import REFERENCE_OMNI3, Omni3Disturbance, Omni3Params
 from ..planning.target_reference import TargetReference
 from ..planning.targets import SEED000_START_POSE, WaypointTarget
 from ..sensors.pose import POSE_CHANNELS as CHANNELS
@@ -125,7 +127,7 @@ def settings_from_table(table, order: int = 2, observer_input: str = "pose", lab
 
 
 def nominal_input_gain(nominal: Omni3Params, heading: float) -> np.ndarray:
-    """G = M_d^-1 B0 (3, 3): :func:`~wheelsim.models.omni3.input_gain` of the nominal robot at theta_d, mean radius."""
+    """G = M_d^-1 B0 (3, 3): :func:`~wheelsim.models.omni3_matrices.input_gain` of the nominal robot at theta_d, mean radius."""
     if nominal.batch_size is not None:
         raise ValueError("the nominal robot must have scalar parameters")
     return np.asarray(input_gain(nominal, heading), dtype=float)

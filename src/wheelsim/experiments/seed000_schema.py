@@ -16,7 +16,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..models.omni3 import Omni3Disturbance
+from ..models.omni3_params import Omni3Disturbance
 from ..planning.targets import WaypointTarget, ten_targets
 from ..scenario.schema import CommonConfig, Strict
 from ..scenario.tracking import ComponentSpec

@@ -4,7 +4,7 @@ The closed loop (every rate stated; DESIGN.md principle 3)
 ---------------------------------------------------------
 Plant: :class:`Omni3EventPlant`, the Ren & Ma model of :mod:`wheelsim.models.omni3` (switching
 contact radius of eq. (7) on unless a case turns it off) integrated with RK4 at dt = 1 ms, plus
-external force/torque EVENTS (pulses) on top of :class:`~wheelsim.models.omni3.Omni3Disturbance`.
+external force/torque EVENTS (pulses) on top of :class:`~wheelsim.models.omni3_params.Omni3Disturbance`.
 Blocks, in the order they run at a tick:
 
 1. ``pose_sensor`` (1 kHz): the true pose [X, Y, theta] plus white Gaussian noise
@@ -24,7 +24,7 @@ Blocks, in the order they run at a tick:
    u = G^-1 (q_d'' - f^ - K_p e - K_d e') clipped at the nominal V_max, with e, e' from the
    observer's (or the LKF's) estimates; for (c) f^ = 0.
 
-Controllers know only the NOMINAL robot: G = M_d^-1 B0 = :func:`~wheelsim.models.omni3.input_gain`
+Controllers know only the NOMINAL robot: G = M_d^-1 B0 = :func:`~wheelsim.models.omni3_matrices.input_gain`
 of the nominal parameters at the desired heading theta_d (seed 000 eq. (18): M_d = M(q_d)), at the
 mean contact radius. K_p, K_d come from the double-integrator LQR (:func:`wheelsim.control.lqr.lqr_gains`).
 
@@ -71,7 +71,8 @@ import numpy as np
 import yaml
 
 from ..errors import ConfigError
-from ..models.omni3 import MAX_EVENTS, Omni3EventPlant, Omni3Params
+from ..models.omni3 import MAX_EVENTS, Omni3EventPlant
+from ..models.omni3_params import Omni3Params
 from ..scenario import shipped_configs_dirs
 from ..scenario.components import Omni3RobotConfig
 from ..scenario.registry import did_you_mean, registry

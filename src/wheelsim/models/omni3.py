@@ -54,14 +54,14 @@ eq. (5). Two generalised forces extend the paper's model (both zero by default):
   tanh(phi_i'/eps) so the right-hand side stays Lipschitz (``coulomb_smoothing`` = eps, default
   0.01 rad/s). The smoothed law has slope tau_c / eps near rest, a mode of rate about
   tau_c / (eps J_wheel) (J_wheel the inertia seen at one wheel); RK4 is stable for
-  dt < 2.8 eps J_wheel / tau_c, about 3.5 ms for :data:`REFERENCE_OMNI3_WITH_FRICTION`, whose
+  dt < 2.8 eps J_wheel / tau_c, about 3.5 ms for :data:`~wheelsim.models.omni3_params.REFERENCE_OMNI3_WITH_FRICTION`, whose
   yaw mode is the stiffest;
 * an external disturbance d(t) = [F_X, F_Y, tau_z] given in the WORLD frame and applied at the
-  centre, Q_d = R^T d (see :class:`Omni3Disturbance`).
+  centre, Q_d = R^T d (see :class:`~wheelsim.models.omni3_params.Omni3Disturbance`).
 
 World frame, seed 000 eqs. (8)-(10): M q'' + C q' = B u + R^T d - Gamma^T tau_f / r, with M, C,
-B stated in :mod:`wheelsim.models.omni3_matrices`, the numpy reference face of these matrices
-(re-exported here). The derivative kernel solves the same equation for q''.
+B stated in :mod:`wheelsim.models.omni3_matrices`, the numpy reference face of these matrices.
+The derivative kernel solves the same equation for q''.
 
 State and parameters
 --------------------
@@ -91,9 +91,11 @@ eq. (16) equals the full model for equal contact radii (no switching), no Coulom
 disturbance and theta' = 0, and stays close while |theta'| << beta1 / beta0.
 
 Code: this module holds the compiled kernel (:func:`omni3_rhs`, its cfunc :func:`omni3_deriv`)
-and the engine plant :class:`Omni3Plant`; the parameters and the reference robot are in
-:mod:`wheelsim.models.omni3_params`, the plain-numpy matrices in
-:mod:`wheelsim.models.omni3_matrices`. Every name is re-exported here.
+and the engine plant :class:`Omni3Plant` (plus the pulse-disturbance variant
+:class:`Omni3EventPlant`); the parameters, their layouts and the reference robot
+(:class:`~wheelsim.models.omni3_params.Omni3Params`, ``REFERENCE_OMNI3``, ...) live in
+:mod:`wheelsim.models.omni3_params`, the plain-numpy matrices (``mass_matrix``, ``input_gain``,
+...) in :mod:`wheelsim.models.omni3_matrices`: import each name from the module that defines it.
 """
 
 from __future__ import annotations
@@ -108,71 +110,24 @@ from .omni3_matrices import (
     _HALF_PI,
     _QUARTER_PI,
     _THREE_EIGHTHS_PI,
-    DRIVE_DIRECTIONS,
     SQRT3_2,
-    body_coriolis_matrix,
-    body_input_matrix,
-    body_mass_matrix,
-    body_velocity,
-    contact_radii,
-    contact_radius,
-    coriolis_matrix,
-    input_gain,
-    input_matrix,
-    kinematic_matrix,
-    kinetic_energy,
-    mass_matrix,
-    motor_currents,
-    rotation_matrix,
-    wheel_speeds,
 )
 from .omni3_params import (
     DISTURBANCE_COLUMNS,
-    N_DISTURBANCE_PARAMS,
-    N_ROBOT_PARAMS,
     NO_DISTURBANCE,
     OMNI3_DISTURBANCE_LAYOUT,
     OMNI3_PLANT_LAYOUT,
-    OMNI3_ROBOT_LAYOUT,
-    REFERENCE_MOTOR,
     REFERENCE_OMNI3,
-    REFERENCE_OMNI3_WITH_FRICTION,
     Omni3Disturbance,
     Omni3Params,
 )
 from .signature import DERIV_SIGNATURE
 
 __all__ = [
-    "OMNI3_ROBOT_LAYOUT",
-    "OMNI3_DISTURBANCE_LAYOUT",
-    "OMNI3_PLANT_LAYOUT",
-    "N_ROBOT_PARAMS",
-    "N_DISTURBANCE_PARAMS",
-    "Omni3Params",
-    "Omni3Disturbance",
     "Omni3Plant",
-    "REFERENCE_MOTOR",
-    "REFERENCE_OMNI3",
-    "REFERENCE_OMNI3_WITH_FRICTION",
     "WHEEL_PLACEMENT_ANGLES",
-    "DRIVE_DIRECTIONS",
     "STATE_NAMES",
     "STATE_UNITS",
-    "contact_radius",
-    "contact_radii",
-    "kinematic_matrix",
-    "rotation_matrix",
-    "body_mass_matrix",
-    "body_coriolis_matrix",
-    "body_input_matrix",
-    "mass_matrix",
-    "coriolis_matrix",
-    "input_matrix",
-    "input_gain",
-    "body_velocity",
-    "wheel_speeds",
-    "motor_currents",
-    "kinetic_energy",
     "omni3_deriv",
     "omni3_plant_rhs",
     "omni3_rhs",

@@ -15,7 +15,9 @@ import numpy as np
 from numba import cfunc
 
 from ._params import as_batch
-from .omni3 import REFERENCE_OMNI3, SQRT3_2, STATE_NAMES, STATE_UNITS, Omni3Params, Omni3Plant
+from .omni3 import STATE_NAMES, STATE_UNITS, Omni3Plant
+from .omni3_matrices import SQRT3_2
+from .omni3_params import REFERENCE_OMNI3, Omni3Params
 from .signature import DERIV_SIGNATURE
 
 __all__ = ["LumpedCoefficients", "lumped_coefficients", "omni3_lumped_deriv", "Omni3LumpedPlant"]

@@ -23,7 +23,7 @@ re-exports every public name here. Implemented (seed 000 equation numbers):
   controllers use.
 
 :func:`motor_currents` and :func:`kinetic_energy` (T = 1/2 V_M^T M1 V_M) serve the energy balance.
-Parameters are :class:`~wheelsim.models.omni3.Omni3Params`, whose fields may be per-run (B,)
+Parameters are :class:`~wheelsim.models.omni3_params.Omni3Params`, whose fields may be per-run (B,)
 arrays; every function broadcasts over leading batch axes. This module does not import
 :mod:`wheelsim.models.omni3` at run time (omni3 imports it), so there is no import cycle.
 """

@@ -23,7 +23,7 @@ from ..models.differential import (
     UnicyclePlant,
 )
 from ..models.motor import DCMotorParams
-from ..models.omni3 import OMNI3_ROBOT_LAYOUT, REFERENCE_OMNI3, REFERENCE_OMNI3_WITH_FRICTION, Omni3Params
+from ..models.omni3_params import OMNI3_ROBOT_LAYOUT, REFERENCE_OMNI3, REFERENCE_OMNI3_WITH_FRICTION, Omni3Params
 from ..planning.paths import Circle, FigureEight, Line
 from ..planning.targets import SEED000_START_POSE
 from ..sensors.encoder import HallEncoder
@@ -191,7 +191,7 @@ _OMNI3 = OMNI3_ROBOT_LAYOUT.schema  # bounds, unit and description of a field, f
 class Omni3MotorSection(Strict):
     """``robot.motor:``: the drive motor, constants at the WHEEL shaft (:class:`DCMotorParams`); null = preset.
 
-    Bounds and units come from :data:`~wheelsim.models.omni3.OMNI3_ROBOT_LAYOUT`.
+    Bounds and units come from :data:`~wheelsim.models.omni3_params.OMNI3_ROBOT_LAYOUT`.
     """
 
     resistance: float | None = Field(None, **_OMNI3("motor.resistance"))
@@ -209,7 +209,7 @@ class Omni3MotorSection(Strict):
 class Omni3RobotConfig(Strict):
     """``robot: {type: omni3}``: the seed 000 robot; numbers left out come from ``preset``.
 
-    Bounds and units come from :data:`~wheelsim.models.omni3.OMNI3_ROBOT_LAYOUT`.
+    Bounds and units come from :data:`~wheelsim.models.omni3_params.OMNI3_ROBOT_LAYOUT`.
     """
 
     preset: Literal["reference", "reference_with_friction"] = Field(
