@@ -2,8 +2,8 @@
 
 Plain, vectorised numpy versions of the matrices that :func:`wheelsim.models.omni3.omni3_rhs`
 evaluates inline, for tests, the energy balance, observers and controllers. The equations, as
-corrected in REFERENCES.md, are stated in the :mod:`wheelsim.models.omni3` docstring, which
-re-exports every public name here. Implemented (seed 000 equation numbers):
+corrected in REFERENCES.md, are stated in the :mod:`wheelsim.models.omni3` docstring; import
+these names from this module. Implemented (seed 000 equation numbers):
 
 * eq. (1): the rotation R(theta), :func:`rotation_matrix`; eqs. (2), (8): V_M = R^T q',
   :func:`body_velocity`;
