@@ -29,6 +29,11 @@ constant signal plus noise the smaller g always leaves the smaller error (the er
 g/(2 - g) sigma^2 of white noise and the ripple's gain |g / (1 - (1 - g) e^{-j Omega})| both grow
 with g). The ordering in steady state therefore follows from K_inf < alpha, which depends on the
 sample period and on sigma_R^2 (:func:`steady_state_ordering`); the docs show where it flips.
+
+The YAML schema (:class:`~wheelsim.experiments.signal_filtering_schema.Config` and its sections)
+and the recorded signals (``SIGNALS``, ``recorded_series``) are defined in
+:mod:`wheelsim.experiments.signal_filtering_schema`, the figures in
+:mod:`wheelsim.experiments.signal_filtering_figures`; import them from there.
 """
 
 from __future__ import annotations
@@ -58,31 +63,10 @@ from ..sensors.encoder import HallEncoder
 from ..sensors.noise import AdditiveNoise
 from ..sim import Result, Simulator
 from . import signal_filtering_figures
-from .signal_filtering_schema import (
-    SIGNALS,
-    AnalysisSection,
-    Config,
-    CurrentSensorSection,
-    DesignSection,
-    FiltersSection,
-    MotorSection,
-    SamplingSection,
-    SpeedSensorSection,
-    recorded_series,
-)
+from .signal_filtering_schema import SIGNALS, Config, recorded_series
 
 __all__ = [
-    "MotorSection",
-    "SamplingSection",
-    "CurrentSensorSection",
-    "SpeedSensorSection",
-    "FiltersSection",
-    "DesignSection",
-    "AnalysisSection",
-    "Config",
     "FilterDesign",
-    "SIGNALS",
-    "recorded_series",
     "simulate_test",
     "steady_state_variance",
     "fit_process_variance",

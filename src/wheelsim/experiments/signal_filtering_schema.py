@@ -3,8 +3,8 @@
 Each section is a strict pydantic model (an unknown key is an error); :class:`Config` is the whole
 file; :data:`SIGNALS` and :func:`recorded_series` name and read the signals a run records (for
 the experiment and its figures alike). The experiment (design tests, evaluation runs, metrics
-and the loop) is in :mod:`wheelsim.experiments.signal_filtering`, which re-exports every name
-defined here.
+and the loop) is in :mod:`wheelsim.experiments.signal_filtering`; the names defined here are
+imported from this module.
 
 See Also
 --------
