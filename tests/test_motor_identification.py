@@ -6,14 +6,13 @@ import numpy as np
 import pytest
 
 from wheelsim.control.open_loop import BenchCommand
-from wheelsim.experiments.motor_identification import (
+from wheelsim.experiments.motor_bench import identify_records, simulate_bench
+from wheelsim.experiments.motor_identification import bench_batch
+from wheelsim.experiments.motor_identification_schema import (
     SEED001_TABLE1,
     EncoderSection,
-    bench_batch,
-    identify_records,
     pwm_to_voltage,
     sensor_error_pct,
-    simulate_bench,
 )
 from wheelsim.models.motor import SEED001_LEFT_MOTOR, BenchMotorPlant, DCMotorParams
 from wheelsim.models.motor_identification import (

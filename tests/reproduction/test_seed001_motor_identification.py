@@ -31,7 +31,7 @@ def test_every_expectation_passes(outcome):
 
 
 def test_one_constant_pair_reproduces_table1_B_far_inside_the_tolerance(outcome):
-    from wheelsim.experiments.motor_identification import SEED001_TABLE1
+    from wheelsim.experiments.motor_identification_schema import SEED001_TABLE1
 
     for tag, row in zip(TABLE1, SEED001_TABLE1):
         assert m(outcome, f"table1.B.{tag}") == pytest.approx(row.viscous_friction, rel=1e-4)
@@ -56,7 +56,7 @@ def test_round_trip_run_down_times_are_the_implied_ones(outcome):
 
 
 def test_table2_is_one_gain_and_ours_is_a_constant_fraction_below(outcome):
-    from wheelsim.experiments.motor_identification import SEED001_TABLE2
+    from wheelsim.experiments.motor_identification_schema import SEED001_TABLE2
 
     ratios = np.array([m(outcome, f"table2.speed.{tag}") / row.simulated_speed for tag, row in zip(TABLE2, SEED001_TABLE2)])
     gains = np.array([row.simulated_speed / row.voltage for row in SEED001_TABLE2])

@@ -11,7 +11,8 @@ simulation of Table 2 (sec. 3.3).
 
 See Also
 --------
-wheelsim.experiments.motor_identification : the experiment (the paper's tables, schema, loop).
+wheelsim.experiments.motor_identification : the experiment's loop.
+wheelsim.experiments.motor_identification_schema : the paper's tables and the YAML schema.
 wheelsim.models.motor_identification : the identification routine, usable on real records.
 """
 

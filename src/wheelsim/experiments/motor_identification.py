@@ -6,7 +6,7 @@ Three parts, one scenario (``loop: motor_identification``):
    (seed 001 sec. 3.2), all levels as ONE batch, on the simulated bench of
    :mod:`wheelsim.experiments.motor_bench` (voltage step, run-down, Hall encoder, identification
    of B and J per level). Each level's voltage comes from the H-bridge's PWM -> voltage curve
-   (:func:`pwm_to_voltage`, through the voltages the seed measured); the averages of B and J over
+   (:func:`~wheelsim.experiments.motor_identification_schema.pwm_to_voltage`, through the voltages the seed measured); the averages of B and J over
    the levels must be the model's true B and J.
 2. **Table 1.** B from the seed's own voltages and sensor speeds by eq. (6) with one set of
    effective constants (a consistency check, see the config notes); the sensor-vs-tachometer
@@ -14,6 +14,12 @@ Three parts, one scenario (``loop: motor_identification``):
    implies, identified back with the same routine.
 3. **Table 2.** The motor with the AVERAGE B and J simulated at the measured voltages, as the
    seed's validation does (sec. 3.3).
+
+This module holds the loop and :func:`bench_batch`. The printed tables, ``pwm_to_voltage``,
+``sensor_error_pct`` and the YAML sections (``Config``, ...) are defined in
+:mod:`wheelsim.experiments.motor_identification_schema`, the bench (``simulate_bench``,
+``identify_records``, ``steady_speeds``, ``bench_records``) in
+:mod:`wheelsim.experiments.motor_bench`; import them from there.
 """
 
 from __future__ import annotations
@@ -34,47 +40,18 @@ from ..scenario.registry import registry
 from ..scenario.schema import SimSettings, step_problems
 from ..sim import Result
 from . import motor_identification_figures
-from .motor_bench import (
-    bench_records,
-    identify_records,
-    simulate_bench,
-    steady_speeds,
-)
+from .motor_bench import identify_records, simulate_bench, steady_speeds
 from .motor_identification_schema import (
     SEED001_TABLE1,
     SEED001_TABLE1_AVERAGES,
     SEED001_TABLE2,
-    BenchSection,
     Config,
-    DriverSection,
     EncoderSection,
-    IdentificationSection,
-    MotorSection,
-    Table1Row,
-    Table2Row,
-    pwm_to_voltage,
     sensor_error_pct,
 )
 
 __all__ = [
-    "Table1Row",
-    "Table2Row",
-    "SEED001_TABLE1",
-    "SEED001_TABLE1_AVERAGES",
-    "SEED001_TABLE2",
-    "pwm_to_voltage",
-    "sensor_error_pct",
-    "simulate_bench",
-    "bench_records",
-    "steady_speeds",
-    "identify_records",
     "bench_batch",
-    "MotorSection",
-    "DriverSection",
-    "BenchSection",
-    "EncoderSection",
-    "IdentificationSection",
-    "Config",
     "Loop",
 ]
 
@@ -92,7 +69,7 @@ def bench_batch(
     seed: int,
     encoder_name: str = "bench_encoder",
 ) -> Result:
-    """:func:`simulate_bench` for every voltage of every scenario run, as one batch.
+    """:func:`~wheelsim.experiments.motor_bench.simulate_bench` for every voltage of every scenario run, as one batch.
 
     Rows are run-major (run 0's voltages first); row i of run r draws its encoder noise from the
     stream of engine run index r * len(voltage) + i, so a run gives the same record in any batch.
@@ -127,7 +104,7 @@ class Loop:
       the largest |error| of a single level [%]; ``.dc_gain``, ``.time_constant``: k and T of eq. (10)
       from the identified means; ``.levels``: number of PWM levels.
     - ``table1.B.pwmN``: eq. (6) on Table 1's voltage and sensor speed; ``table1.sensor_error_pct.pwmN``:
-      :func:`sensor_error_pct` of its sensor and tachometer columns; ``table1.J.pwmN`` and
+      ``motor_identification_schema.sensor_error_pct`` of its sensor and tachometer columns; ``table1.J.pwmN`` and
       ``table1.run_down_time.pwmN``: J and t_m identified from the run-down simulated with that row's
       B and J = t_m B, t_m = J/B of the table; ``table1.run_down_pulses.pwmN``: w t_m times the pulses
       per radian, the Hall pulses a whole run-down from that row's speed gives.
@@ -214,7 +191,7 @@ class Loop:
         return bench_batch(motor, voltage, hold, run_down, cfg.encoder, cfg.bench.armature_open, cfg.sim, run_indices, seed, name)
 
     def identify(self, cfg: Config, result: Result) -> MotorIdentification:
-        """Run :func:`identify_records` on a bench result (every row one record)."""
+        """Run :func:`~wheelsim.experiments.motor_bench.identify_records` on a bench result (every row one record)."""
         ident = cfg.identification
         return identify_records(
             result, cfg.motor.motor(), cfg.encoder.period, ident.steady_window, ident.run_down_method,

@@ -5,7 +5,8 @@ Seed 001 Tables 1 and 2 (left motor) as printed, the sensor-vs-tachometer percen
 measured (:func:`pwm_to_voltage`); then the scenario file's sections, each a strict pydantic model
 (an unknown key is an error), and :class:`Config`, the whole file. The schema comes with the data
 because :class:`DriverSection` evaluates :func:`pwm_to_voltage`. The loop is in
-:mod:`wheelsim.experiments.motor_identification`, which re-exports every name here.
+:mod:`wheelsim.experiments.motor_identification`; the names defined here are imported from this
+module.
 
 See Also
 --------

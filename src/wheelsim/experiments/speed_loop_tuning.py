@@ -44,14 +44,14 @@ from ..scenario.schema import CommonConfig, SimSettings, Strict, step_problems
 from ..sensors.encoder import HallEncoder
 from ..sensors.ideal import IdealSpeedSensor
 from ..sim import Result, Simulator
-from .motor_identification import (
+from .motor_bench import identify_records
+from .motor_identification import bench_batch
+from .motor_identification_schema import (
     BenchSection,
     DriverSection,
     EncoderSection,
     IdentificationSection,
     MotorSection,
-    bench_batch,
-    identify_records,
 )
 
 __all__ = [
