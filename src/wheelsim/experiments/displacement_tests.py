@@ -18,8 +18,9 @@ ways:
 
 Each mode is scored by a MONITORING error (against the truth of the same run) and the robot by a
 TRACKING error (the truth against the intended); both, and the reusable machinery of the tests
-(delayed reference, open-loop command, timeline, scanner track), are in
-:mod:`wheelsim.experiments.displacement_monitoring`.
+(delayed reference, timeline, scanner track: ``Delayed``, ``TestTimeline``, ``lidar_track``,
+``interpolate_poses``, the error functions), are defined in
+:mod:`wheelsim.experiments.displacement_monitoring`; import them from there.
 
 Each test's reference is a :class:`~wheelsim.planning.paths.Line` for the controlled point h (a
 ahead of the axle) with a trapezoidal speed profile, started after a rest (so the scanner sees
@@ -77,13 +78,6 @@ from .displacement_monitoring import (
 
 __all__ = [
     "SEED001_TABLE3",
-    "Delayed",
-    "TestTimeline",
-    "percent_error",
-    "monitoring_error",
-    "tracking_error",
-    "interpolate_poses",
-    "lidar_track",
     "LidarConfig",
     "MonitoringConfig",
     "DisplacementTest",
