@@ -58,10 +58,10 @@ from ..report import table
 from ..scenario.registry import registry
 from ..scenario.runner import load_scenario
 from ..scenario.schema import CommonConfig, Strict
+from ..sensors.pose import POSE_CHANNELS
 from ..sim import Result
 from ..tuning.bat import bat_optimize
 from .seed000_closed_loop import (
-    CHANNELS,
     ControllerSettings,
     lqr_from_weights,
     settings_from_table,
@@ -428,7 +428,7 @@ class Loop:
                   "hand_gains": {k: np.asarray(v).tolist() for k, v in hand.items()},
                   "gains_header": header, "gains_file": None if gains_written is None else str(gains_written),
                   "gains_file_changed": gains_changed,
-                  "channels": list(CHANNELS)},
+                  "channels": list(POSE_CHANNELS)},
         )
         return {"tuning": result}, {k: np.array([v]) for k, v in metrics.items()}
 

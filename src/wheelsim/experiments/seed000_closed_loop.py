@@ -27,12 +27,11 @@ from ..models.omni3_matrices import input_gain
 from ..models.omni3_params import REFERENCE_OMNI3, Omni3Disturbance, Omni3Params
 from ..planning.target_reference import TargetReference
 from ..planning.targets import SEED000_START_POSE, WaypointTarget
-from ..sensors.pose import POSE_CHANNELS as CHANNELS
+from ..sensors.pose import POSE_CHANNELS
 from ..sensors.pose import NoisyPoseSensor, TargetSensor
 from ..sim import Result, Simulator
 
 __all__ = [
-    "CHANNELS",
     "ControllerSettings",
     "TrackingSetup",
     "lqr_from_weights",
@@ -207,31 +206,31 @@ def build_blocks(setup: TrackingSetup, settings: ControllerSettings) -> list:
     if settings.kind == "observer" and settings.observer_input == "pose":
         # observer of q: q'' = f + G u (known acceleration 0); the controller forms e = q^ - q_d itself
         blocks.append(ExtendedStateObserver(
-            settings.order, settings.bandwidth, g, T, channels=CHANNELS, measurement="pose_measured",
+            settings.order, settings.bandwidth, g, T, channels=POSE_CHANNELS, measurement="pose_measured",
             reference=None, input="voltage", reference_acceleration=None, output="eso", name="observer",
         ))
         blocks.append(DisturbanceRejectionController(
-            settings.kp, settings.kd, g, T, limit=limit, channels=CHANNELS, error_source="measured", observer="eso",
+            settings.kp, settings.kd, g, T, limit=limit, channels=POSE_CHANNELS, error_source="measured", observer="eso",
             measurement="eso_error", measurement_velocity="eso_error_rate", output="voltage", name="controller",
         ))
     elif settings.kind == "observer":
         # observer of e = q - q_d (seed 000 eq. 28), known acceleration -q_d'' paired with the feed-forward
         blocks.append(ExtendedStateObserver(
-            settings.order, settings.bandwidth, g, T, channels=CHANNELS, measurement="pose_measured",
+            settings.order, settings.bandwidth, g, T, channels=POSE_CHANNELS, measurement="pose_measured",
             reference="reference", input="voltage", reference_acceleration="reference_acceleration",
             output="eso", name="observer",
         ))
         blocks.append(DisturbanceRejectionController(
-            settings.kp, settings.kd, g, T, limit=limit, channels=CHANNELS, error_source="observer", observer="eso",
+            settings.kp, settings.kd, g, T, limit=limit, channels=POSE_CHANNELS, error_source="observer", observer="eso",
             reference_acceleration="reference_acceleration", output="voltage", name="controller",
         ))
     else:
         blocks.append(ConstantVelocityKalmanBlock(
-            "pose_measured", T, settings.acceleration_noise, settings.measurement_std, axes=CHANNELS,
+            "pose_measured", T, settings.acceleration_noise, settings.measurement_std, axes=POSE_CHANNELS,
             measurement_period=setup.pose_period, noise_model=settings.noise_model, output="lkf", name="observer",
         ))
         blocks.append(DisturbanceRejectionController(
-            settings.kp, settings.kd, g, T, limit=limit, channels=CHANNELS, error_source="measured", observer=None,
+            settings.kp, settings.kd, g, T, limit=limit, channels=POSE_CHANNELS, error_source="measured", observer=None,
             measurement="lkf_position", measurement_velocity="lkf_velocity", output="voltage", name="controller",
         ))
     return blocks

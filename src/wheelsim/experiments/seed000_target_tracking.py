@@ -78,8 +78,8 @@ from ..scenario.components import Omni3RobotConfig
 from ..scenario.registry import did_you_mean, registry
 from ..scenario.runner import perturbed_components
 from ..scenario.schema import step_problems
+from ..sensors.pose import POSE_CHANNELS
 from .seed000_closed_loop import (
-    CHANNELS,
     ControllerSettings,
     TrackingSetup,
     lqr_from_weights,
@@ -116,13 +116,13 @@ def load_gains_file(path: str | Path) -> dict[str, np.ndarray]:
     data = yaml.safe_load(path.read_text()) or {}
     if not isinstance(data, dict):
         raise ConfigError("a gains file holds a mapping", file=str(path))
-    if set(data) <= set(CHANNELS) and data:
-        if set(data) != set(CHANNELS):
-            raise ConfigError(f"per-channel gains need all of {', '.join(CHANNELS)}", file=str(path))
-        for ch in CHANNELS:
+    if set(data) <= set(POSE_CHANNELS) and data:
+        if set(data) != set(POSE_CHANNELS):
+            raise ConfigError(f"per-channel gains need all of {', '.join(POSE_CHANNELS)}", file=str(path))
+        for ch in POSE_CHANNELS:
             if not isinstance(data[ch], dict) or set(data[ch]) != set(GAINS_KEYS):
                 raise ConfigError(f"channel {ch!r} needs exactly {', '.join(GAINS_KEYS)}", file=str(path), key_path=(ch,))
-        table = {k: [data[ch][k] for ch in CHANNELS] for k in GAINS_KEYS}
+        table = {k: [data[ch][k] for ch in POSE_CHANNELS] for k in GAINS_KEYS}
     else:
         unknown = set(data) - set(GAINS_KEYS)
         missing = set(GAINS_KEYS) - set(data)
