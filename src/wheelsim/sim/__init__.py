@@ -1,8 +1,9 @@
 """Simulation: the block contract, integrators, the Python engine, the loop compiler, results."""
 
+from ..models.signature import DERIV_SIGNATURE
 from .compiler import FusedLoop, LoopStructure
 from .engine import PATHS, Simulator, draw_normals, run_generators, steps_of
-from .integrators import DERIV_SIGNATURE, METHODS, integrate_span
+from .integrators import METHODS, integrate_span
 from .kernel_block import KernelBlockMixin
 from .protocols import Block, CompiledPlant, KernelBlock, KernelSetup, Plant, SignalSpec
 from .result import Result

@@ -1,6 +1,7 @@
 """Fixed-step integrators for batched plant states, compiled with numba.
 
-A plant's right-hand side is a numba ``cfunc`` with the signature :data:`DERIV_SIGNATURE`,
+A plant's right-hand side is a numba ``cfunc`` with the signature
+:data:`~wheelsim.models.signature.DERIV_SIGNATURE` (defined there),
 ``deriv(t, x, u, p, out)``, acting on ONE run: state ``x`` (n,), held input ``u`` (m,), parameter
 vector ``p`` (P,), writing dx/dt into ``out``. Passing it as a first-class function keeps one
 compiled integrator for every plant, and lets numba cache it on disk across processes.
@@ -22,9 +23,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..models.signature import DERIV_SIGNATURE
-
-__all__ = ["DERIV_SIGNATURE", "METHODS", "integrate_span"]
+__all__ = ["METHODS", "integrate_span"]
 
 #: Integrator names accepted by the engine, mapped to the code :func:`integrate_span` takes.
 METHODS = {"euler": 0, "rk4": 1}
@@ -36,7 +35,7 @@ def integrate_span(deriv, method, x, u, p, k0, n_steps, dt, bound, record, recor
 
     Parameters
     ----------
-    deriv : cfunc with :data:`DERIV_SIGNATURE`
+    deriv : cfunc with :data:`~wheelsim.models.signature.DERIV_SIGNATURE`
     method : int
         0 explicit Euler, 1 classical RK4 (see :data:`METHODS`).
     x : (B, n) float64, C-contiguous
