@@ -31,6 +31,20 @@ def versions() -> dict:
     return out
 
 
+def git_state(root: Path) -> dict:
+    """The commit measured and the files of src/ that differ from it (others edit while we measure)."""
+    import subprocess
+
+    def git(*args):
+        proc = subprocess.run(["git", *args], cwd=str(root), capture_output=True, text=True, check=False)
+        return proc.stdout.rstrip() if proc.returncode == 0 else None
+
+    dirty = git("status", "--porcelain", "--", "src")
+    commit = git("rev-parse", "--short", "HEAD")
+    return {"commit": commit and commit.strip(),
+            "src_modified": [] if not dirty else [line[3:] for line in dirty.splitlines()]}
+
+
 def write_json(path: Path, data: dict) -> None:
     """Write ``data`` to ``path`` through a temporary file and os.replace (never half-written)."""
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -27,8 +27,8 @@ import sys
 import time
 from pathlib import Path
 
-from _common import (benchmark_parser, count_files, fresh_cache_env, median_time, run_child_twice, table, timed_calls,
-                     versions, write_json)
+from _common import (benchmark_parser, count_files, fresh_cache_env, git_state, median_time, run_child_twice, table,
+                     timed_calls, versions, write_json)
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -481,6 +481,7 @@ def main(argv: list[str] | None = None) -> int:
         "load_average_start": list(load_start),
         "load_average_end": list(load_end),
         "versions": versions(),
+        "git": git_state(ROOT),
         "loop": f"seed 000 {CASE} case of {CONFIG.name}, {DURATION:g} s at dt = 1 ms: omni3 + pulses + eq. (7) "
         "switching on RK4, pose and target sensors, CV Kalman target filter, GPI observer (p = 2), compensated law",
         "bat_box": {"lower": BOX_LOWER, "upper": BOX_UPPER, "robust_cost": f"mean + {ROBUST_SPREAD:g} std over {N_ROBUST} robots"},

@@ -370,7 +370,7 @@ def main(argv: list[str] | None = None) -> int:
     import statistics
 
     sys.path.insert(0, str(HERE))
-    from _common import table, timed_calls, versions, write_json
+    from _common import git_state, table, timed_calls, versions, write_json
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="2 s horizon instead of 10 s, fewer repeats")
@@ -510,6 +510,7 @@ def main(argv: list[str] | None = None) -> int:
         "load_average_start": list(load_start),
         "load_average_end": list(load_end),
         "versions": versions(),
+        "git": git_state(ROOT),
         "compiler": info,
         "loop": f"seed 000 {CASE} case of {CONFIG.name}, {horizon:g} s at dt = 1 ms: omni3 + pulses + eq. (7) "
         "switching on RK4, pose and target sensors with noise, CV Kalman target filter, GPI observer (p = 2), "
