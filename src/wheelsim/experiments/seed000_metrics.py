@@ -51,7 +51,13 @@ import matplotlib.pyplot as plt
 import numpy as np
 from numba import njit
 
-from ..models.omni3_matrices import body_mass_matrix, coriolis_matrix, input_gain, motor_currents, rotation_matrix
+from ..models.omni3_matrices import (
+    body_mass_matrix,
+    coriolis_matrix,
+    input_gain,
+    motor_currents,
+    rotation_matrix,
+)
 from ..models.omni3_params import Omni3Params
 from ..plotting import save
 from ..report import table
