@@ -126,8 +126,13 @@ def test_a_signal_written_twice_names_the_key():
 def test_the_plant_input_must_be_written_with_its_size():
     err = _bad(lambda d: d["blocks"][2].update(output="volts"))
     assert err.key_path == ("plant",) and "'voltage'" in err.message
-    err = _bad(lambda d: d["blocks"][2].update(channels=["a", "b"]))
-    assert err.key_path == ("blocks", 2, "output") and "shape (3,)" in err.message
+
+    def two_volts(d):
+        d["blocks"][2]["output"] = "volts"
+        d["blocks"].append({"type": "setpoint", "name": "volts2", "period": 0.01, "values": [0.0, 0.0], "output": "voltage"})
+
+    err = _bad(two_volts)
+    assert err.key_path == ("blocks", 3, "output") and "shape (3,)" in err.message and "(2,)" in err.message
 
 
 def test_unknown_block_types_keys_names_and_periods():
@@ -141,3 +146,26 @@ def test_unknown_block_types_keys_names_and_periods():
     assert err.key_path == ("blocks", 2, "period") and "whole multiple" in err.message
     err = _bad(lambda d: d["metrics"][0].update(signal="wheel_speeed"))
     assert err.key_path == ("metrics", 0, "signal") and "no signal" in err.message
+
+
+def test_an_input_of_the_wrong_shape_names_the_key():
+    # the PI has three channels; give it a two-component setpoint
+    err = _bad(lambda d: d["blocks"][1].update(values=[[0.0, 0.0], [5.0, -5.0], [5.0, 5.0]]))
+    assert err.key_path == ("blocks", 2, "reference")
+    assert "shape (3,)" in err.message and "(2,)" in err.message
+    # the encoder reads wheel angle state 9; the omni3 plant has 9 states (0..8)
+    err = _bad(lambda d: d["blocks"][0].update(angle_states=[6, 7, 9]))
+    assert err.key_path == ("blocks", 0) and "10 plant states" in err.message and "has 9" in err.message
+
+
+def test_engine_checks_input_shapes_for_python_built_loops():
+    from wheelsim.control.pi import PIController
+    from wheelsim.models.omni3 import Omni3Plant
+    from wheelsim.planning.setpoints import Setpoint
+    from wheelsim.sensors.encoder import HallEncoder
+    from wheelsim.sim import Simulator
+
+    blocks = [HallEncoder(0.01, 19.0, 64, (6, 7, 8), output="w"), Setpoint([1.0, 2.0], 0.01, output="r"),
+              PIController(0.3, 0.1, 0.01, reference="r", measurement="w", channels=("a", "b", "c"))]
+    with pytest.raises(ValueError, match="block 'speed_pi': expects 'r' of shape \\(3,\\), it has shape \\(2,\\)"):
+        Simulator(Omni3Plant(), blocks, dt=0.001, duration=0.1)

@@ -266,6 +266,10 @@ class DisturbanceRejectionController(KernelBlockMixin):
             wanted.append(f"{observer}_disturbance")
         wanted += [reference_acceleration, input_gain_signal]
         self.inputs = tuple(dict.fromkeys(s for s in wanted if s is not None))
+        #: shape each input signal must have (checked when the loop is built)
+        self.input_shapes = {name: (n,) for name in self.inputs}
+        if input_gain_signal is not None:
+            self.input_shapes[input_gain_signal] = (n, n)
         labels = tuple(motors) if motors is not None else self.channels
         self.outputs = {
             output: SignalSpec((n,), unit, labels),

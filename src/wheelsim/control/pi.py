@@ -146,6 +146,8 @@ class PIController(KernelBlockMixin):
         self.channels = tuple(channels)
         self.inputs = (reference, measurement)
         self.outputs = {output: SignalSpec((len(channels),), unit, self.channels)}
+        #: shape each input signal must have (checked when the loop is built)
+        self.input_shapes = {reference: (len(self.channels),), measurement: (len(self.channels),)}
 
     @property
     def integral(self) -> np.ndarray | None:

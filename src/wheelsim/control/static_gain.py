@@ -19,10 +19,13 @@ __all__ = ["StaticGain", "static_gain_kernel"]
 
 @njit(cache=True, inline="always")
 def static_gain_kernel(tick, t, state, params, noise, table, x, y):
-    """Kernel of :class:`StaticGain`: y_i = sum_j K_ij x_j + c_i; params = [K (m x n), c (m)]."""
-    m, n = y.shape[0], x.shape[0]
-    gain = matrix_view(params, 0, m, n)
-    offset = vector_view(params, m * n, m)
+    """Kernel of :class:`StaticGain`: y_i = sum_j K_ij x_j + c_i; params = [n, K (m x n), c (m)].
+
+    It reads the first n components of x (all of a bus signal, checked; the first n of the plant
+    state, which has at least n)."""
+    m, n = y.shape[0], int(params[0])
+    gain = matrix_view(params, 1, m, n)
+    offset = vector_view(params, 1 + m * n, m)
     for i in range(m):
         acc = offset[i]
         for j in range(n):
@@ -64,10 +67,12 @@ class StaticGain(KernelBlockMixin):
         self.gain, self.offset = k, c
         self.name, self.period, self.latency = name, float(period), 0.0
         self.inputs = (input,)
+        #: shape the input must have (checked when the loop is built); the plant state: at least n
+        self.input_shapes = {input: (k.shape[1],)}
         self.output = output
         self.outputs = {output: SignalSpec((k.shape[0],), unit, tuple(labels))}
 
     def kernel_setup(self, batch: int) -> KernelSetup:
-        row = np.concatenate([self.gain.ravel(), self.offset])
+        row = np.concatenate([[float(self.gain.shape[1])], self.gain.ravel(), self.offset])
         return KernelSetup(np.zeros((batch, 0)), np.broadcast_to(row, (batch, row.size)).copy(),
                            {self.output: np.broadcast_to(self.offset, (batch, self.offset.size)).copy()})

@@ -389,6 +389,8 @@ class ConstantVelocityKalmanBlock(KernelBlockMixin):
         self.initialize_from_measurement = initialize_from_measurement
         self.inputs = (measurement,)
         labels = self.filter.labels
+        #: shape the measurement must have (checked when the loop is built)
+        self.input_shapes = {measurement: (len(labels),)}
         rate = f"{unit}/s" if unit else "1/s"
         self._names = (f"{output}_position", f"{output}_velocity", f"{output}_position_std")
         self.outputs = {

@@ -498,6 +498,14 @@ class ExtendedStateObserver(KernelBlockMixin):
     def kernel_inputs(self) -> tuple[str | None, ...]:
         return (self.measurement, self.reference, self.input, self.reference_acceleration, self.input_gain_signal)
 
+    @property
+    def input_shapes(self) -> dict[str, tuple[int, ...]]:
+        """Shape each wired input signal must have (checked when the loop is built)."""
+        c, m = len(self.channels), self.n_inputs
+        shapes = {self.measurement: (c,), self.reference: (c,), self.input: (m,),
+                  self.reference_acceleration: (c,), self.input_gain_signal: (c, m)}
+        return {name: shape for name, shape in shapes.items() if name is not None}
+
     def kernel_setup(self, batch: int) -> KernelSetup:
         """Gains of ``batch`` runs, zero estimates; the layout of :func:`eso_block_kernel`."""
         n_chan, n = len(self.channels), self.n_states

@@ -16,8 +16,9 @@ Blocks come from the ``block`` registry (:mod:`wheelsim.scenario.blocks`), the p
 every one at its own period: a block reading a signal that a LATER block writes sees that signal's
 held value from the previous sample, so the order itself says where the loop's delay is and no
 algebraic loop can form. Validation (``wheelsim validate``) builds the blocks and checks the
-wiring before anything runs: a signal nobody writes, a signal written twice, the plant's input
-missing or of the wrong size, two blocks with one name, a period that is not a whole number of
+wiring before anything runs: a signal nobody writes, a signal written twice, an input of the
+wrong shape (or a block reading more plant states than there are), the plant's input missing or
+of the wrong size, two blocks with one name, a period that is not a whole number of
 plant steps; each error names the key.
 
 The loop fuses into one compiled function when every block has a kernel (all of the registered
@@ -35,6 +36,7 @@ from pydantic import Field
 
 from .. import plotting
 from ..sim import Result, Simulator
+from ..sim.engine import input_shape_problem
 from .blocks import signal_fields
 from .registry import registry
 from .schema import CommonConfig, Strict, step_problems
@@ -150,6 +152,13 @@ class ClosedLoop:
                     known = ", ".join(sorted(writer)) or "none"
                     return [(self._signal_key(cfg, comps, i, signal, "input"),
                              f"block {block.name!r} reads {signal!r}, which no block writes; signals: {known}")]
+        specs = {name: spec for block in blocks for name, spec in block.outputs.items()}
+        for i, block in enumerate(blocks):
+            for signal, shape in getattr(block, "input_shapes", {}).items():
+                problem = input_shape_problem(signal, tuple(shape), specs, len(plant.state_names))
+                if problem:
+                    key = ("blocks", i) if signal == "state" else self._signal_key(cfg, comps, i, signal, "input")
+                    return [(key, f"block {block.name!r} {problem}")]
         if plant.input_signal not in writer:
             return [(("plant",), f"the plant reads {plant.input_signal!r} ({plant.input_size} values), which no block writes")]
         spec = blocks[writer[plant.input_signal]].outputs[plant.input_signal]

@@ -120,6 +120,8 @@ class HallEncoder(KernelBlockMixin):
             output: SignalSpec((n,), "rad/s", tuple(labels)),
             f"{output}_counts": SignalSpec((n,), "pulses", tuple(labels)),
         }
+        #: the plant state must have at least this many components (checked when the loop is built)
+        self.input_shapes = {"state": (max(self.angle_states) + 1,)}
         #: standard normals drawn per tick and run: one per channel when noisy, else none
         self.noise_size = n if self.speed_noise_std > 0 else 0
 

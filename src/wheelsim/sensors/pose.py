@@ -54,6 +54,8 @@ class NoisyPoseSensor(KernelBlockMixin):
         self.output = output
         self.std = np.array([position_std, position_std, heading_std], dtype=float)
         self.outputs = {output: SignalSpec((3,), "m, m, rad", POSE_CHANNELS)}
+        #: the plant state must have at least [X, Y, theta] (checked when the loop is built)
+        self.input_shapes = {"state": (3,)}
 
     def kernel_setup(self, batch: int) -> KernelSetup:
         params = np.ascontiguousarray(np.broadcast_to(self.std, (batch, 3)))

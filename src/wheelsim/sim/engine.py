@@ -68,6 +68,17 @@ def writable(a) -> np.ndarray:
     return np.require(a, dtype=float, requirements=("C", "W"))
 
 
+def input_shape_problem(name: str, shape: tuple[int, ...], specs: Mapping[str, SignalSpec], n_states: int) -> str:
+    """Why input ``name`` cannot have ``shape`` on this bus ('' when it can; unwritten signals are
+    reported elsewhere). For ``"state"`` the plant needs at least ``shape[0]`` states."""
+    if name == "state":
+        return "" if n_states >= shape[0] else f"reads {shape[0]} plant states, the plant has {n_states}"
+    spec = specs.get(name)
+    if spec is None or spec.shape == shape:
+        return ""
+    return f"expects {name!r} of shape {shape}, it has shape {spec.shape}"
+
+
 def steps_of(seconds: float, dt: float, what: str) -> int:
     """Convert a duration to a whole number of plant steps, or raise ValueError naming ``what``."""
     steps = round(seconds / dt)
@@ -205,6 +216,12 @@ class Simulator:
             for name in block.inputs:
                 if name != "state" and name not in specs:
                     raise ValueError(f"block {block.name!r} reads {name!r}, which no block writes")
+        n_states = len(self.plant.state_names)
+        for block in self.blocks:
+            for name, shape in getattr(block, "input_shapes", {}).items():
+                problem = input_shape_problem(name, tuple(shape), specs, n_states)
+                if problem:
+                    raise ValueError(f"block {block.name!r}: {problem}")
         plant_in = specs.get(self.plant.input_signal)
         if plant_in is None:
             raise ValueError(f"the plant's input {self.plant.input_signal!r} is written by no block")

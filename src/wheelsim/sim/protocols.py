@@ -113,7 +113,9 @@ class Block(Protocol):
 
     ``reset`` returns the outputs held on the bus before the block first runs;
     ``update`` returns its new outputs. Both return dicts keyed by the names in ``outputs``.
-    ``latency`` [s] delays what the bus sees of an update.
+    ``latency`` [s] delays what the bus sees of an update. A block may also declare
+    ``input_shapes`` (signal name -> shape): the engine then checks, before anything runs, that
+    each wired input has that shape (for ``"state"``: that the plant has at least that many states).
     """
 
     name: str
