@@ -175,7 +175,8 @@ class CPeerLoop:
     plus the allocation of the records), so timing it times the loop alone."""
 
     def __init__(self, robot, settings, setup, run_indices=None, seed: int = 0) -> None:
-        from wheelsim.experiments.seed000_closed_loop import Omni3EventPlant, build_blocks
+        from wheelsim.experiments.seed000_closed_loop import build_blocks
+        from wheelsim.models.omni3 import Omni3EventPlant
         from wheelsim.sim import run_generators, steps_of
 
         if settings.kind != "observer" or settings.observer_input != "pose":

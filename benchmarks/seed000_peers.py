@@ -207,7 +207,8 @@ def compensated_law(e, de, fh, ra, kp, kd, G, lim):
 # ---------------------------------------------------------------------------------------- the loop
 def naive_numpy(robot, settings, setup, run_indices, seed: int = 0) -> NaiveRun:
     """The proposed controller's closed loop (module docstring), stepped by a Python loop in numpy."""
-    from wheelsim.experiments.seed000_closed_loop import Omni3EventPlant, build_blocks
+    from wheelsim.experiments.seed000_closed_loop import build_blocks
+    from wheelsim.models.omni3 import Omni3EventPlant
     from wheelsim.sim import draw_normals, run_generators, steps_of
 
     if settings.kind != "observer" or settings.observer_input != "pose" or setup.reference_mode != "filtered":
