@@ -20,6 +20,7 @@ import numpy as np
 from numba import njit
 
 from ..models.differential import wheel_speeds_run
+from ..models._params import as_batch
 from ..planning.paths import Path
 from ..sim.kernel_block import KernelBlockMixin
 from ..sim.protocols import KernelSetup, SignalSpec
@@ -33,14 +34,6 @@ __all__ = [
     "WheelSpeedReference",
 ]
 
-
-def _per_run(value, batch: int, what: str) -> np.ndarray:
-    """A scalar or (B,) parameter as a (B,) float array."""
-    arr = np.asarray(value, dtype=float)
-    try:
-        return np.broadcast_to(arr, (batch,))
-    except ValueError:
-        raise ValueError(f"{what} has shape {arr.shape}; expected a scalar or ({batch},)") from None
 
 
 def _pair(value, what: str) -> np.ndarray:
@@ -149,9 +142,9 @@ class MartinsTanhController(KernelBlockMixin):
         :func:`martins_tanh_kernel`."""
         gains, sat = _pair(self.gains, "gains"), _pair(self.saturation, "saturation")
         params = np.column_stack([
-            _per_run(self.handle_distance, batch, "handle_distance"),
-            _per_run(gains[0], batch, "k_x"), _per_run(gains[1], batch, "k_y"),
-            _per_run(sat[0], batch, "l_x"), _per_run(sat[1], batch, "l_y"),
+            as_batch(self.handle_distance, batch, "handle_distance"),
+            as_batch(gains[0], batch, "k_x"), as_batch(gains[1], batch, "k_y"),
+            as_batch(sat[0], batch, "l_x"), as_batch(sat[1], batch, "l_y"),
         ])
         h0 = np.broadcast_to(self.path.position(0.0), (batch, 2)).copy()
         return KernelSetup(np.zeros((batch, 0)), params, {self.output: np.zeros((batch, 2)), "handle_reference": h0})
@@ -208,7 +201,7 @@ class WheelSpeedReference(KernelBlockMixin):
 
     def kernel_setup(self, batch: int) -> KernelSetup:
         """The nominal geometry of ``batch`` runs; zeros held before the first sample."""
-        params = np.column_stack([_per_run(self.wheel_radius, batch, "wheel_radius"), _per_run(self.track, batch, "track")])
+        params = np.column_stack([as_batch(self.wheel_radius, batch, "wheel_radius"), as_batch(self.track, batch, "track")])
         return KernelSetup(np.zeros((batch, 0)), params, {self.output: np.zeros((batch, 2))})
 
     def update(self, t: float, state, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:

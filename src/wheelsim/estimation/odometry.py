@@ -17,19 +17,12 @@ import numpy as np
 from numba import njit
 
 from ..models.differential import body_velocity_run
+from ..models._params import as_batch
 from ..sim.kernel_block import KernelBlockMixin
 from ..sim.protocols import KernelSetup, SignalSpec
 
 __all__ = ["Odometry", "PoseSensor", "odometry_kernel", "pose_sensor_kernel"]
 
-
-def _per_run(value, batch: int, what: str) -> np.ndarray:
-    """A scalar or (B,) parameter as a (B,) float array."""
-    arr = np.asarray(value, dtype=float)
-    try:
-        return np.broadcast_to(arr, (batch,))
-    except ValueError:
-        raise ValueError(f"{what} has shape {arr.shape}; expected a scalar or ({batch},)") from None
 
 
 @njit(cache=True, inline="always")
@@ -89,7 +82,7 @@ class Odometry(KernelBlockMixin):
     def kernel_setup(self, batch: int) -> KernelSetup:
         """The initial pose of ``batch`` runs and their geometry; the layout of :func:`odometry_kernel`."""
         pose = np.broadcast_to(self.initial_pose, (batch, 3)).astype(float, order="C")
-        params = np.column_stack([_per_run(self.wheel_radius, batch, "wheel_radius"), _per_run(self.track, batch, "track"),
+        params = np.column_stack([as_batch(self.wheel_radius, batch, "wheel_radius"), as_batch(self.track, batch, "track"),
                                   np.full(batch, self.period)])
         return KernelSetup(pose, params, {self.output: pose.copy()})
 
