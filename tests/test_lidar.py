@@ -8,7 +8,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from wheelsim.errors import ModelError
-from wheelsim.scenario import load_scenario  # noqa: F401  (registers the loops before the experiment module)
 from wheelsim.experiments.displacement_monitoring import interpolate_poses, lidar_track
 from wheelsim.sensors.lidar import (
     CircleTarget,
