@@ -400,27 +400,27 @@ def main(argv: list[str] | None = None) -> int:
     cases = []
 
     def case(name, value, unit, hand, target_text, met, fmt="{:.3g}"):
-        cases.append({"case": name, "value": value, "unit": unit, "hand_fused_readme": hand, "target": target_text,
-                      "met": met})
+        # hand: the hand-fused loop's (min, max) as README.md recorded it; shown with value / each.
+        # It is not a verdict: those two runs spread by up to 50 % (a shared VM), so "no slower than
+        # the hand-fused path" needs both measured in one sitting (README.md: the A/B of 519210b).
+        ratio = None if hand is None else (value / hand[1], value / hand[0])
+        cases.append({"case": name, "value": value, "unit": unit, "hand_fused_readme": hand,
+                      "ratio_to_hand_fused_readme": ratio, "target": target_text, "met": met})
         return [name, (fmt.format(value) + " " + unit).strip(), "" if hand is None else f"{_range(hand)} {unit}",
+                "" if ratio is None else f"{ratio[0]:.2f}-{ratio[1]:.2f}",
                 target_text, "-" if met is None else ("yes" if met else "NO")]
-
-    def no_slower(value, hand, target=None):
-        # "no slower than the hand-fused path was": at most the slower of its two recorded runs
-        return value <= hand[1] and (target is None or value <= target)
 
     H = HAND_FUSED
     rows = [
         case(f"bat tuning, {N_BATS} bats x {N_ITER} iterations, nominal robot (B = {N_BATS})", bat["wall_s"], "s",
-             H["bat_s"], f"<= {TARGET_BAT_S:g} s, <= hand-fused", no_slower(bat["wall_s"], H["bat_s"], TARGET_BAT_S)),
+             H["bat_s"], f"<= {TARGET_BAT_S:g} s", bat["wall_s"] <= TARGET_BAT_S),
     ]
     label = (f"robust bat tuning, {N_ROBUST} robots per bat (B = {N_BATS * N_ROBUST})"
              + (f", EXTRAPOLATED from {robust_iters} iterations" if robust["extrapolated"] else ""))
-    rows.append(case(label, robust["wall_extrapolated_s"], "s", H["robust_bat_s"], f"<= {TARGET_ROBUST_S:g} s, <= hand-fused",
-                     no_slower(robust["wall_extrapolated_s"], H["robust_bat_s"], TARGET_ROBUST_S)))
+    rows.append(case(label, robust["wall_extrapolated_s"], "s", H["robust_bat_s"], f"<= {TARGET_ROBUST_S:g} s",
+                     robust["wall_extrapolated_s"] <= TARGET_ROBUST_S))
     rows.append(case("1000-run Monte Carlo of the proposed controller (inputs + tracking_costs)", mc["wall_s"], "s",
-                     H["monte_carlo_s"], f"<= {TARGET_MC_S:g} s, <= hand-fused",
-                     no_slower(mc["wall_s"], H["monte_carlo_s"], TARGET_MC_S)))
+                     H["monte_carlo_s"], f"<= {TARGET_MC_S:g} s", mc["wall_s"] <= TARGET_MC_S))
     for b in (240, 1000):
         rows.append(case(f"us per run-step, fused, B = {b}", fused_us[b], "us", H["us_per_run_step"][b],
                          f"<= {TARGET_US_PER_STEP:g} us", fused_us[b] <= TARGET_US_PER_STEP))
@@ -440,7 +440,8 @@ def main(argv: list[str] | None = None) -> int:
         rows[-1][1] = f"{compile_info['cold']['import_wheelsim_s']:.3g} / {compile_info['cached']['import_wheelsim_s']:.3g} s"
     if cli_info:
         for config, r in cli_info.items():
-            rows.append(case(f"wheelsim run {config}: cold - warm (compile)", r["compile_overhead_s"], "s", None,
+            rows.append(case(f"wheelsim run {config}: cold - warm (compile; cold {r['cold']['wall_s']:.3g} s)",
+                             r["compile_overhead_s"], "s", None,
                              f"<= {TARGET_CLI_COMPILE_S:g} s", r["compile_overhead_s"] <= TARGET_CLI_COMPILE_S))
             target = TARGET_CLI_WARM_S.get(config)
             rows.append(case(f"wheelsim run {config}: warm (median of {len(r['warm'])})", r["warm_median_s"], "s", None,
@@ -463,7 +464,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"{r['max_abs_state_difference']:.1e}"] for r in peer_results]
 
     print()
-    print(table(["case", "value", "hand-fused (README, 86d59f3)", "target", "met?"], rows))
+    print(table(["case", "value", "hand-fused (README, 86d59f3)", "value / hand-fused", "target", "met?"], rows))
     print()
     print(table(["path", "B", "horizon", "wall (median)", "us/run-step", "load avg", "CPU / wall"], step_rows))
     print()
