@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/seed000.py            # full run, about 6 min (the robust tuning ~1 min, the commands ~3 min)
+    python benchmarks/seed000.py            # full run, about 4.5 min (robust tuning ~50 s, the commands ~2.5 min)
     python benchmarks/seed000.py --quick    # robust tuning on 4 iterations, extrapolated; shorter peers
     python benchmarks/seed000.py --skip-compile --skip-cli   # the in-process figures only
 

@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/seed000_c_peer.py            # 10 s horizon, about 1.5 min
+    python benchmarks/seed000_c_peer.py            # 10 s horizon, about 1 min
     python benchmarks/seed000_c_peer.py --quick    # 2 s horizon, fewer repeats: about 15 s
     python benchmarks/seed000_c_peer.py --rounds 3 # every measurement 3 times, interleaved; medians of all
 
