@@ -121,7 +121,7 @@ class ClosedLoop:
         periods = [(("blocks", i, "period"), comps[("blocks", i)].period) for i in range(len(cfg.blocks))]
         latencies = [(("blocks", i, "latency"), getattr(comps[("blocks", i)], "latency", 0.0)) for i in range(len(cfg.blocks))]
         problems = step_problems(cfg.sim.dt, durations=[(("sim", "duration"), cfg.sim.duration)], periods=periods)
-        problems += [p for p in step_problems(cfg.sim.dt, periods=[x for x in latencies if x[1]])]
+        problems += step_problems(cfg.sim.dt, periods=[x for x in latencies if x[1]])
         if problems:
             return problems
         try:
@@ -187,8 +187,8 @@ class ClosedLoop:
             value = getattr(block_cfg, field)
             if value is None or not kind.startswith(role):
                 continue
-            if value == signal or (kind == "output_prefix" and signal.startswith(f"{value}_")) or (
-                    kind == "output" and signal.startswith(f"{value}_")):
+            # an output key also names the signals derived from it (<output>_counts, <prefix>_error, ...)
+            if value == signal or (role == "output" and signal.startswith(f"{value}_")):
                 return ("blocks", i, field)
         return ("blocks", i)
 

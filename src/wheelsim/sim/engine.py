@@ -259,12 +259,16 @@ class Simulator:
             state_rec, bus_rec = self._run_python(batch, seed, run_indices)
         return self._result(state_rec, bus_rec, seed, run_indices)
 
+    def _plant_arrays(self, batch: int) -> tuple[np.ndarray, np.ndarray]:
+        """The plant's initial states (a fresh copy, advanced in place) and its parameter rows."""
+        return (np.array(self.plant.initial_state(batch), dtype=float, order="C"),
+                writable(self.plant.parameter_matrix(batch)))
+
     def _run_python(self, batch: int, seed: int, run_indices: list[int]):
         """The reference path: blocks stepped from Python, the plant by the compiled integrator."""
         dt, n_steps, every = self.dt, self.n_steps, self.record_every
         plant = self.plant
-        x = np.array(plant.initial_state(batch), dtype=float, order="C")
-        p = writable(plant.parameter_matrix(batch))
+        x, p = self._plant_arrays(batch)
         n_rec = n_steps // every + 1
         state_rec = np.full((batch, n_rec, x.shape[1]), np.nan)
         state_rec[:, 0] = x
@@ -320,8 +324,7 @@ class Simulator:
         """The loop compiler's path: one generated numba call per chunk of runs."""
         dt, n_steps, every = self.dt, self.n_steps, self.record_every
         plant = self.plant
-        x0 = np.array(plant.initial_state(batch), dtype=float, order="C")
-        params = writable(plant.parameter_matrix(batch))
+        x0, params = self._plant_arrays(batch)
         n_rec = n_steps // every + 1
         signals = tuple(self.specs)
         latent = [lat > 0 for lat in self.latencies]
