@@ -216,6 +216,63 @@ def test_diffdrive_yaml_bounds_come_from_the_layout():
     assert err.value.key_path == ("robot", "slip_left") and "less than 1" in err.value.message
 
 
+# ---------------------------------------------------------------------------------------- the DC motor
+def test_motor_matrix_and_kernel_columns_keep_the_old_order():
+    from wheelsim.models import motor
+    from wheelsim.models.motor import MOTOR_LAYOUT, MOTOR_PLANT_LAYOUT, SEED001_LEFT_MOTOR, MotorPlant
+
+    m = SEED001_LEFT_MOTOR
+    old = np.column_stack([np.full(B, float(v)) for v in (m.resistance, m.torque_constant, m.back_emf_constant,
+                                                         m.viscous_friction, m.inertia, m.voltage_limit)])
+    np.testing.assert_array_equal(m.vector(B), old)
+    np.testing.assert_array_equal(MotorPlant(m, load_torque=0.25).parameter_matrix(B), np.column_stack([old, np.full(B, 0.25)]))
+    for name, column in dict(_R=0, _KT=1, _KE=2, _VISC=3, _J=4, _VMAX=5, _LOAD=6).items():
+        value = getattr(motor, name)
+        assert type(value) is int and value == column, name
+    assert MOTOR_LAYOUT.size == 6 and MOTOR_PLANT_LAYOUT.size == 7
+    assert "gear_ratio" not in MOTOR_LAYOUT.names and "gear_ratio" in MOTOR_LAYOUT.fields()
+
+
+@pytest.mark.parametrize(
+    "change, field, bound",
+    [(dict(resistance=0.0), "resistance", "> 0"), (dict(back_emf_constant=-1e-3), "back_emf_constant", ">= 0"),
+     (dict(gear_ratio=0.0), "gear_ratio", "> 0"), (dict(inertia=np.array([1e-3, np.nan])), "inertia", "finite")],
+)
+def test_motor_bound_errors_name_the_field(change, field, bound):
+    from wheelsim.models.motor import SEED001_LEFT_MOTOR
+
+    with pytest.raises(ParameterBoundError) as info:
+        dataclasses.replace(SEED001_LEFT_MOTOR, **change)
+    assert info.value.field == field and bound in info.value.bound and info.value.model == "dc_motor"
+
+
+def test_robot_layouts_include_the_motor_layout_under_its_field():
+    from wheelsim.models.motor import MOTOR_LAYOUT
+
+    for layout, prefixes in ((DIFFDRIVE_LAYOUT, ("motor_right", "motor_left")), (OMNI3_ROBOT_LAYOUT, ("motor",))):
+        for prefix in prefixes:
+            for c in MOTOR_LAYOUT.columns + MOTOR_LAYOUT.extras:
+                mine = [x for x in layout.columns + layout.extras if x.field == f"{prefix}.{c.field}"]
+                assert len(mine) == 1 and mine[0].bounds == c.bounds and mine[0].unit == c.unit, (prefix, c.field)
+    # a per-run gear ratio out of bounds is caught by the robot's layout too (extras are validated)
+    with pytest.raises(ParameterBoundError) as info:
+        DIFFDRIVE_LAYOUT.validate({"motor_left.gear_ratio": np.array([64.0, -2.0])})
+    assert info.value.field == "motor_left.gear_ratio" and info.value.run == 1
+
+
+def test_motor_yaml_bounds_come_from_the_motor_layout():
+    from wheelsim.models.motor import MOTOR_LAYOUT
+    from wheelsim.scenario.components import Omni3MotorSection
+
+    for model in (MotorConfig, Omni3MotorSection):
+        for name, info in model.model_fields.items():
+            expected = {k: v for k, v in MOTOR_LAYOUT.schema(name).items() if k != "description"}
+            assert schema_bounds(info) == expected, (model.__name__, name)
+    with pytest.raises(ConfigError) as err:
+        validate_section(MotorConfig, {"gear_ratio": 0.0}, path=("robot", "motor_left"))
+    assert err.value.key_path == ("robot", "motor_left", "gear_ratio")
+
+
 # ---------------------------------------------------------------------------------------- Monte Carlo
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 RUNS = [0, 3, 5, 9]

@@ -158,13 +158,20 @@ class ParameterLayout:
         Name used in error messages.
     columns
         The columns in matrix order.
+    extras
+        Fields of the dataclass that no kernel reads (a motor's gear ratio, which only the
+        encoders use), declared here so that their unit and bounds too are written once:
+        :meth:`validate` and :meth:`schema` cover them; :meth:`matrix`, :meth:`index` and
+        :attr:`size` do not.
     """
 
-    def __init__(self, model: str, columns: Iterable[Column]) -> None:
+    def __init__(self, model: str, columns: Iterable[Column], extras: Iterable[Column] = ()) -> None:
         self.model = model
         self.columns: tuple[Column, ...] = tuple(columns)
+        self.extras: tuple[Column, ...] = tuple(extras)
         self._index = {c.name: i for i, c in enumerate(self.columns)}
-        if len(self._index) != len(self.columns):
+        names = [c.name for c in self.columns + self.extras]
+        if len(set(names)) != len(names):
             raise ValueError(f"{model}: duplicate column names in the parameter layout")
 
     def __repr__(self) -> str:
@@ -194,15 +201,26 @@ class ParameterLayout:
 
     def then(self, other: ParameterLayout, model: str | None = None) -> ParameterLayout:
         """This layout followed by ``other`` (e.g. a robot then its disturbance); names must not clash."""
-        return ParameterLayout(model or self.model, self.columns + other.columns)
+        return ParameterLayout(model or self.model, self.columns + other.columns, self.extras + other.extras)
+
+    def prefixed(self, prefix: str) -> ParameterLayout:
+        """The same layout for a sub-dataclass held in field ``prefix`` of a larger one.
+
+        ``MOTOR_LAYOUT.prefixed("motor_right")`` has the columns ``motor_right.resistance``, ...,
+        so a robot's layout includes its motors' columns (and bounds) without restating them.
+        """
+        def move(c: Column) -> Column:
+            return dataclasses.replace(c, field=f"{prefix}.{c.field}", name="")
+
+        return ParameterLayout(self.model, [move(c) for c in self.columns], [move(c) for c in self.extras])
 
     def matrix(self, params: object, batch: int) -> np.ndarray:
         """(batch, P) matrix: column j holds ``columns[j]``'s field of ``params``, broadcast to (batch,)."""
         return np.column_stack([as_batch(c.value(params), batch, c.name) for c in self.columns])
 
     def fields(self) -> tuple[str, ...]:
-        """The distinct field paths, in column order."""
-        return tuple(dict.fromkeys(c.field for c in self.columns))
+        """The distinct field paths, in column order, then the extras'."""
+        return tuple(dict.fromkeys(c.field for c in self.columns + self.extras))
 
     def validate(self, params: object, fields: Iterable[str] | None = None) -> None:
         """Check every column (or those of ``fields``) of ``params`` against its bounds.
@@ -211,7 +229,7 @@ class ParameterLayout:
         Raises :class:`ParameterBoundError` naming the field, the bound and the value.
         """
         wanted = None if fields is None else set(fields)
-        for c in self.columns:
+        for c in self.columns + self.extras:
             if wanted is not None and c.field not in wanted:
                 continue
             if isinstance(params, dict):
@@ -229,7 +247,7 @@ class ParameterLayout:
 
         The YAML schema takes these instead of restating them: ``Field(None, **LAYOUT.schema("mass"))``.
         """
-        cols = [c for c in self.columns if c.field == field]
+        cols = [c for c in self.columns + self.extras if c.field == field]
         if not cols:
             raise KeyError(f"{self.model} layout has no field {field!r}")
         c = cols[0]
@@ -237,19 +255,3 @@ class ParameterLayout:
         if note:
             text = f"{text}; {note}"
         return {**c.bounds, "description": text}
-
-
-def motor_columns(prefix: str) -> list[Column]:
-    """The six columns of a :class:`~wheelsim.models.motor.DCMotorParams` field ``prefix`` of a robot
-    (R_a, K_t, K_e, B, J, V_max, constants at the wheel shaft), with the motor's bounds.
-
-    Each robot's layout includes them, so the motor's columns are declared once for every robot.
-    """
-    return [
-        Column(f"{prefix}.resistance", "ohm", "R_a, armature resistance", gt=0),
-        Column(f"{prefix}.torque_constant", "N m/A", "K_t = n k_t at the wheel", gt=0),
-        Column(f"{prefix}.back_emf_constant", "V s/rad", "K_e = n k_b at the wheel", ge=0),
-        Column(f"{prefix}.viscous_friction", "N m s/rad", "B = n^2 b0 at the wheel", ge=0),
-        Column(f"{prefix}.inertia", "kg m^2", "J = n^2 I0 at the wheel", gt=0),
-        Column(f"{prefix}.voltage_limit", "V", "V_max, supply voltage limit", gt=0, finite=False),
-    ]

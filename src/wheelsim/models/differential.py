@@ -39,8 +39,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import cfunc, njit
 
-from ._params import Column, ParameterLayout, batch_size_of, motor_columns
-from .motor import SEED001_LEFT_MOTOR, DCMotorParams
+from ._params import Column, ParameterLayout, batch_size_of
+from .motor import MOTOR_LAYOUT, SEED001_LEFT_MOTOR, DCMotorParams
 from .signature import DERIV_SIGNATURE
 
 __all__ = [
@@ -63,6 +63,8 @@ __all__ = [
 STATE_NAMES = ("x", "y", "theta", "v", "omega", "phi_right", "phi_left")
 STATE_UNITS = ("m", "m", "rad", "m/s", "rad/s", "rad", "rad")
 
+_MOTOR_RIGHT = MOTOR_LAYOUT.prefixed("motor_right")
+_MOTOR_LEFT = MOTOR_LAYOUT.prefixed("motor_left")
 #: Columns of :meth:`DifferentialDriveParams.vector`, in order: the parameter layout of the
 #: differential drive, declared once (matrix, validation, :func:`diffdrive_rhs`'s column constants
 #: and the YAML schema read it). The two motors' columns are part of it.
@@ -72,11 +74,11 @@ DIFFDRIVE_LAYOUT = ParameterLayout("differential drive", [
     Column("wheel_radius_right", "m", "r_R, right wheel radius", gt=0),
     Column("wheel_radius_left", "m", "r_L, left wheel radius", gt=0),
     Column("track", "m", "wheel separation d", gt=0),
-    *motor_columns("motor_right"),
-    *motor_columns("motor_left"),
+    *_MOTOR_RIGHT.columns,
+    *_MOTOR_LEFT.columns,
     Column("slip_right", "1", "longitudinal slip s_R: ground speed (1 - s) r w", ge=0, lt=1),
     Column("slip_left", "1", "longitudinal slip s_L of the left wheel", ge=0, lt=1),
-])
+], extras=_MOTOR_RIGHT.extras + _MOTOR_LEFT.extras)
 
 # The kernel's column indices (module-level ints: numba freezes them, so p[_MASS] compiles to p[0]).
 _MASS = DIFFDRIVE_LAYOUT.index("mass")

@@ -25,10 +25,12 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numba import cfunc, njit
 
-from ._params import as_batch, batch_size_of, require
+from ._params import Column, ParameterLayout, as_batch, batch_size_of
 from .signature import DERIV_SIGNATURE
 
 __all__ = [
+    "MOTOR_LAYOUT",
+    "MOTOR_PLANT_LAYOUT",
     "DCMotorParams",
     "MotorPlant",
     "BenchMotorPlant",
@@ -38,6 +40,36 @@ __all__ = [
     "bench_motor_rhs",
     "bench_motor_deriv",
 ]
+
+
+#: The motor's parameter layout, declared once: the six kernel columns [R_a, K_t, K_e, B, J, V_max]
+#: (constants at the wheel shaft) and the gear ratio, which only the encoders read. The dataclass
+#: validates against it, :meth:`DCMotorParams.vector` fills its columns, the robots' layouts include
+#: it (``MOTOR_LAYOUT.prefixed("motor_right")``) and the YAML motor sections take their bounds from it.
+MOTOR_LAYOUT = ParameterLayout(
+    "dc_motor",
+    [
+        Column("resistance", "ohm", "R_a, armature resistance", gt=0),
+        Column("torque_constant", "N m/A", "K_t = n k_t at the wheel", gt=0),
+        Column("back_emf_constant", "V s/rad", "K_e = n k_b at the wheel", ge=0),
+        Column("viscous_friction", "N m s/rad", "B = n^2 b0 at the wheel", ge=0),
+        Column("inertia", "kg m^2", "J = n^2 I0 at the wheel", gt=0),
+        Column("voltage_limit", "V", "V_max, supply voltage limit", gt=0, finite=False),
+    ],
+    extras=[Column("gear_ratio", "1", "n, motor revolutions per wheel revolution", gt=0)],
+)
+
+#: A motor as a plant (:class:`MotorPlant`, :class:`BenchMotorPlant`): the motor's columns, then the load.
+MOTOR_PLANT_LAYOUT = MOTOR_LAYOUT.then(
+    ParameterLayout("dc_motor", [Column("load_torque", "N m", "tau_load, constant load at the output shaft")]),
+)
+_R = MOTOR_PLANT_LAYOUT.index("resistance")
+_KT = MOTOR_PLANT_LAYOUT.index("torque_constant")
+_KE = MOTOR_PLANT_LAYOUT.index("back_emf_constant")
+_VISC = MOTOR_PLANT_LAYOUT.index("viscous_friction")
+_J = MOTOR_PLANT_LAYOUT.index("inertia")
+_VMAX = MOTOR_PLANT_LAYOUT.index("voltage_limit")
+_LOAD = MOTOR_PLANT_LAYOUT.index("load_torque")
 
 
 @dataclass(frozen=True)
@@ -74,13 +106,7 @@ class DCMotorParams:
     source: str = ""
 
     def __post_init__(self) -> None:
-        require(np.asarray(self.resistance) > 0, "motor resistance must be positive")
-        require(np.asarray(self.torque_constant) > 0, "motor torque_constant must be positive")
-        require(np.asarray(self.back_emf_constant) >= 0, "motor back_emf_constant must be non-negative")
-        require(np.asarray(self.viscous_friction) >= 0, "motor viscous_friction must be non-negative")
-        require(np.asarray(self.inertia) > 0, "motor inertia must be positive")
-        require(np.asarray(self.gear_ratio) > 0, "motor gear_ratio must be positive")
-        require(np.asarray(self.voltage_limit) > 0, "motor voltage_limit must be positive")
+        MOTOR_LAYOUT.validate(self)
         batch_size_of(self._numeric())
 
     def _numeric(self) -> list:
@@ -135,9 +161,8 @@ class DCMotorParams:
         return (np.asarray(voltage) - self.back_emf_constant * np.asarray(speed)) / self.resistance
 
     def vector(self, batch: int) -> np.ndarray:
-        """(B, 6) matrix [R_a, K_t, K_e, B, J, V_max], the layout the compiled kernels read."""
-        names = ("resistance", "torque_constant", "back_emf_constant", "viscous_friction", "inertia", "voltage_limit")
-        return np.column_stack([as_batch(getattr(self, n), batch, n) for n in names])
+        """(B, 6) matrix [R_a, K_t, K_e, B, J, V_max]: the columns of :data:`MOTOR_LAYOUT`."""
+        return MOTOR_LAYOUT.matrix(self, batch)
 
 
 #: Seed 001's left motor with the effective constants that reproduce its Table 1 (REFERENCES.md):
@@ -165,7 +190,7 @@ def motor_rhs(t, x, u, p, out):
 
     with V clipped to +-V_max. The loop compiler inlines it; :func:`motor_deriv` wraps it for the engine.
     """
-    resistance, kt, ke, visc, inertia, vmax, load = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
+    resistance, kt, ke, visc, inertia, vmax, load = p[_R], p[_KT], p[_KE], p[_VISC], p[_J], p[_VMAX], p[_LOAD]
     volts = min(max(u[0], -vmax), vmax)
     current = (volts - ke * x[0]) / resistance
     out[0] = (kt * current - visc * x[0] - load) / inertia
@@ -216,6 +241,7 @@ class MotorPlant:
         self.input_signal = input_signal
 
     def parameter_matrix(self, batch: int) -> np.ndarray:
+        """(B, 7) rows of :data:`MOTOR_PLANT_LAYOUT`: the motor's columns, then the load torque."""
         return np.column_stack([self.params.vector(batch), as_batch(self.load_torque, batch, "load_torque")])
 
     def initial_state(self, batch: int) -> np.ndarray:
@@ -231,7 +257,7 @@ def bench_motor_rhs(t, x, u, p, out):
 
     The loop compiler inlines it; :func:`bench_motor_deriv` wraps it for the engine.
     """
-    resistance, kt, ke, visc, inertia, vmax, load = p[0], p[1], p[2], p[3], p[4], p[5], p[6]
+    resistance, kt, ke, visc, inertia, vmax, load = p[_R], p[_KT], p[_KE], p[_VISC], p[_J], p[_VMAX], p[_LOAD]
     current = 0.0
     if u[1] != 0.0:
         volts = min(max(u[0], -vmax), vmax)

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._params import Column, ParameterBoundError, ParameterLayout, batch_size_of, motor_columns, require
-from .motor import DCMotorParams
+from ._params import Column, ParameterBoundError, ParameterLayout, batch_size_of, require
+from .motor import MOTOR_LAYOUT, DCMotorParams
 
 __all__ = [
     "OMNI3_ROBOT_LAYOUT",
@@ -37,6 +37,7 @@ __all__ = [
 
 
 # ---------------------------------------------------------------------------- layouts
+_MOTOR = MOTOR_LAYOUT.prefixed("motor")
 #: Columns of :meth:`Omni3Params.vector`, in order. The motor's columns are part of the robot's
 #: layout (constants at the wheel shaft, the bounds of :class:`DCMotorParams`).
 OMNI3_ROBOT_LAYOUT = ParameterLayout("omni3", [
@@ -46,11 +47,11 @@ OMNI3_ROBOT_LAYOUT = ParameterLayout("omni3", [
     Column("contact_radius_inner", "m", "D_in, contact radius of the inner roller row (seed 000 eq. 7)", gt=0),
     Column("contact_radius_outer", "m", "D_out >= D_in, contact radius of the outer roller row", gt=0),
     Column("contact_switching", "1", "eq. (7) switching on (1) or off (0)", finite=False),
-    *motor_columns("motor"),
+    *_MOTOR.columns,
     Column("wheel_viscous_friction", "N m s/rad", "b_w, viscous friction at each wheel shaft", ge=0),
     Column("wheel_coulomb_friction", "N m", "tau_c, Coulomb friction at each wheel shaft", ge=0),
     Column("coulomb_smoothing", "rad/s", "eps of tau_c tanh(phi' / eps)", gt=0),
-])
+], extras=_MOTOR.extras)
 
 _XYZ = (("x", "N"), ("y", "N"), ("z", "N m"))
 

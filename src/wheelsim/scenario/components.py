@@ -22,7 +22,7 @@ from ..models.differential import (
     DifferentialDrivePlant,
     UnicyclePlant,
 )
-from ..models.motor import DCMotorParams
+from ..models.motor import MOTOR_LAYOUT, DCMotorParams
 from ..models.omni3_params import OMNI3_ROBOT_LAYOUT, REFERENCE_OMNI3, REFERENCE_OMNI3_WITH_FRICTION, Omni3Params
 from ..planning.paths import Circle, FigureEight, Line
 from ..planning.targets import SEED000_START_POSE
@@ -75,23 +75,22 @@ def _reader(cfg: Any, per_run: Mapping[str, Any] | None):
 
 
 _DIFF = DIFFDRIVE_LAYOUT.schema  # bounds, unit and description of a field, from the model's layout
+_MOTOR = MOTOR_LAYOUT.schema
 
 
 class MotorConfig(Strict):
     """A DC motor, constants at the wheel shaft (see :mod:`wheelsim.models.motor`).
 
-    Bounds and units come from the motor columns of :data:`~wheelsim.models.differential.DIFFDRIVE_LAYOUT`
-    (both motors have the same).
+    Bounds and units come from :data:`~wheelsim.models.motor.MOTOR_LAYOUT`.
     """
 
-    resistance: float | None = Field(None, **_DIFF("motor_right.resistance"))
-    torque_constant: float | None = Field(None, **_DIFF("motor_right.torque_constant"))
-    back_emf_constant: float | None = Field(None, **_DIFF("motor_right.back_emf_constant"))
-    viscous_friction: float | None = Field(None, **_DIFF("motor_right.viscous_friction"))
-    inertia: float | None = Field(None, **_DIFF("motor_right.inertia"))
-    # not a kernel column (the encoders use it); DCMotorParams' bound
-    gear_ratio: float | None = Field(None, gt=0, description="motor revolutions per wheel revolution")
-    voltage_limit: float | None = Field(None, **_DIFF("motor_right.voltage_limit"))
+    resistance: float | None = Field(None, **_MOTOR("resistance"))
+    torque_constant: float | None = Field(None, **_MOTOR("torque_constant"))
+    back_emf_constant: float | None = Field(None, **_MOTOR("back_emf_constant"))
+    viscous_friction: float | None = Field(None, **_MOTOR("viscous_friction"))
+    inertia: float | None = Field(None, **_MOTOR("inertia"))
+    gear_ratio: float | None = Field(None, **_MOTOR("gear_ratio"))
+    voltage_limit: float | None = Field(None, **_MOTOR("voltage_limit"))
 
     def filled_from(self, base: DCMotorParams) -> "MotorConfig":
         values = {f: getattr(self, f) if getattr(self, f) is not None else float(getattr(base, f)) for f in _MOTOR_FIELDS}
@@ -188,22 +187,16 @@ _OMNI3_MOTOR_FIELDS = ("resistance", "torque_constant", "viscous_friction", "ine
 _OMNI3 = OMNI3_ROBOT_LAYOUT.schema  # bounds, unit and description of a field, from the model's layout
 
 
-class Omni3MotorSection(Strict):
+class Omni3MotorSection(MotorConfig):
     """``robot.motor:``: the drive motor, constants at the WHEEL shaft (:class:`DCMotorParams`); null = preset.
 
-    Bounds and units come from :data:`~wheelsim.models.omni3_params.OMNI3_ROBOT_LAYOUT`.
+    Bounds and units come from :data:`~wheelsim.models.motor.MOTOR_LAYOUT`, as for every motor;
+    only K_e's default differs.
     """
 
-    resistance: float | None = Field(None, **_OMNI3("motor.resistance"))
-    torque_constant: float | None = Field(None, **_OMNI3("motor.torque_constant"))
-    back_emf_constant: float | None = Field(None, **_OMNI3(
-        "motor.back_emf_constant", note="null: equal to torque_constant (an SI-ideal motor, as the preset's), so a "
+    back_emf_constant: float | None = Field(None, **_MOTOR(
+        "back_emf_constant", note="null: equal to torque_constant (an SI-ideal motor, as the preset's), so a "
         "perturbed K_t perturbs K_e with it"))
-    viscous_friction: float | None = Field(None, **_OMNI3("motor.viscous_friction"))
-    inertia: float | None = Field(None, **_OMNI3("motor.inertia"))
-    # not a kernel column (the constants are at the wheel); DCMotorParams' bound
-    gear_ratio: float | None = Field(None, gt=0, description="n (informational; the constants are at the wheel)")
-    voltage_limit: float | None = Field(None, **_OMNI3("motor.voltage_limit"))
 
 
 class Omni3RobotConfig(Strict):
