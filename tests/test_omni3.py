@@ -674,3 +674,33 @@ def test_coulomb_friction_holds_a_small_force_and_yields_to_a_large_one():
         assert np.all(np.isfinite(res["state"]))
     assert speeds[1.0].max() < 1e-3
     assert speeds[5.0][-1] > 0.05
+
+
+def test_lumped_plant_fuses_and_equals_the_python_path_bitwise():
+    """The lumped plant is a compiled plant too: with a kernel-block voltage source the loop
+    compiler inlines omni3_lumped_rhs, and the result equals the engine's cfunc path bitwise."""
+    from wheelsim.planning.setpoints import Setpoint
+
+    results = {}
+    for path in ("fused", "python"):
+        volts = Setpoint([[4.0, -5.5, 2.0], [6.0, 6.0, 6.0], [-3.0, 1.0, 9.0]], period=0.01, times=[0.0, 0.2, 0.35],
+                         output="voltage", unit="V")
+        sim = Simulator(Omni3LumpedPlant(REFERENCE_OMNI3, initial_pose=(0.2, -0.1, 0.3)), [volts],
+                        dt=1e-3, duration=0.5, record_period=0.01, path=path)
+        results[path] = sim.run(batch=2)
+        assert results[path].meta["path"] == path
+    fused, python = results["fused"], results["python"]
+    assert set(fused.signals) == set(python.signals)
+    for key in fused.signals:
+        assert np.array_equal(fused.signals[key], python.signals[key]), key
+    assert np.ptp(fused["state.theta_dot"]) > 0.1  # the voltages moved the robot
+
+
+def test_lumped_coefficients_are_checked_against_their_layout():
+    from wheelsim.models._params import ParameterBoundError
+
+    co = lumped_coefficients(REFERENCE_OMNI3)
+    with pytest.raises(ParameterBoundError, match="omni3_lumped b3 must be finite and > 0"):
+        dataclasses.replace(co, b3=-np.asarray(co.b3))
+    with pytest.raises(ParameterBoundError, match="a1 must be finite and <= 0"):
+        dataclasses.replace(co, a1=np.abs(co.a1) + 1.0)

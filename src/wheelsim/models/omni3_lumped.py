@@ -12,15 +12,42 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import cfunc
+from numba import cfunc, njit
 
-from ._params import as_batch
+from ._params import Column, ParameterLayout
 from .omni3 import STATE_NAMES, STATE_UNITS, Omni3Plant
 from .omni3_matrices import SQRT3_2
 from .omni3_params import REFERENCE_OMNI3, Omni3Params
 from .signature import DERIV_SIGNATURE
 
-__all__ = ["LumpedCoefficients", "lumped_coefficients", "omni3_lumped_deriv", "Omni3LumpedPlant"]
+__all__ = [
+    "OMNI3_LUMPED_LAYOUT",
+    "LumpedCoefficients",
+    "lumped_coefficients",
+    "omni3_lumped_rhs",
+    "omni3_lumped_deriv",
+    "Omni3LumpedPlant",
+]
+
+#: Columns of :meth:`LumpedCoefficients.vector`, declared once (matrix, validation, the kernel's
+#: column constants). The a's are damping coefficients (<= 0), the b's input gains (> 0).
+OMNI3_LUMPED_LAYOUT = ParameterLayout("omni3_lumped", [
+    Column("a1", "1/s", "a1 of eq. (16), X'' damping", le=0),
+    Column("b1", "m/(s^2 V)", "b1 of eq. (16), X'' input gain", gt=0),
+    Column("a2", "1/s", "a2 of eq. (16), Y'' damping", le=0),
+    Column("b2", "m/(s^2 V)", "b2 of eq. (16), Y'' input gain", gt=0),
+    Column("a3", "1/s", "a3 of eq. (16), phi'' damping", le=0),
+    Column("b3", "rad/(s^2 V)", "b3 of eq. (16), phi'' input gain", gt=0),
+    Column("base_radius", "m", "L = (D_in + D_out) / 2, the wheels' distance from the centre", gt=0),
+    Column("wheel_radius", "m", "r, wheel radius", gt=0),
+    Column("voltage_limit", "V", "V_max, supply voltage limit", gt=0, finite=False),
+])
+_A1, _B1 = OMNI3_LUMPED_LAYOUT.index("a1"), OMNI3_LUMPED_LAYOUT.index("b1")
+_A2, _B2 = OMNI3_LUMPED_LAYOUT.index("a2"), OMNI3_LUMPED_LAYOUT.index("b2")
+_A3, _B3 = OMNI3_LUMPED_LAYOUT.index("a3"), OMNI3_LUMPED_LAYOUT.index("b3")
+_ELL = OMNI3_LUMPED_LAYOUT.index("base_radius")
+_RADIUS = OMNI3_LUMPED_LAYOUT.index("wheel_radius")
+_VMAX = OMNI3_LUMPED_LAYOUT.index("voltage_limit")
 
 
 @dataclass(frozen=True)
@@ -37,10 +64,12 @@ class LumpedCoefficients:
     wheel_radius: np.ndarray
     voltage_limit: np.ndarray
 
+    def __post_init__(self) -> None:
+        OMNI3_LUMPED_LAYOUT.validate(self)
+
     def vector(self, batch: int) -> np.ndarray:
-        """(B, 9) in the layout :func:`omni3_lumped_deriv` reads."""
-        names = ("a1", "b1", "a2", "b2", "a3", "b3", "base_radius", "wheel_radius", "voltage_limit")
-        return np.column_stack([as_batch(getattr(self, n), batch, n) for n in names])
+        """(B, 9): the columns of :data:`OMNI3_LUMPED_LAYOUT`, which :func:`omni3_lumped_rhs` reads."""
+        return OMNI3_LUMPED_LAYOUT.matrix(self, batch)
 
 
 def lumped_coefficients(params: Omni3Params) -> LumpedCoefficients:
@@ -69,14 +98,16 @@ def lumped_coefficients(params: Omni3Params) -> LumpedCoefficients:
     )
 
 
-@cfunc(DERIV_SIGNATURE, cache=True)
-def omni3_lumped_deriv(t, x, u, p, out):
+@njit(cache=True, inline="always")
+def omni3_lumped_rhs(t, x, u, p, out):
     """Seed 000 eq. (16) corrected, wheels numbered as Gamma's rows (module docstring), one run.
 
-    x as in :func:`omni3_deriv`; p = LumpedCoefficients.vector(). The wheel angles follow the
-    kinematics r phi_i' = (Gamma V_M)_i at the mean radius L, so encoders work on this plant too.
+    x as in :func:`~wheelsim.models.omni3.omni3_rhs`; p = :meth:`LumpedCoefficients.vector`. The wheel
+    angles follow the kinematics r phi_i' = (Gamma V_M)_i at the mean radius L, so encoders work
+    on this plant too. The loop compiler inlines it; :func:`omni3_lumped_deriv` wraps it for the engine.
     """
-    a1, b1, a2, b2, a3, b3, ell, r, vmax = p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8]
+    a1, b1, a2, b2, a3, b3 = p[_A1], p[_B1], p[_A2], p[_B2], p[_A3], p[_B3]
+    ell, r, vmax = p[_ELL], p[_RADIUS], p[_VMAX]
     th, xd, yd, w = x[2], x[3], x[4], x[5]
     c = np.cos(th)
     s = np.sin(th)
@@ -97,9 +128,18 @@ def omni3_lumped_deriv(t, x, u, p, out):
     out[8] = (vx + ell * w) / r
 
 
+@cfunc(DERIV_SIGNATURE, cache=True)
+def omni3_lumped_deriv(t, x, u, p, out):
+    """:func:`omni3_lumped_rhs` as the engine's compiled-function plant derivative."""
+    omni3_lumped_rhs(t, x, u, p, out)
+
+
 class Omni3LumpedPlant:
     """Seed 000 eq. (16), the lumped nominal model, as an engine plant (same state and input as
     :class:`Omni3Plant`). Coefficients from :func:`lumped_coefficients` of ``params``.
+
+    A compiled plant (:class:`wheelsim.sim.protocols.CompiledPlant`): the engine integrates
+    :func:`omni3_lumped_deriv`, the loop compiler inlines :func:`omni3_lumped_rhs`.
     """
 
     name = "omni3_lumped"
@@ -107,6 +147,7 @@ class Omni3LumpedPlant:
     state_units = STATE_UNITS
     input_size = 3
     deriv = omni3_lumped_deriv
+    rhs = staticmethod(omni3_lumped_rhs)
 
     def __init__(
         self,
@@ -124,6 +165,7 @@ class Omni3LumpedPlant:
         self.input_signal = input_signal
 
     def parameter_matrix(self, batch: int) -> np.ndarray:
+        """(B, 9) rows of :data:`OMNI3_LUMPED_LAYOUT`."""
         return self.coefficients.vector(batch)
 
     def initial_state(self, batch: int) -> np.ndarray:
