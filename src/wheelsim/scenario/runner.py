@@ -22,7 +22,7 @@ from . import components  # noqa: F401  (registers the components)
 from . import tracking  # noqa: F401  (registers the tracking loop)
 from . import closed_loop  # noqa: F401  (registers the closed_loop loop, its plants and blocks)
 from .registry import did_you_mean, registry
-from .schema import CommonConfig, Expectation, Perturbation, validate_section
+from .schema import CommonConfig, Expectation, Perturbation, expectation_problems, validate_section
 from .yamlio import LineMap, apply_override, load_yaml, parse_override
 
 __all__ = [
@@ -154,7 +154,7 @@ def scenario_from_dict(data: dict[str, Any], file: str | None = None, lines: Lin
     for path, (kind, spec) in loop.component_specs(cfg).items():
         entry = registry(kind).get(spec.type, file=file, key_path=path + ("type",), line=lines.line(path + ("type",)))
         comps[path] = validate_section(entry.params, spec.model_extra or {}, path=path, file=file, lines=lines)
-    for path, message in loop.check(cfg, comps):
+    for path, message in [*loop.check(cfg, comps), *expectation_problems(cfg.expect, loop.metric_units)]:
         raise ConfigError(message, file=file, key_path=path, line=lines.line(path))
     scenario = Scenario(cfg, comps, loop, file, data, lines)
     if cfg.monte_carlo is not None:

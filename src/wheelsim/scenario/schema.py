@@ -7,15 +7,17 @@ turns pydantic's errors into :class:`~wheelsim.errors.ConfigError` with file, ke
 
 from __future__ import annotations
 
+import math
+import types
 import typing
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator, model_validator
 
 from ..errors import ConfigError
 from ..sim import steps_of
 from .registry import did_you_mean
-from .yamlio import LineMap
+from .yamlio import EXPONENT_FLOAT, LineMap
 
 __all__ = [
     "Strict",
@@ -26,14 +28,117 @@ __all__ = [
     "OutputSettings",
     "CommonConfig",
     "step_problems",
+    "expectation_problems",
     "validate_section",
 ]
 
 
+_NUMBERS = (int, float)
+_SEQUENCES = (list, tuple, set, frozenset, typing.Sequence)
+
+
+def _options(annotation: Any) -> tuple:
+    """The members of a union annotation (``X | None``, ``Optional[X]``, ``Annotated[X, ...]``), else itself."""
+    origin = typing.get_origin(annotation)
+    if origin is typing.Annotated:
+        return _options(typing.get_args(annotation)[0])
+    if origin is typing.Union or origin is types.UnionType:
+        return tuple(m for a in typing.get_args(annotation) for m in _options(a))
+    return (annotation,)
+
+
+def _takes_text(option: Any) -> bool:
+    """Whether a (non-union) annotation may legitimately be given as a YAML string."""
+    if option in _NUMBERS or option is bool or option is type(None):
+        return False
+    origin = typing.get_origin(option)
+    if origin is Literal:
+        return any(isinstance(v, str) for v in typing.get_args(option))
+    if origin is not None and (origin in (dict, list, tuple, set, frozenset) or origin in _SEQUENCES):
+        return False
+    if isinstance(option, type) and issubclass(option, (BaseModel, dict, list, tuple)):
+        return False
+    return True  # str, Any, Path, enums, ...
+
+
+def _number_problem(annotation: Any, value: Any, allow_inf: bool) -> str | None:
+    """Why ``value`` must not reach a field typed ``annotation``, or None.
+
+    Two rules the schema states for every number (DESIGN.md principle 7): text is never turned
+    into a number (``dt: "0.001"`` is refused, not read as 0.001), and a number is finite (NaN
+    never, ±inf only where the field's own default is infinite, i.e. infinity has a meaning there,
+    e.g. "no saturation"). Containers are checked item by item; nested models check themselves.
+    The one text taken as a number is the exponent form without a dot or sign (``1e6``,
+    ``1.0e3``): YAML 1.2 reads it as a number, and only PyYAML's YAML 1.1 ``safe_load`` (which a
+    caller of :func:`~wheelsim.scenario.scenario_from_dict` may have used) leaves it as text.
+    """
+    options = _options(annotation)
+    if isinstance(value, str):
+        if any(_takes_text(o) for o in options) or not any(
+                o in _NUMBERS or typing.get_origin(o) is not None for o in options):
+            return None
+        if EXPONENT_FLOAT.match(value):  # what YAML 1.2 reads as a number and PyYAML's safe_load as text
+            return None
+        hint = ""
+        try:
+            float(value)
+            hint = " (write it without quotes)"
+        except ValueError:
+            pass
+        return f"expected a number, got the text {value!r}{hint}"
+    if isinstance(value, float) and not math.isfinite(value):
+        if float in options or any(o is Any for o in options):
+            if math.isnan(value):
+                return "expected a finite number, got .nan"
+            if not allow_inf:
+                return f"expected a finite number, got {'-' if value < 0 else ''}.inf"
+        return None
+    if isinstance(value, (list, tuple)):
+        for option in options:
+            origin = typing.get_origin(option)
+            if origin in (list, tuple, set, frozenset) or origin in _SEQUENCES:
+                args = [a for a in typing.get_args(option) if a is not Ellipsis]
+                for i, item in enumerate(value):
+                    item_type = args[i] if origin is tuple and len(args) > 1 and i < len(args) else (args[0] if args else Any)
+                    problem = _number_problem(item_type, item, allow_inf)
+                    if problem:
+                        return f"item {i}: {problem}"
+        return None
+    if isinstance(value, dict):
+        for option in options:
+            if typing.get_origin(option) is dict:
+                args = typing.get_args(option)
+                for key, item in value.items():
+                    problem = _number_problem(args[1] if len(args) == 2 else Any, item, allow_inf)
+                    if problem:
+                        return f"{key!r}: {problem}"
+        return None
+    return None
+
+
 class Strict(BaseModel):
-    """Base of every schema model: unknown keys are errors, values are not coerced from strings."""
+    """Base of every schema model: unknown keys are errors, values are not coerced from strings.
+
+    Every field of every model derived from it is checked before pydantic converts it: text where
+    a number is meant is an error (pydantic alone would read ``"0.001"`` as 0.001), and so is a
+    non-finite number, except ±inf in a field whose default is infinite (see
+    :func:`_number_problem`).
+    """
 
     model_config = ConfigDict(extra="forbid", strict=False, frozen=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _no_text_numbers_or_nan(cls, value: Any, info: ValidationInfo) -> Any:
+        field = cls.model_fields.get(info.field_name) if info.field_name else None
+        if field is None or value is None or isinstance(value, (bool, int)) or isinstance(value, BaseModel):
+            return value
+        default = field.default
+        allow_inf = isinstance(default, float) and math.isinf(default)
+        problem = _number_problem(field.annotation, value, allow_inf)
+        if problem:
+            raise ValueError(problem)
+        return value
 
 
 class SimSettings(Strict):
@@ -168,6 +273,26 @@ def step_problems(dt: float, durations=(), periods=()) -> list[tuple[tuple, str]
     return problems
 
 
+def expectation_problems(expect: list[Expectation], metric_units: typing.Mapping[str, str]) -> list[tuple[tuple, str]]:
+    """(key path, message) for each ``expect:`` entry naming a metric the loop does not compute.
+
+    A metric name is the loop's metric (a key of its ``metric_units``) behind any prefixes the loop
+    puts before it (the case, a table row, ...): ``line.final_displacement_error`` names
+    ``final_displacement_error``. Checked at validation, so a misspelt name fails before the
+    simulation rather than after it.
+    """
+    problems = []
+    for i, exp in enumerate(expect):
+        parts = exp.metric.split(".")
+        if any(".".join(parts[k:]) in metric_units for k in range(len(parts))):
+            continue
+        known = ", ".join(sorted(metric_units)) or "none (this loop declares no metrics)"
+        problems.append((("expect", i, "metric"),
+                         f"no metric {exp.metric!r}{did_you_mean(parts[-1], metric_units)}; "
+                         f"metrics of this loop (after a case or table prefix): {known}"))
+    return problems
+
+
 def _message(err: dict[str, Any], model: type[BaseModel]) -> str:
     kind = err.get("type", "")
     if kind == "extra_forbidden":
@@ -183,7 +308,7 @@ def _message(err: dict[str, Any], model: type[BaseModel]) -> str:
     msg = err.get("msg", "invalid value")
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, "):]
-    if "input" in err and kind not in ("model_type",):
+    if "input" in err and kind not in ("model_type",) and "got " not in msg:
         return f"{msg} (got {err['input']!r})"
     return msg
 
