@@ -59,7 +59,7 @@ def test_shipped_configs_validate():
         (BASE.replace("type: line", "type: lien"), "cases.line.reference.type", 8, ["unknown path", "did you mean 'line'"]),
         (BASE + "sim: {dt: 0.001, integrater: rk4}\n", "sim.integrater", 9, ["unknown key", "did you mean 'integrator'"]),
         (BASE + "sim: {dt: -1}\n", "sim.dt", 9, ["greater than 0"]),
-        (BASE + "sim: {divergence_bound: abc}\n", "sim.divergence_bound", 9, ["valid number"]),
+        (BASE + "sim: {divergence_bound: abc}\n", "sim.divergence_bound", 9, ["expected a number"]),
         (BASE.replace("speed: 0.1", "speed: 0.1, start: [1]"), "cases.line.reference.start[1]", 8, ["too few entries"]),
         (BASE.replace("loop: tracking", "loop: trackin"), "loop", 2, ["unknown loop", "did you mean 'tracking'"]),
         (BASE + "monte_carlo: {runs: 4, perturb: {robot.mas: {dist: normal, std: 0.1}}}\n", "monte_carlo.perturb.robot.mas", 9, ["names no parameter", "did you mean 'mass'"]),
@@ -211,9 +211,16 @@ def test_expectations_are_evaluated_against_metrics():
     )
     rows = check_expectations(run_scenario(scenario_from_dict(data)))
     assert [r.passed for r in rows] == [True, False]
-    bad = small_config(expect=[{"metric": "line.rmse", "value": 1.0, "tolerance": 0.1}])
+    # a misspelt metric is refused at validation, before anything is simulated
+    bad = small_config(expect=[{"metric": "line.rmse_position_eror", "value": 1.0, "tolerance": 0.1}])
     with pytest.raises(ConfigError) as info:
-        check_expectations(run_scenario(scenario_from_dict(bad)))
+        scenario_from_dict(bad)
+    assert info.value.key == "expect[0].metric"
+    assert "did you mean 'rmse_position_error'" in str(info.value)
+    # a metric of the loop under a case that does not exist is only known after the run
+    unknown_case = small_config(expect=[{"metric": "lien.rmse_position_error", "value": 1.0, "tolerance": 0.1}])
+    with pytest.raises(ConfigError) as info:
+        check_expectations(run_scenario(scenario_from_dict(unknown_case)))
     assert info.value.key == "expect[0].metric"
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
@@ -9,7 +10,7 @@ import yaml
 
 from ..errors import ConfigError
 
-__all__ = ["load_yaml", "LineMap", "parse_override", "apply_override"]
+__all__ = ["load_yaml", "LineMap", "parse_override", "apply_override", "EXPONENT_FLOAT"]
 
 
 class LineMap:
@@ -40,8 +41,21 @@ def _walk(node: yaml.Node, path: tuple, lines: dict) -> None:
             _walk(item, path + (i,), lines)
 
 
-class _UniqueKeyLoader(yaml.SafeLoader):
-    """SafeLoader that refuses duplicate keys instead of silently keeping the last."""
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that reads ``1e6`` and ``1.0e-3`` as numbers, as YAML 1.2 (and every reader) does.
+
+    PyYAML follows YAML 1.1, where a float needs a dot and a signed exponent (``1.0e+3``), so
+    ``1e6`` or ``1.0e3`` would silently be text; the schema never turns text into numbers.
+    """
+
+
+#: a float in exponent form that YAML 1.1 (PyYAML) reads as text: 1e6, 1.0e3, -2E-3
+EXPONENT_FLOAT = re.compile(r"^[-+]?(?:\.[0-9]+|[0-9][0-9_]*(?:\.[0-9_]*)?)[eE][-+]?[0-9]+$")
+_Loader.add_implicit_resolver("tag:yaml.org,2002:float", EXPONENT_FLOAT, list("-+.0123456789"))
+
+
+class _UniqueKeyLoader(_Loader):
+    """The loader that refuses duplicate keys instead of silently keeping the last."""
 
 
 def _construct_mapping(loader, node, deep=False):
@@ -56,7 +70,7 @@ def _construct_mapping(loader, node, deep=False):
                 line=key_node.start_mark.line + 1,
             )
         seen[key] = key_node.start_mark.line + 1
-    return yaml.SafeLoader.construct_mapping(loader, node, deep=deep)
+    return _Loader.construct_mapping(loader, node, deep=deep)
 
 
 _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
@@ -66,12 +80,19 @@ def load_yaml(path: str | Path) -> tuple[dict[str, Any], LineMap]:
     """Read a YAML mapping and the line of every key; errors become ConfigError."""
     path = Path(path)
     file = str(path)
+    if path.is_dir():
+        raise ConfigError("is a folder, not a YAML file", file=file)
     try:
-        text = path.read_text()
+        text = path.read_bytes().decode("utf-8")
     except OSError as exc:
         raise ConfigError(f"cannot read the file: {exc.strerror or exc}", file=file) from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"not a text (UTF-8) file: byte {exc.start} is 0x{exc.object[exc.start]:02x}; "
+                          "a scenario is a YAML text file", file=file) from None
+    if "\x00" in text:
+        raise ConfigError("not a text file (it holds NUL bytes); a scenario is a YAML text file", file=file)
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        node = yaml.compose(text, Loader=_Loader)
         loader = _UniqueKeyLoader(text)
         loader._wheelsim_file = file
         try:
@@ -101,8 +122,11 @@ def parse_override(text: str) -> tuple[tuple[str, ...], Any]:
     parts = tuple(p for p in key.strip().split("."))
     if not all(parts):
         raise ConfigError(f"--set key {key!r} has an empty part", file="--set")
+    if not value.strip():
+        raise ConfigError(f"--set {key.strip()}= has no value; give one (null for none), or leave the key out "
+                          "for its default", file="--set", key_path=parts)
     try:
-        parsed = yaml.safe_load(value) if value.strip() else None
+        parsed = yaml.load(value, Loader=_Loader)
     except yaml.YAMLError:
         raise ConfigError(f"--set value {value!r} is not valid YAML", file="--set", key_path=parts) from None
     return parts, parsed
