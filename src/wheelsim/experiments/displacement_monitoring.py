@@ -1,8 +1,8 @@
 """Odometry-vs-LIDAR displacement monitoring: the reusable parts of seed 001's Table 3 tests.
 
-A delayed reference for a straight-line test (the open-loop velocity command that follows it is
-:class:`wheelsim.control.open_loop.OpenLoopVelocity`), the test's timeline and measurement
-windows, the scanner's view of a moving target, and the two errors of the tests. :mod:`wheelsim.experiments.displacement_tests` builds the seed's experiment on them.
+A straight-line test's timeline and measurement windows, the scanner's view of a moving target,
+and the two errors of the tests (the test's reference starts late through
+:class:`wheelsim.planning.delayed.Delayed`). :mod:`wheelsim.experiments.displacement_tests` builds the seed's experiment on them.
 
 Notes
 -----
@@ -30,11 +30,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..planning.paths import Line
-from ..planning.paths import Path as ReferencePath
 from ..sensors.lidar import LidarScanner, Room, segment_target
 
 __all__ = [
-    "Delayed",
     "TestTimeline",
     "percent_error",
     "monitoring_error",
@@ -42,28 +40,6 @@ __all__ = [
     "interpolate_poses",
     "lidar_track",
 ]
-
-
-@dataclass(frozen=True)
-class Delayed(ReferencePath):
-    """A path started ``delay`` seconds late: p(t) = inner.p(t - delay) (the start point before)."""
-
-    inner: ReferencePath
-    delay: float
-
-    def position(self, t) -> np.ndarray:
-        return self.inner.position(np.asarray(t, dtype=float) - self.delay)
-
-    def velocity(self, t) -> np.ndarray:
-        return self.inner.velocity(np.asarray(t, dtype=float) - self.delay)
-
-    def sample(self, t):
-        return self.inner.sample(np.asarray(t, dtype=float) - self.delay)
-
-    def sample_each(self, times):
-        """The inner path's :meth:`~wheelsim.planning.paths.Path.sample_each` at ``times - delay``
-        (a subtraction, elementwise the same on an array as on each scalar)."""
-        return self.inner.sample_each(np.asarray(times, dtype=float).reshape(-1) - self.delay)
 
 
 @dataclass(frozen=True)

@@ -18,9 +18,13 @@ ways:
 
 Each mode is scored by a MONITORING error (against the truth of the same run) and the robot by a
 TRACKING error (the truth against the intended); both, and the reusable machinery of the tests
-(delayed reference, timeline, scanner track: ``Delayed``, ``TestTimeline``, ``lidar_track``,
-``interpolate_poses``, the error functions), are defined in
-:mod:`wheelsim.experiments.displacement_monitoring`; import them from there.
+(timeline, scanner track: ``TestTimeline``, ``lidar_track``, ``interpolate_poses``, the error
+functions), are defined in :mod:`wheelsim.experiments.displacement_monitoring`; import them from there.
+
+Each run's loop is a ``closed_loop`` composition (:meth:`Loop.composition`, the blocks by their
+registered YAML types: ``hall_encoder``, ``odometry``, ``martins_tanh`` or ``open_loop_velocity``
+on the delayed line, ``wheel_speed_reference``, ``pi``); this module keeps what is the paper's:
+the tests, their timeline, the scanner's view, the metrics, tables and figures.
 
 Each test's reference is a :class:`~wheelsim.planning.paths.Line` for the controlled point h (a
 ahead of the axle) with a trapezoidal speed profile, started after a rest (so the scanner sees
@@ -38,13 +42,10 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from .. import plotting
-from ..control.kinematic import MartinsTanhController, WheelSpeedReference
-from ..control.open_loop import OpenLoopVelocity
-from ..control.pi import PIController
-from ..estimation.odometry import Odometry
-from ..models.differential import DifferentialDrivePlant
+from ..planning.delayed import Delayed
 from ..planning.paths import Line
 from ..report import table
+from ..scenario.closed_loop import Composition, compose
 from ..scenario.components import (
     DifferentialDriveConfig,
     HallEncoderConfig,
@@ -54,7 +55,6 @@ from ..scenario.components import (
 )
 from ..scenario.registry import registry
 from ..scenario.schema import CommonConfig, Strict, step_problems
-from ..sensors.encoder import HallEncoder
 from ..sensors.lidar import (
     CircleTarget,
     LidarScanner,
@@ -65,9 +65,8 @@ from ..sensors.lidar import (
     window_mean,
     windowed_speed,
 )
-from ..sim import Result, Simulator, run_generators
+from ..sim import Result, run_generators
 from .displacement_monitoring import (
-    Delayed,
     TestTimeline,
     interpolate_poses,
     lidar_track,
@@ -203,6 +202,7 @@ class Config(CommonConfig):
     lidar: LidarConfig = Field(default_factory=LidarConfig)
     monitoring: MonitoringConfig = Field(default_factory=MonitoringConfig)
     tests: dict[str, DisplacementTest] = Field(..., min_length=1)
+    path: Literal["auto", "fused", "python"] = Field("auto", description="how to run the loops (auto: fused when it can)")
 
 
 # ---------------------------------------------------------------------------------------- the loop
@@ -269,34 +269,51 @@ class Loop:
         return TestTimeline.of(line, mon.rest_before, mon.rest_after, mon.speed_window_delay, mon.min_speed_window,
                                mon.rest_window, cfg.sim.dt)
 
-    def simulate(self, cfg: Config, name: str, with_controller: bool, batch: int, run_indices, seed: int) -> Result:
-        """One test as a batch, with the trajectory controller (mode 3) or open loop (mode 2)."""
+    def composition(self, cfg: Config, name: str, with_controller: bool) -> Composition:
+        """The loop of one test as a ``closed_loop`` composition: Hall encoders -> odometry -> Martins tanh
+        (mode 3) or the open-loop speed command (mode 2) on the delayed line -> wheel-speed references
+        -> PI per wheel -> the robot, every controller on the robot's nominal geometry."""
         line, heading = self.line_of(cfg, name)
         timeline = self.timeline(cfg, name)
-        path = Delayed(line, timeline.start)
         robot = cfg.robot
-        x0, y0 = robot.initial_pose[:2]
-        pose0 = (x0, y0, heading)
-        plant = DifferentialDrivePlant(robot.params(), initial_pose=pose0)
-        enc = cfg.encoder
-        encoder = HallEncoder(enc.period, gear_ratio=[robot.motor_right.gear_ratio, robot.motor_left.gear_ratio],
-                              pulses_per_rev=enc.pulses_per_rev, latency=enc.latency)
+        pose0 = (robot.initial_pose[0], robot.initial_pose[1], heading)
+        enc, traj, pi = cfg.encoder, cfg.trajectory_controller, cfg.speed_controller
+        kp, ti, _, _ = pi_gains(pi, robot)
         r_nom, track = robot.nominal_wheel_radius, float(robot.track)
-        odometry = Odometry(r_nom, track, enc.period, initial_pose=pose0)
-        traj = cfg.trajectory_controller
+        path = {"type": "line", "start": line.start, "end": line.end, "speed": line.speed, "acceleration": line.acceleration}
         if with_controller:
-            command = MartinsTanhController(path, traj.handle_distance, traj.gains, traj.saturation, traj.period)
+            command = {"type": "martins_tanh", "name": "trajectory_controller", "handle_distance": traj.handle_distance,
+                       "gains": traj.gains, "saturation": traj.saturation, "pose": "pose_estimate"}
         else:
-            command = OpenLoopVelocity(path, traj.period)
-        wheels = WheelSpeedReference(r_nom, track, traj.period)
-        kp, ti, _, _ = pi_gains(cfg.speed_controller, robot)
-        pi = PIController(kp, ti, cfg.speed_controller.period,
-                          limit=[robot.motor_right.voltage_limit, robot.motor_left.voltage_limit],
-                          anti_windup=cfg.speed_controller.anti_windup)
-        sim = Simulator(plant, [encoder, odometry, command, wheels, pi], dt=cfg.sim.dt, duration=timeline.duration,
-                        integrator=cfg.sim.integrator, record_period=cfg.sim.record_period,
-                        divergence_bound=cfg.sim.divergence_bound)
-        result = sim.run(batch=batch, seed=seed, run_indices=run_indices)
+            command = {"type": "open_loop_velocity", "name": "open_loop_command"}
+        blocks = [
+            {"type": "hall_encoder", "name": "encoder", "period": enc.period,
+             "gear_ratio": [robot.motor_right.gear_ratio, robot.motor_left.gear_ratio], "pulses_per_rev": enc.pulses_per_rev,
+             "latency": enc.latency, "speed_noise_std": enc.speed_noise_std, "output": "wheel_speed_measured"},
+            {"type": "odometry", "name": "odometry", "period": enc.period, "wheel_radius": r_nom, "track": track,
+             "initial_pose": pose0, "measurement": "wheel_speed_measured", "output": "pose_estimate"},
+            {**command, "period": traj.period, "path": path, "start_delay": timeline.start, "output": "velocity_command"},
+            {"type": "wheel_speed_reference", "name": "wheel_reference", "period": traj.period, "wheel_radius": r_nom,
+             "track": track, "command": "velocity_command", "output": "wheel_speed_reference"},
+            {"type": "pi", "name": "speed_pi", "period": pi.period, "kp": kp, "ti": ti,
+             "limit": [robot.motor_right.voltage_limit, robot.motor_left.voltage_limit], "anti_windup": pi.anti_windup,
+             "reference": "wheel_speed_reference", "measurement": "wheel_speed_measured", "output": "voltage"},
+        ]
+        sim = {**cfg.sim.model_dump(), "duration": timeline.duration}
+        mode = "with_controller" if with_controller else "open_loop"
+        document = {"name": f"{cfg.name}.{name}.{mode}", "seed": cfg.seed, "sim": sim, "path": cfg.path,
+                    "plant": {"type": "differential_drive", **robot.model_dump(), "initial_pose": pose0}, "blocks": blocks}
+        return compose(document, file=f"{cfg.name}, test {name} ({mode})")
+
+    def simulate(self, cfg: Config, name: str, with_controller: bool, batch: int, run_indices, seed: int) -> Result:
+        """One test as a batch, with the trajectory controller (mode 3) or open loop (mode 2)."""
+        timeline = self.timeline(cfg, name)
+        composition = self.composition(cfg, name, with_controller)
+        result = composition.run(run_indices if run_indices is not None else range(batch), seed)
+        batch = result.batch_size
+        r_nom = cfg.robot.nominal_wheel_radius
+        line, _ = self.line_of(cfg, name)
+        path = Delayed(line, timeline.start)
         ref = path.position(result.time)
         result.signals["reference"] = np.broadcast_to(ref, (batch,) + ref.shape).copy()
         result.units["reference"] = "m"

@@ -16,22 +16,17 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..models.omni3_params import Omni3Disturbance
-from ..planning.targets import WaypointTarget, ten_targets
+from ..scenario.blocks import DisturbanceSection, TargetSection
+from ..scenario.component_spec import ComponentSpec
 from ..scenario.schema import CommonConfig, Strict
-from ..scenario.tracking import ComponentSpec
-from ..models.omni3 import DisturbanceEvent
 from .seed000_closed_loop import bryson_weights
 
 __all__ = [
     "Vec2",
     "Vec3",
-    "TargetSection",
     "PoseSensorSection",
     "TargetSensorSection",
     "TargetFilterSection",
-    "EventSection",
-    "DisturbanceSection",
     "LQRSection",
     "ObserverSection",
     "KalmanSection",
@@ -46,20 +41,6 @@ __all__ = [
 
 Vec2 = tuple[float, float]
 Vec3 = tuple[float, float, float]
-
-
-class TargetSection(Strict):
-    """``target:``: the ten targets (:func:`wheelsim.planning.targets.ten_targets`)."""
-
-    center: Vec2 = (0.0, 0.0)
-    radius: float = Field(1.0, gt=0, description="distance of the even waypoints from the centre [m]")
-    zigzag: float = Field(0.2, ge=0, description="odd waypoints sit this much closer to the centre [m]")
-    leg_time: float = Field(2.0, gt=0, description="time between consecutive waypoints [s]")
-    start_angle: float = Field(0.0, description="polar angle of waypoint 0 [rad]")
-    count: int = Field(10, ge=4, description="number of targets (even); seed 000: 10")
-
-    def build(self) -> WaypointTarget:
-        return ten_targets(tuple(self.center), self.radius, self.zigzag, self.leg_time, self.start_angle, self.count)
 
 
 class PoseSensorSection(Strict):
@@ -83,30 +64,6 @@ class TargetFilterSection(Strict):
     acceleration_noise: float = Field(0.1, gt=0, description="sigma_a (continuous: q = sigma_a^2 [m^2/s^3])")
     noise_model: Literal["continuous", "discrete"] = "continuous"
     initial_velocity_std: float = Field(1.0, gt=0, description="prior std of the target velocity [m/s]")
-
-
-class EventSection(Strict):
-    """One force/torque pulse (:class:`DisturbanceEvent`)."""
-
-    start: float = Field(..., ge=0, description="[s]")
-    duration: float = Field(..., gt=0, description="[s]")
-    force: Vec2 = Field((0.0, 0.0), description="(F_X, F_Y) world frame [N]")
-    torque: float = Field(0.0, description="tau_z [N m]")
-
-
-class DisturbanceSection(Strict):
-    """``disturbance:``: external force/torque, world frame (Omni3Disturbance + events)."""
-
-    constant: Vec3 = (0.0, 0.0, 0.0)
-    sine_amplitude: Vec3 = (0.0, 0.0, 0.0)
-    sine_frequency: Vec3 = Field((0.0, 0.0, 0.0), description="[Hz]")
-    sine_phase: Vec3 = (0.0, 0.0, 0.0)
-    events: list[EventSection] = Field(default_factory=list)
-
-    def build(self) -> tuple[Omni3Disturbance, tuple[DisturbanceEvent, ...]]:
-        dist = Omni3Disturbance(constant=self.constant, sine_amplitude=self.sine_amplitude,
-                                sine_frequency=self.sine_frequency, sine_phase=self.sine_phase)
-        return dist, tuple(DisturbanceEvent(e.start, e.duration, tuple(e.force), e.torque) for e in self.events)
 
 
 class LQRSection(Strict):

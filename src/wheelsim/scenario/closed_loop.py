@@ -28,21 +28,25 @@ ones do). ``metrics`` compute per-run numbers from the recorded signals; ``expec
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
+import yaml
 from pydantic import Field
 
 from .. import plotting
+from ..errors import ConfigError
 from ..sim import Result, Simulator
 from ..sim.engine import input_shape_problem
 from .blocks import signal_fields
+from .component_spec import ComponentSpec
 from .registry import registry
-from .schema import CommonConfig, Strict, step_problems
-from .tracking import ComponentSpec
+from .schema import CommonConfig, Strict, step_problems, validate_section
 
-__all__ = ["MetricSection", "ClosedLoopConfig", "ClosedLoop", "signal_slice"]
+__all__ = ["MetricSection", "ClosedLoopConfig", "ClosedLoop", "Composition", "compose", "signal_slice"]
 
 _SLICE = re.compile(r"^(?P<name>[A-Za-z_][\w.]*)(\[(?P<a>-?\d+)?(?P<colon>:)?(?P<b>-?\d+)?\])?$")
 
@@ -235,6 +239,77 @@ class ClosedLoop:
             panels.append((name, result.units.get(name, ""), [(str(lab), v[:, i], "-") for i, lab in enumerate(labels)]))
         fig = plotting.series_figure(t, panels, f"{outcome.scenario.name}: run 0")
         return [plotting.save(fig, folder / "signals.png")]
+
+
+@dataclass(frozen=True)
+class Composition:
+    """A validated ``closed_loop`` document: its config and every component's validated section.
+
+    What an experiment builds its loop from (:func:`compose`): the same schema, registries and
+    wiring checks as a ``loop: closed_loop`` file, so the loop it runs can be written out as one
+    (:meth:`yaml`) and run on its own by ``wheelsim run``.
+    """
+
+    config: ClosedLoopConfig
+    components: dict[tuple, Any]
+    document: dict[str, Any]
+
+    def build(self, plant: Any | None = None):
+        """(plant, blocks); ``plant`` replaces the plant section (e.g. a perturbed robot, which has ``params()``)."""
+        return ClosedLoop().build(self.config, self.components, plant_cfg=plant)
+
+    def simulator(self, plant: Any | None = None) -> Simulator:
+        """The :class:`~wheelsim.sim.Simulator` of the loop (``sim:``, ``path:``, ``record:`` of the document)."""
+        loop = ClosedLoop()
+        return loop.simulator(self.config, *loop.build(self.config, self.components, plant_cfg=plant))
+
+    def run(self, run_indices: Sequence[int], seed: int, plant: Any | None = None) -> Result:
+        """Simulate the runs ``run_indices`` as one batch with the scenario seed ``seed``."""
+        runs = [int(r) for r in run_indices]
+        return self.simulator(plant).run(batch=len(runs), seed=seed, run_indices=runs)
+
+    def yaml(self) -> str:
+        """The document as ``loop: closed_loop`` YAML (tuples as lists, infinities as ``.inf``)."""
+        return yaml.safe_dump(_plain(self.document), sort_keys=False)
+
+
+def _plain(value: Any) -> Any:
+    """``value`` with tuples and numpy scalars/arrays turned into YAML-safe lists and floats."""
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def compose(document: Mapping[str, Any], file: str | None = None) -> Composition:
+    """Validate a ``closed_loop`` document held in a dict: plant and blocks by registered type, then the wiring.
+
+    The document has the keys of a ``loop: closed_loop`` file (``loop`` may be left out; ``name``
+    is required). Each section is validated by its registered schema and the loop by
+    :meth:`ClosedLoop.check`, exactly as ``wheelsim validate`` does for a file.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``file`` and the key of the document at fault.
+    """
+    doc = {"loop": "closed_loop", **dict(document)}
+    if doc["loop"] != "closed_loop":
+        raise ConfigError(f"a composition is a closed_loop document, not loop {doc['loop']!r}", file=file, key_path=("loop",))
+    cfg = validate_section(ClosedLoopConfig, doc, file=file)
+    loop = ClosedLoop()
+    comps: dict[tuple, Any] = {}
+    for path, (kind, spec) in loop.component_specs(cfg).items():
+        entry = registry(kind).get(spec.type, file=file, key_path=path + ("type",))
+        comps[path] = validate_section(entry.params, spec.model_extra or {}, path=path, file=file)
+    for path, message in loop.check(cfg, comps):
+        raise ConfigError(message, file=file, key_path=path)
+    return Composition(cfg, comps, doc)
 
 
 @registry("loop").register("closed_loop", ClosedLoopConfig)

@@ -11,28 +11,21 @@ Each case (``cases:``) is one reference path; metrics are computed for the contr
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import Field
 
 from .. import metrics as m
 from .. import plotting
-from ..control.kinematic import WheelSpeedReference
-from ..estimation.odometry import Odometry, PoseSensor
-from ..sim import Result, Simulator
-from .components import DifferentialDriveConfig
+from ..sim import Result
+from .closed_loop import Composition, compose
+from .component_spec import ComponentSpec
+from .components import DifferentialDriveConfig, pi_gains
 from .registry import registry
 from .schema import CommonConfig, Strict, step_problems
 
-__all__ = ["ComponentSpec", "TrackingCase", "TrackingConfig", "TrackingLoop"]
-
-
-class ComponentSpec(BaseModel):
-    """A component section: ``type`` picks the registered component, the other keys are its own."""
-
-    model_config = ConfigDict(extra="allow")
-    type: str
+__all__ = ["TrackingCase", "TrackingConfig", "TrackingLoop"]
 
 
 class TrackingCase(Strict):
@@ -50,6 +43,7 @@ class TrackingConfig(CommonConfig):
     speed_controller: ComponentSpec = Field(default_factory=lambda: ComponentSpec(type="pi"))
     trajectory_controller: ComponentSpec = Field(default_factory=lambda: ComponentSpec(type="martins_tanh"))
     cases: dict[str, TrackingCase] = Field(..., min_length=1)
+    path: Literal["auto", "fused", "python"] = Field("auto", description="how to run the loop (auto: fused when it can)")
 
 
 class TrackingLoop:
@@ -108,44 +102,54 @@ class TrackingLoop:
     def tables(self, outcome) -> list[str]:
         return []
 
-    def simulate(self, cfg: TrackingConfig, comps: dict[tuple, Any], robot: Any, case: str, batch: int, run_indices, seed: int) -> Result:
-        """Build the blocks for one case and run the batch; ``robot`` may carry per-run arrays."""
-        robot_entry = registry("robot").get(cfg.robot.type)
-        plant = robot_entry.build(robot)
+    def composition(self, cfg: TrackingConfig, comps: dict[tuple, Any], case: str) -> Composition:
+        """The loop of one case as a ``closed_loop`` composition (module docstring; controllers on the nominal robot).
+
+        Encoder -> odometry (or the true pose) -> Martins tanh on the case's path -> wheel-speed
+        references -> PI per wheel -> the robot; for a unicycle, true pose -> Martins tanh -> robot.
+        """
         nominal = comps[("robot",)]
-        traj_cfg = comps[("trajectory_controller",)]
-        path = registry("path").get(cfg.cases[case].reference.type).build(comps[("cases", case, "reference")])
-        traj_entry = registry("trajectory_controller").get(cfg.trajectory_controller.type)
+        traj = comps[("trajectory_controller",)]
+        path = {"type": cfg.cases[case].reference.type, **comps[("cases", case, "reference")].model_dump()}
+        martins = {"type": "martins_tanh", "name": "trajectory_controller", "period": traj.period,
+                   "handle_distance": traj.handle_distance, "gains": traj.gains, "saturation": traj.saturation,
+                   "path": path, "pose": "pose_estimate"}
+        truth = {"type": "pose_sensor", "name": "pose_sensor", "period": traj.period, "output": "pose_estimate"}
         if isinstance(nominal, DifferentialDriveConfig):
-            traj = traj_entry.build(traj_cfg, path)
-            enc_cfg = comps[("encoder",)]
-            encoder = registry("sensor").get(cfg.encoder.type).build(
-                enc_cfg, [nominal.motor_right.gear_ratio, nominal.motor_left.gear_ratio]
-            )
-            pi_cfg = comps[("speed_controller",)]
-            pi = registry("speed_controller").get(cfg.speed_controller.type).build(pi_cfg, nominal)
-            r_nom = nominal.nominal_wheel_radius
-            if traj_cfg.pose_source == "odometry":
-                pose = Odometry(r_nom, float(nominal.track), enc_cfg.period, initial_pose=nominal.initial_pose)
-            else:
-                pose = PoseSensor(traj_cfg.period)
-            wheels = WheelSpeedReference(r_nom, float(nominal.track), traj_cfg.period)
-            blocks = [encoder, pose, traj, wheels, pi]
+            enc = comps[("encoder",)]
+            pi = comps[("speed_controller",)]
+            kp, ti, _, _ = pi_gains(pi, nominal)
+            r_nom, track = nominal.nominal_wheel_radius, float(nominal.track)
+            pose = truth if traj.pose_source == "truth" else {
+                "type": "odometry", "name": "odometry", "period": enc.period, "wheel_radius": r_nom, "track": track,
+                "initial_pose": nominal.initial_pose, "measurement": "wheel_speed_measured", "output": "pose_estimate"}
+            blocks = [
+                {"type": "hall_encoder", "name": "encoder", "period": enc.period,
+                 "gear_ratio": [nominal.motor_right.gear_ratio, nominal.motor_left.gear_ratio],
+                 "pulses_per_rev": enc.pulses_per_rev, "latency": enc.latency, "speed_noise_std": enc.speed_noise_std,
+                 "output": "wheel_speed_measured"},
+                pose,
+                {**martins, "output": "velocity_command"},
+                {"type": "wheel_speed_reference", "name": "wheel_reference", "period": traj.period, "wheel_radius": r_nom,
+                 "track": track, "command": "velocity_command", "output": "wheel_speed_reference"},
+                {"type": "pi", "name": "speed_pi", "period": pi.period, "kp": kp, "ti": ti,
+                 "limit": [nominal.motor_right.voltage_limit, nominal.motor_left.voltage_limit],
+                 "anti_windup": pi.anti_windup, "reference": "wheel_speed_reference",
+                 "measurement": "wheel_speed_measured", "output": "voltage"},
+            ]
         else:  # kinematic robot: the velocity command is the plant input
-            traj = traj_entry.build(traj_cfg, path, output=plant.input_signal)
-            blocks = [PoseSensor(traj_cfg.period), traj]
-        duration = cfg.cases[case].duration or cfg.sim.duration
-        sim = Simulator(
-            plant,
-            blocks,
-            dt=cfg.sim.dt,
-            duration=duration,
-            integrator=cfg.sim.integrator,
-            record_period=cfg.sim.record_period,
-            divergence_bound=cfg.sim.divergence_bound,
-        )
-        result = sim.run(batch=batch, seed=seed, run_indices=run_indices)
-        self._add_handle(result, traj_cfg.handle_distance, path)
+            blocks = [truth, {**martins, "output": registry("plant").get(cfg.robot.type).build(nominal).input_signal}]
+        sim = {**cfg.sim.model_dump(), "duration": cfg.cases[case].duration or cfg.sim.duration}
+        document = {"name": f"{cfg.name}.{case}", "seed": cfg.seed, "sim": sim, "path": cfg.path,
+                    "plant": {"type": cfg.robot.type, **nominal.model_dump()}, "blocks": blocks}
+        return compose(document, file=f"{cfg.name}, case {case}")
+
+    def simulate(self, cfg: TrackingConfig, comps: dict[tuple, Any], robot: Any, case: str, batch: int, run_indices, seed: int) -> Result:
+        """Run one case's composition on the batch; ``robot`` (the plant) may carry per-run arrays."""
+        composition = self.composition(cfg, comps, case)
+        result = composition.run(run_indices if run_indices is not None else range(batch), seed, plant=robot)
+        path = registry("path").get(cfg.cases[case].reference.type).build(comps[("cases", case, "reference")])
+        self._add_handle(result, comps[("trajectory_controller",)].handle_distance, path)
         return result
 
     @staticmethod
