@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from wheelsim.control.open_loop import BenchCommand, ConstantVoltage, OpenLoopVelocity
-from wheelsim.experiments.displacement_monitoring import Delayed
+from wheelsim.planning.delayed import Delayed
 from wheelsim.models.differential import UnicyclePlant
 from wheelsim.models.motor import SEED001_LEFT_MOTOR, BenchMotorPlant, MotorPlant
 from wheelsim.planning.paths import Circle, Line

@@ -20,7 +20,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import wheelsim.experiments.displacement_tests as displacement_tests
 import wheelsim.experiments.motor_bench as motor_bench
 import wheelsim.experiments.speed_loop_tuning as speed_loop_tuning
 from wheelsim.control.open_loop import ConstantVoltage
@@ -36,12 +35,16 @@ CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 MODULES = {
     "seed001_motor_identification": (motor_bench,),
     "seed001_speed_loop_tuning": (speed_loop_tuning, motor_bench),
-    "seed001_displacement_tests": (displacement_tests,),
+    "seed001_displacement_tests": (),
 }
+#: the configs whose engine path is a key of their own (``path: python``)
+PATH_KEY = {"seed001_displacement_tests"}
 
 
 def _outcome(config: str, overrides: list[str], path: str | None, monkeypatch, run_indices=None):
     """The shipped config's outcome with the engine path forced to ``path`` (None: the default)."""
+    if path is not None and config in PATH_KEY:
+        overrides = [*overrides, f"path={path}"]
     with monkeypatch.context() as m:
         if path is not None:
             for module in MODULES[config]:

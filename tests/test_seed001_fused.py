@@ -4,20 +4,18 @@ Every block of the loop (Hall encoder, odometry or the true pose, Martins tanh c
 wheel-speed references, PI) is a kernel block and both plants have a compiled ``rhs``, so
 ``Simulator(path="auto")`` hands the loop to the loop compiler. The loops here are built exactly as
 ``wheelsim run`` builds them (``TrackingLoop.simulate``); only the engine path is forced, by
-handing the tracking module a ``Simulator`` with ``path=`` set. Every recorded signal and every
+the config's ``path`` key. Every recorded signal and every
 metric is compared with ``np.array_equal``: the encoder floors the wheel angles, so a difference
 in the last bit anywhere would soon show as a different pulse count and a different trajectory.
 """
 
 from __future__ import annotations
 
-import functools
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-import wheelsim.scenario.tracking as tracking
 from wheelsim.cli import main
 from wheelsim.scenario import load_results, load_scenario, run_scenario
 from wheelsim.sim import Simulator
@@ -38,9 +36,7 @@ VARIANTS = {
 
 def _run(config: Path, overrides: list[str], path: str, monkeypatch, run_indices=None, seed=None):
     """The scenario's outcome with the engine path forced to ``path``."""
-    with monkeypatch.context() as m:
-        m.setattr(tracking, "Simulator", functools.partial(Simulator, path=path))
-        outcome = run_scenario(load_scenario(config, overrides), run_indices=run_indices, seed=seed)
+    outcome = run_scenario(load_scenario(config, [*overrides, f"path={path}"]), run_indices=run_indices, seed=seed)
     for result in outcome.results.values():
         assert result.meta["path"] == path
     return outcome
