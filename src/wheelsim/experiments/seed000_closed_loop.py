@@ -18,18 +18,20 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ..control.disturbance_rejection import DisturbanceRejectionController
 from ..control.lqr import double_integrator_gains, lqr_gains
-from ..estimation.cv_kalman import ConstantVelocityKalmanBlock
-from ..estimation.eso import ExtendedStateObserver
-from ..models.omni3 import DisturbanceEvent, Omni3EventPlant
+from ..models.omni3 import DisturbanceEvent
 from ..models.omni3_matrices import input_gain
-from ..models.omni3_params import REFERENCE_OMNI3, Omni3Disturbance, Omni3Params
-from ..planning.target_reference import TargetReference
+from ..models.omni3_params import (
+    NO_DISTURBANCE,
+    REFERENCE_OMNI3,
+    Omni3Disturbance,
+    Omni3Params,
+)
 from ..planning.targets import SEED000_START_POSE, WaypointTarget
+from ..scenario.closed_loop import Composition, compose
+from ..scenario.runner import PerturbedComponent
 from ..sensors.pose import POSE_CHANNELS
-from ..sensors.pose import NoisyPoseSensor, TargetSensor
-from ..sim import Result, Simulator
+from ..sim import Result
 
 __all__ = [
     "ControllerSettings",
@@ -38,11 +40,20 @@ __all__ = [
     "bryson_weights",
     "settings_from_table",
     "nominal_input_gain",
+    "tracking_composition",
     "build_blocks",
+    "tracking_plant",
     "simulate_tracking",
     "tracking_costs",
     "tracking_rmse",
 ]
+
+
+#: Omni3Params fields of the ``plant: {type: omni3}`` section, and of its motor
+_ROBOT_FIELDS = ("mass", "yaw_inertia", "wheel_radius", "contact_radius_inner", "contact_radius_outer",
+                 "wheel_viscous_friction", "wheel_coulomb_friction", "coulomb_smoothing")
+_MOTOR_FIELDS = ("resistance", "torque_constant", "back_emf_constant", "viscous_friction", "inertia", "gear_ratio",
+                 "voltage_limit")
 
 
 # ---------------------------------------------------------------------------------------- settings
@@ -189,51 +200,97 @@ class TrackingSetup:
         return dataclasses.replace(self, **changes)
 
 
-def build_blocks(setup: TrackingSetup, settings: ControllerSettings) -> list:
-    """The five blocks of the loop (module docstring) for one controller variant."""
-    g = nominal_input_gain(setup.nominal, setup.heading_reference)
+def _plain_list(value) -> Any:
+    """A gain as YAML-ready numbers: a float, or (nested) lists of floats."""
+    arr = np.asarray(value, dtype=float)
+    return float(arr) if arr.ndim == 0 else arr.tolist()
+
+
+def _plant_section(robot: Omni3Params, setup: TrackingSetup) -> dict[str, Any]:
+    """``plant: {type: omni3}`` of a run set-up: ``robot`` if it has scalar parameters (else the nominal
+    robot stands in: the runs' own parameters are handed to the plant when it is built), its start
+    pose, the disturbance and the pulses."""
+    shown = robot if robot.batch_size is None else setup.nominal
+    motor = shown.motor
+    dist = setup.disturbance if setup.disturbance is not None else NO_DISTURBANCE
+    vec = {k: [float(x) for x in np.broadcast_to(np.asarray(getattr(dist, k), dtype=float), (3,))]
+           for k in ("constant", "step", "sine_amplitude", "sine_frequency", "sine_phase")}
+    return {
+        "type": "omni3",
+        **{f: float(getattr(shown, f)) for f in _ROBOT_FIELDS},
+        "contact_switching": bool(shown.contact_switching),
+        "motor": {f: float(getattr(motor, f)) for f in _MOTOR_FIELDS},
+        "initial_pose": [float(v) for v in setup.initial_pose],
+        "disturbance": {**vec, "step_time": float(dist.step_time),
+                        "events": [{"start": e.start, "duration": e.duration, "force": list(e.force), "torque": e.torque}
+                                   for e in setup.events]},
+    }
+
+
+def tracking_composition(setup: TrackingSetup, settings: ControllerSettings, robot: Omni3Params | None = None,
+                         path: str = "auto", record: Sequence[str] | None = None) -> Composition:
+    """The loop of one set-up and controller variant as a ``closed_loop`` composition (module docstring).
+
+    Blocks by their YAML types: ``noisy_pose_sensor``, ``target_sensor``, ``target_reference``, then
+    ``eso`` + ``disturbance_rejection`` (observer of q or of e) or ``cv_kalman`` +
+    ``disturbance_rejection`` with f^ = 0 (the LKF baseline); the plant is ``omni3`` with the
+    set-up's disturbance and pulses (``robot``'s parameters when they are scalars, else the nominal
+    robot's: :func:`simulate_tracking` hands the runs' own to the plant). Every block is named as in
+    every variant, so the variants see the same noise streams. Its :meth:`~Composition.yaml` is a
+    runnable ``loop: closed_loop`` file.
+    """
+    g = nominal_input_gain(setup.nominal, setup.heading_reference).tolist()
     T = setup.control_period
-    blocks: list[Any] = [
-        NoisyPoseSensor(setup.pose_period, setup.pose_position_std, setup.pose_heading_std),
-        TargetSensor(setup.target, setup.target_period, setup.target_std),
-        TargetReference(
-            setup.target, T, setup.heading_reference, setup.reference_mode, measurement_period=setup.target_period,
-            acceleration_noise=setup.target_acceleration_noise, measurement_std=setup.target_filter_std,
-            noise_model=setup.target_noise_model, initial_velocity_std=setup.target_initial_velocity_std,
-        ),
-    ]
-    limit = float(setup.nominal.motor.voltage_limit)
-    if settings.kind == "observer" and settings.observer_input == "pose":
-        # observer of q: q'' = f + G u (known acceleration 0); the controller forms e = q^ - q_d itself
-        blocks.append(ExtendedStateObserver(
-            settings.order, settings.bandwidth, g, T, channels=POSE_CHANNELS, measurement="pose_measured",
-            reference=None, input="voltage", reference_acceleration=None, output="eso", name="observer",
-        ))
-        blocks.append(DisturbanceRejectionController(
-            settings.kp, settings.kd, g, T, limit=limit, channels=POSE_CHANNELS, error_source="measured", observer="eso",
-            measurement="eso_error", measurement_velocity="eso_error_rate", output="voltage", name="controller",
-        ))
-    elif settings.kind == "observer":
-        # observer of e = q - q_d (seed 000 eq. 28), known acceleration -q_d'' paired with the feed-forward
-        blocks.append(ExtendedStateObserver(
-            settings.order, settings.bandwidth, g, T, channels=POSE_CHANNELS, measurement="pose_measured",
-            reference="reference", input="voltage", reference_acceleration="reference_acceleration",
-            output="eso", name="observer",
-        ))
-        blocks.append(DisturbanceRejectionController(
-            settings.kp, settings.kd, g, T, limit=limit, channels=POSE_CHANNELS, error_source="observer", observer="eso",
-            reference_acceleration="reference_acceleration", output="voltage", name="controller",
-        ))
+    target = {"waypoints": [list(p) for p in setup.target.waypoints], "leg_time": setup.target.leg_time}
+    law = {"type": "disturbance_rejection", "name": "controller", "period": T, "kp": _plain_list(settings.kp),
+           "kd": _plain_list(settings.kd), "input_gain": g, "limit": float(setup.nominal.motor.voltage_limit),
+           "channels": list(POSE_CHANNELS), "output": "voltage"}
+    observer = {"name": "observer", "period": T, "channels": list(POSE_CHANNELS), "measurement": "pose_measured"}
+    if settings.kind == "observer":
+        observer.update(type="eso", order=settings.order, bandwidth=_plain_list(settings.bandwidth), input_gain=g,
+                        input="voltage", output="eso")
+        if settings.observer_input == "pose":
+            # observer of q: q'' = f + G u (known acceleration 0); the controller forms e = q^ - q_d itself
+            observer.update(reference=None, reference_acceleration=None)
+            law.update(error_source="measured", observer="eso", measurement="eso_error", measurement_velocity="eso_error_rate")
+        else:
+            # observer of e = q - q_d (seed 000 eq. 28), known acceleration -q_d'' paired with the feed-forward
+            observer.update(reference="reference", reference_acceleration="reference_acceleration")
+            law.update(error_source="observer", observer="eso", reference_acceleration="reference_acceleration")
     else:
-        blocks.append(ConstantVelocityKalmanBlock(
-            "pose_measured", T, settings.acceleration_noise, settings.measurement_std, axes=POSE_CHANNELS,
-            measurement_period=setup.pose_period, noise_model=settings.noise_model, output="lkf", name="observer",
-        ))
-        blocks.append(DisturbanceRejectionController(
-            settings.kp, settings.kd, g, T, limit=limit, channels=POSE_CHANNELS, error_source="measured", observer=None,
-            measurement="lkf_position", measurement_velocity="lkf_velocity", output="voltage", name="controller",
-        ))
-    return blocks
+        observer = {"type": "cv_kalman", "name": "observer", "period": T, "measurement": "pose_measured",
+                    "acceleration_noise": _plain_list(settings.acceleration_noise),
+                    "measurement_std": _plain_list(settings.measurement_std), "axes": list(POSE_CHANNELS),
+                    "measurement_period": setup.pose_period, "noise_model": settings.noise_model, "output": "lkf"}
+        law.update(error_source="measured", observer=None, measurement="lkf_position", measurement_velocity="lkf_velocity")
+    blocks = [
+        {"type": "noisy_pose_sensor", "name": "pose_sensor", "period": setup.pose_period,
+         "position_std": setup.pose_position_std, "heading_std": setup.pose_heading_std, "output": "pose_measured"},
+        {"type": "target_sensor", "name": "target_sensor", "period": setup.target_period, "target": target,
+         "position_std": setup.target_std, "output": "target_measured"},
+        {"type": "target_reference", "name": "target_filter", "period": T, "target": target,
+         "heading": setup.heading_reference, "mode": setup.reference_mode, "measurement_period": setup.target_period,
+         "acceleration_noise": setup.target_acceleration_noise, "measurement_std": setup.target_filter_std,
+         "noise_model": setup.target_noise_model, "initial_velocity_std": setup.target_initial_velocity_std,
+         "measurement": "target_measured"},
+        observer,
+        law,
+    ]
+    sim = {"dt": setup.dt, "duration": setup.duration, "record_period": setup.record_period,
+           "divergence_bound": setup.divergence_bound}
+    document = {"name": "seed000_tracking", "sim": sim, "plant": _plant_section(setup.nominal if robot is None else robot, setup),
+                "blocks": blocks, "path": path, "record": None if record is None else list(record)}
+    return compose(document, file="seed000 tracking loop")
+
+
+def build_blocks(setup: TrackingSetup, settings: ControllerSettings) -> list:
+    """The five blocks of the loop (module docstring) for one controller variant: those of :func:`tracking_composition`."""
+    return tracking_composition(setup, settings).build()[1]
+
+
+def tracking_plant(composition: Composition, robot: Omni3Params):
+    """The composition's plant with the parameters of ``robot`` (fields may be (B,) arrays)."""
+    return composition.build(plant=PerturbedComponent(composition.components[("plant",)], {}, robot))[0]
 
 
 def simulate_tracking(robot: Omni3Params, settings: ControllerSettings, setup: TrackingSetup,
@@ -241,10 +298,11 @@ def simulate_tracking(robot: Omni3Params, settings: ControllerSettings, setup: T
                       path: str = "auto", record: Sequence[str] | None = None) -> Result:
     """Run the closed loop for a batch of robots (fields of ``robot`` may be (B,)) and controller gains.
 
-    The batch size is ``len(run_indices)`` (default ``batch`` or the robot's/gains' batch size, else 1).
-    The result carries the plant state, every bus signal (or those in ``record``), and
-    ``target_position``, ``target_velocity`` (B, T, 2) (the true target) and ``external_force``
-    (B, T, 3). ``path`` is the :class:`~wheelsim.sim.Simulator`'s: the fused loop by default.
+    The loop is :func:`tracking_composition`'s. The batch size is ``len(run_indices)`` (default
+    ``batch`` or the robot's/gains' batch size, else 1). The result carries the plant state, every
+    bus signal (or those in ``record``), and ``target_position``, ``target_velocity`` (B, T, 2)
+    (the true target) and ``external_force`` (B, T, 3). ``path`` is the
+    :class:`~wheelsim.sim.Simulator`'s: the fused loop by default.
     """
     if run_indices is None:
         sizes = {s for s in (batch, robot.batch_size, _rows(settings.kp), _rows(settings.bandwidth)) if s}
@@ -252,9 +310,8 @@ def simulate_tracking(robot: Omni3Params, settings: ControllerSettings, setup: T
             raise ValueError(f"batch sizes disagree: {sorted(sizes)}")
         run_indices = list(range(sizes.pop() if sizes else 1))
     run_indices = [int(r) for r in run_indices]
-    plant = Omni3EventPlant(robot, setup.disturbance, setup.events, initial_pose=setup.initial_pose)
-    sim = Simulator(plant, build_blocks(setup, settings), dt=setup.dt, duration=setup.duration,
-                    record_period=setup.record_period, divergence_bound=setup.divergence_bound, path=path, record=record)
+    composition = tracking_composition(setup, settings, robot, path=path, record=record)
+    sim = composition.simulator(plant=PerturbedComponent(composition.components[("plant",)], {}, robot))
     result = sim.run(batch=len(run_indices), seed=seed, run_indices=run_indices)
     B = len(run_indices)
     t = result.time
@@ -262,7 +319,7 @@ def simulate_tracking(robot: Omni3Params, settings: ControllerSettings, setup: T
         result.signals[name] = np.broadcast_to(values, (B,) + values.shape).copy()
         result.units[name] = unit
         result.labels[name] = ("x", "y")
-    result.signals["external_force"] = plant.external_force(t, B)
+    result.signals["external_force"] = sim.plant.external_force(t, B)
     result.units["external_force"] = "N, N, N m"
     result.labels["external_force"] = ("F_x", "F_y", "tau_z")
     observer = settings.kind == "observer"

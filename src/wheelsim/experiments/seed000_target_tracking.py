@@ -71,7 +71,6 @@ import numpy as np
 import yaml
 
 from ..errors import ConfigError
-from ..models.omni3 import MAX_EVENTS, Omni3EventPlant
 from ..models.omni3_params import Omni3Params
 from ..scenario import shipped_configs_dirs
 from ..scenario.components import Omni3RobotConfig
@@ -85,8 +84,16 @@ from .seed000_closed_loop import (
     lqr_from_weights,
     nominal_input_gain,
     simulate_tracking,
+    tracking_composition,
+    tracking_plant,
 )
-from .seed000_metrics import METRIC_UNITS, case_figures, comparison_figure, comparison_table, tracking_metrics
+from .seed000_metrics import (
+    METRIC_UNITS,
+    case_figures,
+    comparison_figure,
+    comparison_table,
+    tracking_metrics,
+)
 from .seed000_schema import CaseSection, Config, ControllerSection
 
 __all__ = [
@@ -265,8 +272,6 @@ class Loop:
             for path, value in ((("target_sensor", "period"), cfg.target_sensor.period), (("pose_sensor", "period"), cfg.pose_sensor.period)):
                 if abs(round(value / cfg.control_period) * cfg.control_period - value) > 1e-9 * value or value < cfg.control_period:
                     problems.append((path, f"must be a whole multiple of control_period = {cfg.control_period} s"))
-        if len(cfg.disturbance.events) > MAX_EVENTS:
-            problems.append((("disturbance", "events"), f"at most {MAX_EVENTS} events"))
         problems += step_problems(dt, durations=[
             (("cases", name, "duration"), case.duration) if case.duration is not None else (("sim", "duration"), cfg.sim.duration)
             for name, case in cfg.cases.items()])
@@ -308,7 +313,7 @@ class Loop:
                                kd=np.asarray(settings.kd).tolist(),
                                bandwidth=None if settings.bandwidth is None else np.asarray(settings.bandwidth).tolist(),
                                events=[dataclasses.asdict(e) for e in setup.events])
-            plant = Omni3EventPlant(robot, setup.disturbance, setup.events, initial_pose=setup.initial_pose)
+            plant = tracking_plant(tracking_composition(setup, settings, robot), robot)
             gain = nominal_input_gain(nominal, setup.heading_reference)
             values = tracking_metrics(result, plant, robot, nominal, gain, accuracy_threshold=cfg.metrics.accuracy_threshold,
                                       force_threshold=cfg.detection.force_threshold, torque_threshold=cfg.detection.torque_threshold,

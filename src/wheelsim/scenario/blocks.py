@@ -107,12 +107,14 @@ class EventSection(Strict):
 class DisturbanceSection(Strict):
     """``disturbance:``: external force/torque on the omni robot, world frame [N, N, N m].
 
-    d(t) = constant + sine_amplitude sin(2 pi sine_frequency t + sine_phase) + the pulses of
-    ``events`` that are on at t (:class:`~wheelsim.models.omni3_params.Omni3Disturbance` and
+    d(t) = constant + step [t >= step_time] + sine_amplitude sin(2 pi sine_frequency t + sine_phase)
+    + the pulses of ``events`` that are on at t (:class:`~wheelsim.models.omni3_params.Omni3Disturbance` and
     :class:`~wheelsim.models.omni3.DisturbanceEvent`).
     """
 
     constant: Vec3 = (0.0, 0.0, 0.0)
+    step: Vec3 = Field((0.0, 0.0, 0.0), description="added from step_time on")
+    step_time: float = Field(0.0, ge=0, description="[s]")
     sine_amplitude: Vec3 = (0.0, 0.0, 0.0)
     sine_frequency: Vec3 = Field((0.0, 0.0, 0.0), description="[Hz]")
     sine_phase: Vec3 = Field((0.0, 0.0, 0.0), description="[rad]")
@@ -120,8 +122,9 @@ class DisturbanceSection(Strict):
                                        description=f"force/torque pulses, at most {MAX_EVENTS}")
 
     def build(self) -> tuple[Omni3Disturbance, tuple[DisturbanceEvent, ...]]:
-        dist = Omni3Disturbance(constant=self.constant, sine_amplitude=self.sine_amplitude,
-                                sine_frequency=self.sine_frequency, sine_phase=self.sine_phase)
+        dist = Omni3Disturbance(constant=self.constant, step=self.step, step_time=self.step_time,
+                                sine_amplitude=self.sine_amplitude, sine_frequency=self.sine_frequency,
+                                sine_phase=self.sine_phase)
         return dist, tuple(DisturbanceEvent(e.start, e.duration, tuple(e.force), e.torque) for e in self.events)
 
 
@@ -326,12 +329,16 @@ def build_disturbance_rejection(cfg: DisturbanceRejectionBlock) -> DisturbanceRe
 
 # ---------------------------------------------------------------------------------------- targets (seed 000)
 class TargetSection(Strict):
-    """``target:``: a target visiting waypoints on a closed zig-zag (:func:`~wheelsim.planning.targets.ten_targets`).
+    """``target:``: a target through waypoints, one every ``leg_time``, on a closed periodic cubic spline
+    (:class:`~wheelsim.planning.targets.WaypointTarget`).
 
-    The even waypoints lie ``radius`` from ``center``, the odd ones ``zigzag`` closer, spread
-    evenly in angle from ``start_angle``; the target passes one every ``leg_time`` on a periodic
-    cubic spline.
+    The waypoints are either given (``waypoints:``) or laid on a zig-zag
+    (:func:`~wheelsim.planning.targets.ten_targets`): the even ones ``radius`` from ``center``, the
+    odd ones ``zigzag`` closer, spread evenly in angle from ``start_angle``.
     """
+
+    waypoints: list[Vec2] | None = Field(None, min_length=3, description="explicit waypoints [m]; "
+                                         "then leave center, radius, zigzag, start_angle and count out")
 
     center: Vec2 = Field((0.0, 0.0), description="[m]")
     radius: float = Field(1.0, gt=0, description="distance of the even waypoints from the centre [m]")
@@ -340,7 +347,16 @@ class TargetSection(Strict):
     start_angle: float = Field(0.0, description="polar angle of waypoint 0 [rad]")
     count: int = Field(10, ge=4, description="number of waypoints (even); seed 000: 10")
 
+    @model_validator(mode="after")
+    def _one_way(self):
+        zigzag = {"center", "radius", "zigzag", "start_angle", "count"} & self.model_fields_set
+        if self.waypoints is not None and zigzag:
+            raise ValueError(f"give waypoints or the zig-zag ({', '.join(sorted(zigzag))}), not both")
+        return self
+
     def build(self) -> WaypointTarget:
+        if self.waypoints is not None:
+            return WaypointTarget(tuple(tuple(p) for p in self.waypoints), self.leg_time)
         return ten_targets(tuple(self.center), self.radius, self.zigzag, self.leg_time, self.start_angle, self.count)
 
 
