@@ -77,7 +77,8 @@ def _code_names(code: types.CodeType) -> set[str]:
 
 
 def kernel_fingerprint(*funcs) -> str:
-    """Hash of the source of ``funcs``, every numba function they call, and the constants they read."""
+    """Hash of the source of ``funcs`` (numba functions or intrinsics), every numba function they call,
+    and the constants they read."""
     digest = hashlib.sha256()
     seen: set[int] = set()
     stack = list(funcs)
@@ -86,6 +87,9 @@ def kernel_fingerprint(*funcs) -> str:
         if id(func) in seen:
             continue
         seen.add(id(func))
+        if isinstance(func, _Intrinsic):  # one the generated source itself calls (sim.views)
+            digest.update(f"{func._name}:".encode() + inspect.getsource(func._defn).encode())
+            continue
         py = func.py_func
         digest.update(f"{py.__module__}.{py.__qualname__}\n".encode())
         digest.update(inspect.getsource(py).encode())

@@ -35,8 +35,9 @@ import numba
 import numpy as np
 
 from .codegen import load_generated, qualified_name
+from .views import vector_view
 
-__all__ = ["FusedLoop", "LoopStructure"]
+__all__ = ["FusedLoop", "LoopStructure", "LoopSizes"]
 
 
 @dataclass(frozen=True)
@@ -66,10 +67,40 @@ class LoopStructure:
     recorded: tuple[str, ...]
 
 
-def _source(st: LoopStructure) -> tuple[str, list]:
-    """The generated module's source and the kernels it imports."""
+@dataclass(frozen=True)
+class LoopSizes:
+    """The loop's array sizes, known when it first runs; the generated source writes them in as
+    literals (structure, never values), so every loop bound and every view a kernel sees has a
+    compile-time length and LLVM unrolls the small loops.
+
+    n_states
+        Plant state size.
+    signals
+        Per bus signal of :attr:`LoopStructure.signals`, its flattened size.
+    blocks
+        Per block: (state size, parameter-row width, noise size).
+    """
+
+    n_states: int
+    signals: tuple[int, ...]
+    blocks: tuple[tuple[int, int, int], ...]
+
+
+def _source(st: LoopStructure, sz: LoopSizes) -> tuple[str, list]:
+    """The generated module's source and the kernels it imports.
+
+    The function is compiled without numba's reference counting (``_nrt=False``): it allocates
+    nothing (the caller passes every buffer), so its array views need no counts, and none of the
+    atomic increments and decrements numba would otherwise emit around every inlined kernel call
+    (about 14 per block tick, and 8 per call of a non-inlined right-hand side) is left in the loop.
+    Every per-run array a kernel sees is a borrowed view (:mod:`wheelsim.sim.views`) of literal
+    length, so shape-derived loop counts are constants.
+    """
     sig = {name: f"sig_{i}" for i, name in enumerate(st.signals)}
     sig["state"] = "x"
+    size = dict(zip(st.signals, sz.signals))
+    size["state"] = sz.n_states
+    n = sz.n_states
     kernels = [st.plant_rhs] + [blk[0] for blk in st.blocks]
     imports = []
     mod, name = qualified_name(st.plant_rhs)
@@ -78,31 +109,32 @@ def _source(st: LoopStructure) -> tuple[str, list]:
         mod, name = qualified_name(blk[0])
         imports.append(f"from {mod} import {name} as kernel_{i}")
 
-    args = ["n_steps", "dt", "every", "bound", "x0", "pp", "fail", "x_end", "rec_state", "per", "lat"]
-    for i in range(len(st.blocks)):
+    args = ["n_steps", "dt", "every", "bound", "X", "pp", "fail", "rec_state", "per", "lat", "work"]
+    for i, blk in enumerate(st.blocks):
         args += [f"S_{i}", f"P_{i}", f"N_{i}", f"T_{i}"]
+        if blk[5]:
+            args += [f"D_{i}_{j}" for j in range(len(blk[2]))]
     args += [f"I_{i}" for i in range(len(st.signals))]
-    args += [f"R_{st.signals.index(n)}" for n in st.recorded]
+    args += [f"R_{st.signals.index(name)}" for name in st.recorded]
 
-    L = []  # body of the loop over runs: run b from start to end
-    L.append("x = x0[b].copy()")
+    L = []  # body of the loop over runs b
+    L.append("x = X[b]")
     L.append("p = pp[b]")
-    L.append("n = x.shape[0]")
-    L += ["k1 = np.empty(n)", "k2 = np.empty(n)", "k3 = np.empty(n)", "k4 = np.empty(n)", "tmp = np.empty(n)"]
-    for i in range(len(st.signals)):
-        L.append(f"sig_{i} = I_{i}[b].copy()")
+    for i, w in enumerate(sz.signals):
+        L.append(f"sig_{i} = vector_view(I_{i}, b * {w}, {w})")
     for i, (_, ins, outs, noise, table, latent) in enumerate(st.blocks):
-        L.append(f"st_{i} = S_{i}[b].copy()")
-        L.append(f"pa_{i} = P_{i}[b].copy()")
+        ns, np_, nn = sz.blocks[i]
+        L.append(f"st_{i} = vector_view(S_{i}, b * {ns}, {ns})")
+        L.append(f"pa_{i} = vector_view(P_{i}, b * {np_}, {np_})")
+        if noise:
+            L.append(f"nz_{i} = N_{i}[b]")
         L.append(f"tk_{i} = 0")
         L.append(f"nx_{i} = 0")
         L.append(f"per_{i} = per[{i}]")
         if latent:
             L.append(f"lat_{i} = lat[{i}]")
-            L.append(f"ns_{i} = lat_{i} // per_{i} + 1")
+            L.append(f"ns_{i} = D_{i}_0.shape[0]")
             L.append(f"dl_{i} = 0")
-            for j, o in enumerate(outs):
-                L.append(f"q_{i}_{j} = np.empty((ns_{i}, {sig[o]}.shape[0]))")
     L.append("nr = 0")
     L.append("row = 0")
     L.append("k = 0")
@@ -113,49 +145,65 @@ def _source(st: LoopStructure) -> tuple[str, list]:
             W.append(f"while dl_{i} < tk_{i} and dl_{i} * per_{i} + lat_{i} <= k:")
             W.append(f"    slot = dl_{i} % ns_{i}")
             for j, o in enumerate(outs):
-                W.append(f"    for j in range({sig[o]}.shape[0]):")
-                W.append(f"        {sig[o]}[j] = q_{i}_{j}[slot, j]")
+                W.append(f"    for j in range({size[o]}):")
+                W.append(f"        {sig[o]}[j] = D_{i}_{j}[slot, j]")
             W.append(f"    dl_{i} += 1")
     W.append("t = k * dt")
     for i, (_, ins, outs, noise, table, latent) in enumerate(st.blocks):
+        nn = sz.blocks[i][2]
         W.append(f"if k == nx_{i}:")
         W.append(f"    nx_{i} += per_{i}")
-        targets = [f"q_{i}_{j}[tk_{i} % ns_{i}]" for j in range(len(outs))] if latent else [sig[o] for o in outs]
+        if latent:
+            W.append(f"    slot = tk_{i} % ns_{i}")
+            targets = [f"vector_view(D_{i}_{j}[slot], 0, {size[o]})" for j, o in enumerate(outs)]
+        else:
+            targets = [sig[o] for o in outs]
         call = [f"tk_{i}", "t", f"st_{i}", f"pa_{i}",
-                f"N_{i}[b, tk_{i}]" if noise else "EMPTY",
-                f"T_{i}[tk_{i}]" if table else "EMPTY"] + ["EMPTY" if n is None else sig[n] for n in ins] + targets
+                f"vector_view(nz_{i}, tk_{i} * {nn}, {nn})" if noise else "EMPTY",
+                f"T_{i}[tk_{i}]" if table else "EMPTY"] + ["EMPTY" if n_ is None else sig[n_] for n_ in ins] + targets
         W.append(f"    kernel_{i}({', '.join(call)})")
         W.append(f"    tk_{i} += 1")
     W.append("if k == nr:")
     W.append("    nr += every")
-    W.append("    for j in range(n):")
+    W.append(f"    for j in range({n}):")
     W.append("        rec_state[b, row, j] = x[j]")
     for name in st.recorded:
         i = st.signals.index(name)
-        W.append(f"    for j in range(sig_{i}.shape[0]):")
+        W.append(f"    for j in range({sz.signals[i]}):")
         W.append(f"        R_{i}[b, row, j] = sig_{i}[j]")
     W.append("    row += 1")
     W.append("if k >= n_steps:")
     W.append("    break")
     u = sig[st.input_signal]
     if st.method == "euler":
-        W += [f"plant_rhs(t, x, {u}, p, k1)", "for i in range(n):", "    x[i] += dt * k1[i]"]
+        W += [f"rhs(t, x, {u}, p, k1)", f"for i in range({n}):", "    x[i] += dt * k1[i]"]
     elif st.method == "rk4":
+        # the four stages in a loop around ONE inlined rhs (numba inlines at the IR level: four call
+        # sites would compile it four times); stage s writes k_(s+1) into work[s n:(s + 1) n] and
+        # evaluates at tmp = x + h_s k_s, with the same expressions as integrate_span
         W += [
-            f"plant_rhs(t, x, {u}, p, k1)",
-            "for i in range(n):", "    tmp[i] = x[i] + 0.5 * dt * k1[i]",
-            f"plant_rhs(t + 0.5 * dt, tmp, {u}, p, k2)",
-            "for i in range(n):", "    tmp[i] = x[i] + 0.5 * dt * k2[i]",
-            f"plant_rhs(t + 0.5 * dt, tmp, {u}, p, k3)",
-            "for i in range(n):", "    tmp[i] = x[i] + dt * k3[i]",
-            f"plant_rhs(t + dt, tmp, {u}, p, k4)",
-            "for i in range(n):", "    x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])",
+            "for s in range(4):",
+            "    if s == 0:",
+            "        ts = t",
+            f"        for i in range({n}):",
+            "            tmp[i] = x[i]",
+            "    elif s == 3:",
+            "        ts = t + dt",
+            f"        for i in range({n}):",
+            f"            tmp[i] = x[i] + dt * k3[i]",
+            "    else:",
+            "        ts = t + 0.5 * dt",
+            f"        for i in range({n}):",
+            f"            tmp[i] = x[i] + 0.5 * dt * work[(s - 1) * {n} + i]",
+            f"    rhs(ts, tmp, {u}, p, vector_view(work, s * {n}, {n}))",
+            f"for i in range({n}):",
+            "    x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])",
         ]
     else:
         raise ValueError(f"unknown integrator {st.method!r}")
     W += [
         "bad = False",
-        "for i in range(n):",
+        f"for i in range({n}):",
         "    if not np.isfinite(x[i]) or abs(x[i]) > bound[i]:",
         "        bad = True",
         "if bad:",
@@ -164,11 +212,9 @@ def _source(st: LoopStructure) -> tuple[str, list]:
         "k += 1",
     ]
     L += ["    " + w for w in W]
-    L.append("for j in range(n):")
-    L.append("    x_end[b, j] = x[j]")
 
     wiring = "\n".join(
-        f"#   block {i}: {qualified_name(blk[0])[1]}({', '.join(str(n) for n in blk[1])}) -> {', '.join(blk[2])}"
+        f"#   block {i}: {qualified_name(blk[0])[1]}({', '.join(str(n_) for n_ in blk[1])}) -> {', '.join(blk[2])}"
         + ("  [latency]" if blk[5] else "")
         for i, blk in enumerate(st.blocks)
     )
@@ -179,6 +225,7 @@ def _source(st: LoopStructure) -> tuple[str, list]:
             wiring,
             "import numpy as np",
             "from numba import njit",
+            "from wheelsim.sim.views import vector_view",
             *imports,
             "",
             "# unwired inputs, no noise, no table: a global array numba freezes into the code, so its",
@@ -186,16 +233,14 @@ def _source(st: LoopStructure) -> tuple[str, list]:
             "EMPTY = np.empty(0)",
             "",
             "",
-            "@njit(cache=True)",
-            "def plant_rhs(t, x, u, p, out):",
-            '    """The plant\'s rhs, inlined here once; the four RK4 stages call this (numba would copy',
-            '    the inlined rhs into each stage, which costs compile time, not run time)."""',
-            "    rhs(t, x, u, p, out)",
-            "",
-            "",
-            "@njit(cache=True, nogil=True)",
+            "@njit(cache=True, nogil=True, _nrt=False)",
             f"def fused({', '.join(args)}):",
-            "    for b in range(x0.shape[0]):",
+            f"    k1 = vector_view(work, 0, {n})",
+            f"    k2 = vector_view(work, {n}, {n})",
+            f"    k3 = vector_view(work, {2 * n}, {n})",
+            f"    k4 = vector_view(work, {3 * n}, {n})",
+            f"    tmp = vector_view(work, {4 * n}, {n})",
+            "    for b in range(X.shape[0]):",
             *["        " + line for line in L],
             "",
         ]
@@ -204,17 +249,26 @@ def _source(st: LoopStructure) -> tuple[str, list]:
 
 
 class FusedLoop:
-    """A compiled whole-loop function for one :class:`LoopStructure` (loaded or compiled once)."""
+    """A compiled whole-loop function for one :class:`LoopStructure`, loaded or compiled on the first
+    :meth:`run` (the array sizes, part of the generated source, are known then) and kept per
+    (structure, sizes) in :attr:`_loaded`."""
 
-    _loaded: dict[LoopStructure, object] = {}
+    _loaded: dict[tuple[LoopStructure, LoopSizes], object] = {}
 
     def __init__(self, structure: LoopStructure) -> None:
         self.structure = structure
-        if structure not in self._loaded:
-            source, kernels = _source(structure)
-            self._loaded[structure] = load_generated("loop", source, kernels)
-        self.module = self._loaded[structure]
+        self.module = None
+        self.function = None
+
+    def load(self, sizes: LoopSizes):
+        """The generated module for these sizes (written, imported and compiled once per process)."""
+        key = (self.structure, sizes)
+        if key not in self._loaded:
+            source, kernels = _source(self.structure, sizes)
+            self._loaded[key] = load_generated("loop", source, [*kernels, vector_view])
+        self.module = self._loaded[key]
         self.function = self.module.fused
+        return self.function
 
     def run(
         self,
@@ -236,24 +290,47 @@ class FusedLoop:
 
         ``block_arrays``: per block (state (B, S), params (B, P), noise (B, ticks, d) or empty,
         table (ticks, W) or empty); ``initial`` (B, size) per bus signal; ``records`` (B, R, size)
-        per recorded signal and ``state_record`` (B, R, n) are filled in place.
+        per recorded signal and ``state_record`` (B, R, n) are filled in place. Nothing passed in
+        is modified except the records: the function works on copies of the states and the bus.
         """
         st = self.structure
-        batch = x0.shape[0]
+        batch, n = x0.shape
+        sizes = LoopSizes(
+            n_states=int(n),
+            signals=tuple(int(initial[name].shape[1]) for name in st.signals),
+            blocks=tuple((int(s.shape[1]), int(p.shape[1]), int(noise.shape[2]) if blk[3] else 0)
+                         for (s, p, noise, _), blk in zip(block_arrays, st.blocks)),
+        )
+        fn = self.load(sizes)
         fail = np.full(batch, -1, dtype=np.int64)
-        x_end = np.empty_like(x0)
+        x_end = np.array(x0, dtype=float, order="C")  # advanced in place: the final states
         per = np.asarray(periods, dtype=np.int64)
         lat = np.asarray(latencies, dtype=np.int64)
+        # per-run arrays flattened run-major, so the function takes run b's row as a view of literal length
+        states = [np.array(s, dtype=float, order="C").reshape(-1) for s, _, _, _ in block_arrays]
+        prms = [np.ascontiguousarray(p, dtype=float).reshape(-1) for _, p, _, _ in block_arrays]
+        noises = [np.ascontiguousarray(noise, dtype=float).reshape(noise.shape[0], -1) if blk[3] else _NO_NOISE
+                  for (_, _, noise, _), blk in zip(block_arrays, st.blocks)]
+        tables = [np.ascontiguousarray(table, dtype=float) if blk[4] else _NO_TABLE
+                  for (_, _, _, table), blk in zip(block_arrays, st.blocks)]
+        bus = [np.array(initial[name], dtype=float, order="C").reshape(-1) for name in st.signals]
+        # slots of each latent block's delay line: the outputs of its last lat // per + 1 ticks
+        slots = [int(lat[i]) // int(per[i]) + 1 if blk[5] else 0 for i, blk in enumerate(st.blocks)]
 
         def call(sl: slice) -> None:
             # every per-run array is sliced on its leading (run) axis: contiguous views
-            args = [np.int64(n_steps), float(dt), np.int64(every), bound, x0[sl], params[sl], fail[sl], x_end[sl],
-                    state_record[sl], per, lat]
-            for state, prm, noise, table in block_arrays:
-                args += [state[sl], prm[sl], noise[sl] if noise.shape[0] == batch else noise, table]
-            args += [initial[n][sl] for n in st.signals]
-            args += [records[n][sl] for n in st.recorded]
-            self.function(*args)
+            args = [np.int64(n_steps), float(dt), np.int64(every), bound, x_end[sl], params[sl], fail[sl],
+                    state_record[sl], per, lat, np.empty(5 * n)]
+            for i, blk in enumerate(st.blocks):
+                s_w, p_w = sizes.blocks[i][0], sizes.blocks[i][1]
+                args += [states[i][sl.start * s_w:sl.stop * s_w], prms[i][sl.start * p_w:sl.stop * p_w],
+                         noises[i][sl] if blk[3] else noises[i], tables[i]]
+                if blk[5]:  # this thread's own delay line, reused run after run
+                    args += [np.empty((slots[i], st_size)) for st_size in
+                             (sizes.signals[st.signals.index(o)] for o in blk[2])]
+            args += [b[sl.start * w:sl.stop * w] for b, w in zip(bus, sizes.signals)]
+            args += [records[name][sl] for name in st.recorded]
+            fn(*args)
 
         workers = max(1, min(numba.get_num_threads(), batch))
         if workers == 1:
@@ -265,3 +342,8 @@ class FusedLoop:
             with ThreadPoolExecutor(workers) as pool:
                 list(pool.map(call, [slice(a, b) for a, b in zip(edges[:-1], edges[1:])]))
         return fail, x_end
+
+
+#: What the function gets for a block without noise or without a table (never read).
+_NO_NOISE = np.zeros((1, 0))
+_NO_TABLE = np.zeros((1, 0))
