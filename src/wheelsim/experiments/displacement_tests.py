@@ -418,6 +418,19 @@ class Loop:
         out["open_loop.ratio_x"] = out["open_loop.x"] / out["open_loop.truth.x"]
         return out
 
+    def artifacts(self, outcome, folder: Path) -> list[Path]:
+        """``loop_<test>_<mode>.yaml``: each run's loop as a runnable ``closed_loop`` file."""
+        cfg: Config = outcome.scenario.config
+        files = []
+        for name in cfg.tests:
+            for with_controller, mode in ((True, "with_controller"), (False, "open_loop")):
+                note = (f"The loop of test {name} of {cfg.name} ({mode.replace('_', ' ')}), as a closed_loop "
+                        "composition; the scanner, the metrics and Table 3 are the experiment's "
+                        "(experiments/displacement_tests.py).")
+                files.append(self.composition(cfg, name, with_controller).write(folder / f"loop_{name}_{mode}.yaml", note,
+                                                                                 seed=outcome.seed))
+        return files
+
     # ------------------------------------------------------------------ report
     def tables(self, outcome) -> list[str]:
         """Table 3 in the seed's layout, the two kinds of error, and the seed beside ours (run 0)."""

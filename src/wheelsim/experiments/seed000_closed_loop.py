@@ -228,7 +228,8 @@ def _plant_section(robot: Omni3Params, setup: TrackingSetup) -> dict[str, Any]:
 
 
 def tracking_composition(setup: TrackingSetup, settings: ControllerSettings, robot: Omni3Params | None = None,
-                         path: str = "auto", record: Sequence[str] | None = None) -> Composition:
+                         path: str = "auto", record: Sequence[str] | None = None,
+                         name: str = "seed000_tracking") -> Composition:
     """The loop of one set-up and controller variant as a ``closed_loop`` composition (module docstring).
 
     Blocks by their YAML types: ``noisy_pose_sensor``, ``target_sensor``, ``target_reference``, then
@@ -245,9 +246,9 @@ def tracking_composition(setup: TrackingSetup, settings: ControllerSettings, rob
     law = {"type": "disturbance_rejection", "name": "controller", "period": T, "kp": _plain_list(settings.kp),
            "kd": _plain_list(settings.kd), "input_gain": g, "limit": float(setup.nominal.motor.voltage_limit),
            "channels": list(POSE_CHANNELS), "output": "voltage"}
-    observer = {"name": "observer", "period": T, "channels": list(POSE_CHANNELS), "measurement": "pose_measured"}
+    observer = {"type": "eso", "name": "observer", "period": T, "channels": list(POSE_CHANNELS), "measurement": "pose_measured"}
     if settings.kind == "observer":
-        observer.update(type="eso", order=settings.order, bandwidth=_plain_list(settings.bandwidth), input_gain=g,
+        observer.update(order=settings.order, bandwidth=_plain_list(settings.bandwidth), input_gain=g,
                         input="voltage", output="eso")
         if settings.observer_input == "pose":
             # observer of q: q'' = f + G u (known acceleration 0); the controller forms e = q^ - q_d itself
@@ -278,7 +279,7 @@ def tracking_composition(setup: TrackingSetup, settings: ControllerSettings, rob
     ]
     sim = {"dt": setup.dt, "duration": setup.duration, "record_period": setup.record_period,
            "divergence_bound": setup.divergence_bound}
-    document = {"name": "seed000_tracking", "sim": sim, "plant": _plant_section(setup.nominal if robot is None else robot, setup),
+    document = {"name": name, "sim": sim, "plant": _plant_section(setup.nominal if robot is None else robot, setup),
                 "blocks": blocks, "path": path, "record": None if record is None else list(record)}
     return compose(document, file="seed000 tracking loop")
 

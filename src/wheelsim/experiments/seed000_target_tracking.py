@@ -330,6 +330,24 @@ class Loop:
             metrics[key] = metrics[f"{ratio.numerator}.{ratio.metric}"] / metrics[f"{ratio.denominator}.{ratio.metric}"]
         return results, metrics
 
+    def artifacts(self, outcome, folder: Path) -> list[Path]:
+        """``loop_<case>.yaml``: each case's loop as a runnable ``closed_loop`` file (on the nominal robot)."""
+        scenario = outcome.scenario
+        cfg: Config = scenario.config
+        nominal_cfg = scenario.components[("robot",)]
+        nominal = nominal_cfg.params()
+        files = []
+        for name, case in cfg.cases.items():
+            settings = controller_settings(cfg.controllers[case.controller], cfg, scenario.file, case.controller)
+            robot = nominal if case.contact_switching is None else dataclasses.replace(nominal, contact_switching=case.contact_switching)
+            setup = tracking_setup(cfg, case, nominal, nominal_cfg.initial_pose)
+            note = (f"The loop of case {name} of {cfg.name} (controller {case.controller}), as a closed_loop "
+                    "composition, on the NOMINAL robot (with parametric uncertainty the runs perturb it). The "
+                    "metrics, tables and figures are the experiment's (experiments/seed000_metrics.py).")
+            composition = tracking_composition(setup, settings, robot, name=f"{cfg.name}.{name}")
+            files.append(composition.write(folder / f"loop_{name}.yaml", note, seed=outcome.seed))
+        return files
+
     # ------------------------------------------------------------------ report
     def tables(self, outcome) -> list[str]:
 

@@ -28,6 +28,7 @@ ones do). ``metrics`` compute per-run numbers from the recorded signals; ``expec
 from __future__ import annotations
 
 import re
+import textwrap
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -268,9 +269,37 @@ class Composition:
         runs = [int(r) for r in run_indices]
         return self.simulator(plant).run(batch=len(runs), seed=seed, run_indices=runs)
 
-    def yaml(self) -> str:
-        """The document as ``loop: closed_loop`` YAML (tuples as lists, infinities as ``.inf``)."""
-        return yaml.safe_dump(_plain(self.document), sort_keys=False)
+    def yaml(self, comment: str = "", seed: int | None = None) -> str:
+        """The document as ``loop: closed_loop`` YAML (tuples as lists, infinities as ``.inf``).
+
+        ``comment`` goes first, as ``#`` lines; ``seed`` replaces the document's scenario seed.
+        """
+        doc = dict(self.document)
+        if seed is not None:  # after the name, where a scenario file has it
+            doc = {k: v for k, v in doc.items() if k != "seed"}
+            keys = list(doc)
+            at = keys.index("name") + 1 if "name" in keys else 0
+            doc = {**{k: doc[k] for k in keys[:at]}, "seed": int(seed), **{k: doc[k] for k in keys[at:]}}
+        head = "".join(f"# {line}\n" for line in textwrap.wrap(comment, 100))
+        return head + yaml.dump(_plain(doc), Dumper=_FlowListDumper, sort_keys=False, width=120)
+
+    def write(self, path: str | Path, comment: str = "", seed: int | None = None) -> Path:
+        """Write :meth:`yaml` to ``path``; return it."""
+        path = Path(path)
+        path.write_text(self.yaml(comment, seed))
+        return path
+
+
+class _FlowListDumper(yaml.SafeDumper):
+    """Lists of numbers on one line (``gains: [1.0, 1.0]``; a matrix one row a line)."""
+
+
+def _represent_list(dumper: yaml.SafeDumper, data: list) -> yaml.Node:
+    flat = bool(data) and not any(isinstance(v, (dict, list)) for v in data)
+    return dumper.represent_sequence("tag:yaml.org,2002:seq", data, flow_style=flat)
+
+
+_FlowListDumper.add_representer(list, _represent_list)
 
 
 def _plain(value: Any) -> Any:

@@ -102,6 +102,16 @@ class TrackingLoop:
     def tables(self, outcome) -> list[str]:
         return []
 
+    def artifacts(self, outcome, folder: Path) -> list[Path]:
+        """``loop_<case>.yaml``: each case's loop as a runnable ``closed_loop`` file (the nominal robot)."""
+        cfg = outcome.scenario.config
+        note = ("The loop of case {case} of {name}, as a closed_loop composition. It runs the NOMINAL robot "
+                "(a Monte Carlo perturbs the plant section per run) and records every signal; "
+                "the point h and its metrics are the tracking loop's (scenario/tracking.py).")
+        return [self.composition(cfg, outcome.scenario.components, case).write(
+                    folder / f"loop_{case}.yaml", note.format(case=case, name=cfg.name), seed=outcome.seed)
+                for case in cfg.cases]
+
     def composition(self, cfg: TrackingConfig, comps: dict[tuple, Any], case: str) -> Composition:
         """The loop of one case as a ``closed_loop`` composition (module docstring; controllers on the nominal robot).
 
