@@ -18,10 +18,11 @@ measurement noise, both in known boxes. For boxes [z̲, z̄] the interval recurs
     x̄_k = S⁺ z̄_k - S⁻ z̲_k + N y_k + (-N v)_hi,   x̲_k = S⁺ z̲_k - S⁻ z̄_k + N y_k + (-N v)_lo
 
 keeps z̲ ≤ z ≤ z̄ and x̲ ≤ x ≤ x̄ at every sample by induction, since each line is the
-smallest box holding the image of a box (:func:`._sampling.box_image`). Writing R = R⁺ - R⁻ makes
+smallest box holding the image of a box (:func:`._sampling.box_image`); the kernel rounds every
+bound outward by the worst rounding error of its sum, so this holds in floating point too. Writing R = R⁺ - R⁻ makes
 the recursion valid for ANY R; when R ≥ 0 (the cooperative case: R = e^{R_c T} with R_c Metzler,
 or a nonnegative discrete R) R⁻ = 0 and the width obeys w_{k+1} = R w_k + const, which stays
-bounded because R is Schur. Floating-point rounding is the only departure (relative 1e-15).
+bounded because R is Schur.
 
 A bank (design 4, :mod:`.bank`) runs several such members and, at every sample, intersects their
 x boxes with each other and with the boxes the measurements give directly (x_j = (y_i - v_i)/c
@@ -172,6 +173,11 @@ def member_from_sylvester(system: SampledSystem, R: np.ndarray, Q: np.ndarray, N
 # ------------------------------------------------------------------------------------------ kernel
 _HEAD = 5  # params[0:5] = n, q, p, members, feedback flag
 
+#: Outward rounding: every computed bound is widened by (terms + 2) x 2^-52 x the sum of the
+#: magnitudes of its terms, which covers the rounding error of the sum (Higham 2002, eq. 3.5),
+#: so the guarantee holds for floating-point arithmetic as well, with the truth on the bound.
+_ROUND = 2.0**-52
+
 
 @njit(cache=True, inline="always")
 def _member_offset(n, q, p, m):
@@ -222,17 +228,24 @@ def interval_kernel(tick, t, state, params, noise, table, u, y, lower, upper):
         if tick > 0:
             for i in range(n):
                 known = 0.0
+                mag = 0.0
                 for j in range(q):
                     known += gu[i, j] * u_prev[j]
+                    mag += abs(gu[i, j] * u_prev[j])
                 for j in range(p):
                     known += gy[i, j] * y_prev[j]
+                    mag += abs(gy[i, j] * y_prev[j])
                 hi = known + czh[i]
                 lo = known + czl[i]
+                mag_hi = mag + abs(czh[i])
+                mag_lo = mag + abs(czl[i])
                 for j in range(n):
                     hi += rp[i, j] * zh[a + j] - rn[i, j] * zl[a + j]
                     lo += rp[i, j] * zl[a + j] - rn[i, j] * zh[a + j]
-                scratch[i] = lo
-                scratch[n + i] = hi
+                    mag_hi += abs(rp[i, j] * zh[a + j]) + abs(rn[i, j] * zl[a + j])
+                    mag_lo += abs(rp[i, j] * zl[a + j]) + abs(rn[i, j] * zh[a + j])
+                scratch[i] = lo - _ROUND * (n + q + p + 2) * mag_lo
+                scratch[n + i] = hi + _ROUND * (n + q + p + 2) * mag_hi
             for i in range(n):
                 zl[a + i] = scratch[i]
                 zh[a + i] = scratch[n + i]
@@ -257,6 +270,8 @@ def interval_kernel(tick, t, state, params, noise, table, u, y, lower, upper):
                 e2 = (y[i] - params[om + 4 * i + 2]) / c
                 lo = min(e1, e2)
                 hi = max(e1, e2)
+                lo -= _ROUND * 4.0 * (abs(y[i]) + abs(params[om + 4 * i + 2]) + abs(params[om + 4 * i + 3])) / abs(c)
+                hi += _ROUND * 4.0 * (abs(y[i]) + abs(params[om + 4 * i + 2]) + abs(params[om + 4 * i + 3])) / abs(c)
                 upper[j] = min(upper[j], hi)
                 lower[j] = max(lower[j], lo)
         if tick == 0:
