@@ -9,7 +9,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from functools import partial
 
-__all__ = ["WheelsimError", "ConfigError", "ModelError", "SimulationDiverged", "PluginError", "format_key_path"]
+__all__ = ["WheelsimError", "ConfigError", "ModelError", "SimulationDiverged", "PluginError", "ResourceError",
+           "format_key_path"]
 
 
 class WheelsimError(Exception):
@@ -79,6 +80,24 @@ class PluginError(WheelsimError):
 
     The message names the entry point and the import's own error, which is chained as the cause.
     """
+
+
+class ResourceError(WheelsimError, MemoryError):
+    """Work that cannot fit in the machine's memory, refused before it is allocated.
+
+    Attributes
+    ----------
+    needed, available
+        Bytes the work would hold, and bytes the machine had free.
+    """
+
+    def __init__(self, message: str, needed: int = 0, available: int = 0) -> None:
+        self.needed = needed
+        self.available = available
+        super().__init__(message)
+
+    def __reduce__(self):
+        return type(self), (str(self), self.needed, self.available)
 
 
 class ModelError(WheelsimError, ValueError):

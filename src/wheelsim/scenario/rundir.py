@@ -60,8 +60,11 @@ def write_run_folder(folder: str | Path, writers) -> Path:
     folder = Path(folder)
     if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
         raise ConfigError(f"output folder {str(folder)!r} exists and is not empty; choose another --out", file="--out")
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", suffix=".tmp", dir=folder.parent))
+    try:
+        folder.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", suffix=".tmp", dir=folder.parent))
+    except OSError as exc:
+        raise ConfigError(f"cannot create the run folder {str(folder)!r}: {exc.strerror or exc}", file="--out") from None
     try:
         writers(tmp)
         if folder.exists():

@@ -146,7 +146,7 @@ class SimSettings(Strict):
 
     dt: float = Field(0.001, gt=0, description="plant integration step [s]")
     duration: float = Field(10.0, gt=0, description="simulated time [s]; a case may override it")
-    integrator: Literal["rk4", "euler"] = "rk4"
+    integrator: Literal["rk4", "euler"] = Field("rk4", description="fixed-step integrator of the plant")
     record_period: float | None = Field(None, gt=0, description="sample period of the saved series [s]; default dt")
     divergence_bound: float | dict[str, float] = Field(
         1.0e6, description="largest |state| before the run counts as diverged: one number or per state name"
@@ -173,12 +173,12 @@ class Perturbation(Strict):
     nominal * (1 + N(0, std)), uniform nominal * (1 + U(low, high)).
     """
 
-    dist: Literal["normal", "uniform"]
-    std: float | None = Field(None, ge=0)
-    mean: float | None = None
-    low: float | None = None
-    high: float | None = None
-    relative: bool = False
+    dist: Literal["normal", "uniform"] = Field(..., description="distribution of the per-run values")
+    std: float | None = Field(None, ge=0, description="standard deviation (normal), in the parameter's unit or as a fraction")
+    mean: float | None = Field(None, description="centre of a normal draw (default: the nominal value)")
+    low: float | None = Field(None, description="lower end of a uniform draw")
+    high: float | None = Field(None, description="upper end of a uniform draw")
+    relative: bool = Field(False, description="numbers are fractions of the nominal value: nominal * (1 + draw)")
 
     @model_validator(mode="after")
     def _check(self):
@@ -202,22 +202,23 @@ class Perturbation(Strict):
 class MonteCarlo(Strict):
     """``monte_carlo:``: N perturbed runs simulated as ONE batch."""
 
-    runs: int = Field(..., ge=1, le=1_000_000)
+    runs: int = Field(..., ge=1, le=1_000_000, description="runs in the batch, each with its own draws and noise")
     seed: int | None = Field(None, ge=0, description="seed of the perturbation draws; default the scenario seed")
-    perturb: dict[str, Perturbation] = Field(default_factory=dict)
+    perturb: dict[str, Perturbation] = Field(
+        default_factory=dict, description="perturbed parameters by key path (robot.mass, plant.motor.B, ...)")
 
 
 class Expectation(Strict):
     """One line of ``expect:``: a metric, the published or required value, and why."""
 
-    metric: str
-    value: float
+    metric: str = Field(..., description="a metric of the loop, with its case or table prefix (line.rmse_position_error)")
+    value: float = Field(..., description="the published or required value")
     tolerance: float | None = Field(None, ge=0, description="absolute tolerance")
     rel_tolerance: float | None = Field(None, ge=0, description="tolerance as a fraction of |value|")
-    compare: Literal["within", "at_most", "at_least"] = "within"
-    statistic: Literal["mean", "std", "min", "max"] = "mean"
-    source: str = ""
-    note: str = ""
+    compare: Literal["within", "at_most", "at_least"] = Field("within", description="how ours must relate to value")
+    statistic: Literal["mean", "std", "min", "max"] = Field("mean", description="statistic over the Monte Carlo runs")
+    source: str = Field("", description="where the value comes from (paper, table, figure)")
+    note: str = Field("", description="free text")
 
     @model_validator(mode="after")
     def _check(self):
@@ -240,15 +241,16 @@ class OutputSettings(Strict):
 class CommonConfig(Strict):
     """Keys every scenario file has, whatever its loop."""
 
-    name: str = Field(..., min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")
-    description: str = ""
-    loop: str
-    seed: int = Field(0, ge=0)
-    sim: SimSettings = Field(default_factory=SimSettings)
-    monte_carlo: MonteCarlo | None = None
-    expect: list[Expectation] = Field(default_factory=list)
-    output: OutputSettings = Field(default_factory=OutputSettings)
-    notes: str = ""
+    name: str = Field(..., min_length=1, pattern=r"^[A-Za-z0-9_.-]+$",
+                      description="the scenario's name: run folders are runs/<name>")
+    description: str = Field("", description="what the scenario shows (first lines of report.md)")
+    loop: str = Field(..., description="the registered loop that runs it (`wheelsim list`)")
+    seed: int = Field(0, ge=0, description="seed of every random stream; same config and seed, same bits")
+    sim: SimSettings = Field(default_factory=SimSettings, description="plant step, horizon, integrator, recording")
+    monte_carlo: MonteCarlo | None = Field(None, description="perturbed runs simulated as one batch (default: one run)")
+    expect: list[Expectation] = Field(default_factory=list, description="published values checked by `run --check`")
+    output: OutputSettings = Field(default_factory=OutputSettings, description="how much of the time series is saved")
+    notes: str = Field("", description="free text: assumptions, sources")
 
 
 def step_problems(dt: float, durations=(), periods=()) -> list[tuple[tuple, str]]:

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from .. import progress
 from ..errors import ConfigError, SimulationDiverged
 from ..sim import Result
 from .rundir import write_outcome
@@ -426,8 +427,10 @@ def run_sweep(config: str | Path, grids: Sequence[Grid], out: str | Path, *, bas
         for label in result.skipped:
             on_point(by_label[label], result.folders[label], True)
     pending: dict[str, dict[int, Any]] = {p.label: {} for p in todo}
+    bar = progress.task(f"{base.name} sweep", total=len(tasks), unit="task")
     try:
         for (label, i), value in executor.run(run_chunk, tasks):
+            bar.update()
             pending[label][i] = value
             if len(pending[label]) < n_chunks[label]:
                 continue
@@ -440,6 +443,7 @@ def run_sweep(config: str | Path, grids: Sequence[Grid], out: str | Path, *, bas
             if on_point is not None:
                 on_point(by_label[label], folder, False)
     finally:
+        bar.close()
         if owned:
             executor.close()
     return result

@@ -30,7 +30,9 @@ from collections.abc import Mapping, Sequence
 import numba
 import numpy as np
 
+from .. import progress
 from ..errors import SimulationDiverged
+from ..resources import require_memory
 from .codegen import unbound
 from .compiler import FusedLoop, LoopStructure
 from .integrators import METHODS, integrate_span
@@ -44,6 +46,9 @@ PATHS = ("auto", "fused", "python")
 
 #: Most bytes of pre-drawn noise one fused call holds; larger batches run in chunks of runs.
 NOISE_BUDGET = 256 * 2**20
+
+#: Fewest runs in one fused call when progress is shown (it then runs in ~20 chunks, each a report).
+PROGRESS_CHUNK = 16
 
 
 def _compiled_span(args: tuple):
@@ -253,10 +258,14 @@ class Simulator:
         if len(run_indices) != batch:
             raise ValueError("run_indices must have one entry per run")
         run_indices = [int(r) for r in run_indices]
-        if self.path == "fused":
-            state_rec, bus_rec = self._run_fused(batch, seed, run_indices)
-        else:
-            state_rec, bus_rec = self._run_python(batch, seed, run_indices)
+        n_rec = self.n_steps // self.record_every + 1
+        values = len(self.plant.state_names) + sum(int(np.prod(self.specs[n].shape)) for n in self.record)
+        require_memory(8.0 * batch * n_rec * values, f"the recorded time series of {batch} run(s) x {n_rec} samples")
+        with progress.simulation(batch, self.n_steps) as task:
+            if self.path == "fused":
+                state_rec, bus_rec = self._run_fused(batch, seed, run_indices, task)
+            else:
+                state_rec, bus_rec = self._run_python(batch, seed, run_indices, task)
         return self._result(state_rec, bus_rec, seed, run_indices)
 
     def _plant_arrays(self, batch: int) -> tuple[np.ndarray, np.ndarray]:
@@ -264,7 +273,7 @@ class Simulator:
         return (np.array(self.plant.initial_state(batch), dtype=float, order="C"),
                 writable(self.plant.parameter_matrix(batch)))
 
-    def _run_python(self, batch: int, seed: int, run_indices: list[int]):
+    def _run_python(self, batch: int, seed: int, run_indices: list[int], task: progress.Task):
         """The reference path: blocks stepped from Python, the plant by the compiled integrator."""
         dt, n_steps, every = self.dt, self.n_steps, self.record_every
         plant = self.plant
@@ -317,10 +326,11 @@ class Simulator:
                 span(*args)
             if (fail >= 0).any():
                 self._raise_diverged(fail, x)
+            task.update(batch * (k_next - k))
             k = k_next
         return state_rec, bus_rec
 
-    def _run_fused(self, batch: int, seed: int, run_indices: list[int]):
+    def _run_fused(self, batch: int, seed: int, run_indices: list[int], task: progress.Task):
         """The loop compiler's path: one generated numba call per chunk of runs."""
         dt, n_steps, every = self.dt, self.n_steps, self.record_every
         plant = self.plant
@@ -358,6 +368,8 @@ class Simulator:
         bus_rec = {n: np.full((batch, n_rec, self.specs[n].size), np.nan) for n in self.record}
         noise_bytes = sum(8 * n_ticks * b.noise_size for b, n_ticks in zip(self.blocks, ticks))
         chunk = max(1, min(batch, NOISE_BUDGET // max(noise_bytes, 1)))
+        if task.reporter is not None:  # shown progress: about 20 chunks (runs are independent: same bits)
+            chunk = min(chunk, max(PROGRESS_CHUNK, -(-batch // 20)))
         for lo in range(0, batch, chunk):
             sl = slice(lo, min(batch, lo + chunk))
             arrays = []
@@ -378,6 +390,7 @@ class Simulator:
                 xs = np.zeros_like(x0)
                 xs[sl] = x_end
                 self._raise_diverged(full, xs)
+            task.update((sl.stop - sl.start) * n_steps)
         bus_rec = {n: v.reshape((batch, n_rec) + self.specs[n].shape) for n, v in bus_rec.items()}
         return state_rec, bus_rec
 

@@ -80,6 +80,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import progress
+
 __all__ = [
     "BatResult",
     "bat_optimize",
@@ -393,6 +395,7 @@ def bat_optimize(
     hist_accepted = np.zeros(n_iterations + 1, dtype=int)
     hist_best[0], hist_loud[0], hist_rate[0] = best_cost, loudness.mean(), pulse_rate.mean()
 
+    bar = progress.task("bat tuning", total=n_iterations, unit="generation")
     for t in range(1, n_iterations + 1):
         # fixed draw order per iteration, whatever the branch taken: beta, walk test, eps, accept
         freq = draw_frequencies(gen, n_bats, f_min, f_max)
@@ -420,6 +423,8 @@ def bat_optimize(
 
         hist_best[t], hist_loud[t], hist_rate[t] = best_cost, loudness.mean(), pulse_rate.mean()
         hist_accepted[t] = int(np.count_nonzero(accepted))
+        bar.update()
+    bar.close()
 
     return BatResult(
         x=best_x,
