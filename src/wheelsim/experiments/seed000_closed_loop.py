@@ -1,12 +1,14 @@
-"""Seed 000's target-tracking loop: controller settings, the loop's blocks, and its runs.
+"""Seed 000's target-tracking loop: controller settings, the loop's composition, and its runs.
 
 What is specific to the paper's experiment (see :mod:`wheelsim.experiments.seed000_target_tracking`
 for the experiment, its equations and citations): the three controller variants
-(:class:`ControllerSettings`), the set-up of a run (:class:`TrackingSetup`), which blocks make the
-loop (:func:`build_blocks`: :mod:`wheelsim.sensors.pose`, :mod:`wheelsim.planning.target_reference`,
-:mod:`wheelsim.estimation.eso` or :mod:`wheelsim.estimation.cv_kalman`,
-:mod:`wheelsim.control.disturbance_rejection`, on :class:`~wheelsim.models.omni3.Omni3EventPlant`),
-and :func:`simulate_tracking`, which runs them as one fused loop on :class:`~wheelsim.sim.Simulator`.
+(:class:`ControllerSettings`), the set-up of a run (:class:`TrackingSetup`), and how they become a
+``closed_loop`` composition (:func:`tracking_composition`: the blocks by their YAML types,
+``noisy_pose_sensor``, ``target_sensor``, ``target_reference``, ``eso`` or ``cv_kalman``,
+``disturbance_rejection``, on the ``omni3`` plant with the set-up's disturbance and pulses;
+validated and wired by :func:`wheelsim.scenario.closed_loop.compose` as a YAML file would be).
+:func:`simulate_tracking` runs that composition as one fused loop, the robots' own (possibly
+per-run) parameters handed to its plant.
 """
 
 from __future__ import annotations

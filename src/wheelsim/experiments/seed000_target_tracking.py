@@ -51,8 +51,10 @@ from :func:`~wheelsim.sim.engine.run_generators`; every controller variant gives
 same names, so the three controllers of a comparison see the same noise, and run i of a batch
 equals run i alone, bitwise.
 
-Every block of the loop is a kernel block, so :func:`simulate_tracking` runs it as one generated
-numba loop (:mod:`wheelsim.sim.compiler`), bitwise equal to the Python engine path (tested).
+The loop is a ``closed_loop`` composition (:func:`~wheelsim.experiments.seed000_closed_loop.tracking_composition`;
+the run folder keeps each case's as ``loop_<case>.yaml``, runnable on its own). Every block of it
+is a kernel block, so :func:`simulate_tracking` runs it as one generated numba loop
+(:mod:`wheelsim.sim.compiler`), bitwise equal to the Python engine path (tested).
 :func:`tracking_costs` runs B robots with B gain sets (every gain may be per run,
 :func:`settings_from_table` builds them from a population) in ONE batch and returns per-run costs.
 

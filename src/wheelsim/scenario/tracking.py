@@ -6,6 +6,14 @@ motor-driven differential drive. With ``robot.type: unicycle`` the inner loop is
 velocity command drives the kinematic robot directly and the controller sees the true pose.
 
 Each case (``cases:``) is one reference path; metrics are computed for the controlled point h.
+
+The loop of a case is a ``closed_loop`` composition (:meth:`TrackingLoop.composition`: blocks
+``hall_encoder``, ``odometry`` or ``pose_sensor``, ``martins_tanh`` on the case's path,
+``wheel_speed_reference``, ``pi``, by their YAML types), validated and wired by
+:func:`~wheelsim.scenario.closed_loop.compose`; the run folder keeps it as ``loop_<case>.yaml``.
+The sections here say what the paper varies (robot, encoder, PI tuning, controller, paths); the
+composition is derived from them (the PI gains by direct synthesis on the nominal robot, the
+firmware's geometry from it).
 """
 
 from __future__ import annotations
