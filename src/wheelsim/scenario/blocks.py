@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Any, Literal
 
-from pydantic import Field, NonNegativeFloat, PositiveFloat, model_validator
+from pydantic import Field, NonNegativeFloat, PositiveFloat, field_validator, model_validator
 
 from ..control.disturbance_rejection import DisturbanceRejectionController
 from ..control.kinematic import MartinsTanhController, WheelSpeedReference
@@ -469,19 +469,18 @@ class MartinsTanhBlock(_PathBlock):
     e = p_d - h, h = [x + a cos theta, y + a sin theta]. Also writes ``handle_reference`` p_d(t).
     """
 
-    handle_distance: float = Field(0.1, description="a, h ahead of the axle [m]; non-zero")
-    gains: Vec2 = Field((1.0, 1.0), description="(k_x, k_y) [1/s]")
-    saturation: Vec2 = Field((0.1, 0.1), description="(l_x, l_y) [m/s]")
+    handle_distance: float = Field(0.1, description="a, h ahead of the axle [m]; non-zero (eq. 19 is singular at a = 0)")
+    gains: tuple[Positive, Positive] = Field((1.0, 1.0), description="(k_x, k_y) [1/s]")
+    saturation: tuple[Positive, Positive] = Field((0.1, 0.1), description="(l_x, l_y) [m/s]")
     pose: str = _input("pose_estimate", "[x, y, theta] the controller believes")
     output: str = _output("velocity_command", "[v, Omega] [m/s, rad/s]")
 
-    @model_validator(mode="after")
-    def _check(self):
-        if self.handle_distance == 0:
-            raise ValueError("handle_distance must be non-zero (eq. 19 is singular at a = 0)")
-        if min(self.gains) <= 0 or min(self.saturation) <= 0:
-            raise ValueError("gains and saturation must be positive")
-        return self
+    @field_validator("handle_distance")
+    @classmethod
+    def _non_zero(cls, value: float) -> float:
+        if value == 0:
+            raise ValueError("must be non-zero: eq. (19) is singular at a = 0")
+        return value
 
 
 @BLOCKS.register("martins_tanh", MartinsTanhBlock)
