@@ -146,3 +146,49 @@ def test_plot_returns_a_figure(result):
     fig = result.plot()
     assert len(fig.get_axes()) == len(result.signals)
     plt.close(fig)
+
+
+def test_load_reads_a_run_folder_by_case(result, tmp_path):
+    from wheelsim.scenario import load_results, save_results
+
+    other = result.select([1, 0])
+    save_results(tmp_path / "timeseries.npz", {"line": result, "circle": other})
+    assert Result.load(tmp_path, case="circle").equals(other)
+    assert Result.load(tmp_path / "timeseries.npz", case="line").equals(result)
+    with pytest.raises(KeyError, match="line, circle"):
+        Result.load(tmp_path)  # two cases: which one must be said
+    with pytest.raises(KeyError, match="no case 'lien'"):
+        Result.load(tmp_path, case="lien")
+    assert list(load_results(tmp_path)) == ["line", "circle"]
+    single = tmp_path / "one"
+    single.mkdir()
+    save_results(single / "timeseries.npz", {"only": result})
+    assert Result.load(single).equals(result)
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(FileNotFoundError, match="not a run folder"):
+        Result.load(tmp_path / "empty")
+
+
+def test_repr_is_one_short_line(result):
+    text = repr(result)
+    assert "\n" not in text and len(text) < 300
+    assert f"{result.batch_size} run(s) x {len(result.time)} samples" in text
+    assert "voltage[right, left] V" in text
+    assert "array(" not in text
+
+
+def test_to_xarray_labels_every_axis_and_keeps_values(result):
+    ds = result.to_xarray()
+    assert list(ds["run"].values) == list(range(result.batch_size))
+    np.testing.assert_array_equal(ds["time"].values, result.time)
+    np.testing.assert_array_equal(ds["voltage"].sel(voltage_component="left").values, result["voltage.left"])
+    np.testing.assert_array_equal(ds["state"].sel(state_component="x").values, result["state.x"])
+    assert ds["voltage"].attrs["units"] == "V"
+
+
+def test_to_xarray_without_xarray_says_how_to_install(result, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "xarray", None)  # import xarray now fails
+    with pytest.raises(ImportError, match=r"wheelsim\[xarray\]"):
+        result.to_xarray()

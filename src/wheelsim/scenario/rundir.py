@@ -46,10 +46,8 @@ def save_results(path: Path, results: Mapping[str, Result]) -> Path:
 
 
 def load_results(path: str | Path) -> dict[str, Result]:
-    """Read the cases written by :func:`save_results`."""
-    with np.load(Path(path), allow_pickle=False) as data:
-        cases = sorted({k.split("/", 1)[0] for k in data.files}, key=lambda c: data.files.index(f"{c}/time"))
-        return {case: Result.from_arrays(data, prefix=f"{case}/") for case in cases}
+    """Read the cases written by :func:`save_results` (a run folder, or its ``timeseries.npz``)."""
+    return Result.load_cases(path)
 
 
 def write_run_folder(folder: str | Path, writers) -> Path:

@@ -132,10 +132,99 @@ class Result:
         return path
 
     @classmethod
-    def load(cls, path: str | Path) -> "Result":
-        """Read a result written by :meth:`save`."""
-        with np.load(Path(path), allow_pickle=False) as data:
-            return cls.from_arrays(data)
+    def load(cls, path: str | Path, case: str | None = None) -> Result:
+        """Read a result written by :meth:`save`, or one case of a run folder.
+
+        Parameters
+        ----------
+        path
+            A file written by :meth:`save`; a run folder written by ``wheelsim run`` (its
+            ``timeseries.npz`` is read); or that ``timeseries.npz`` itself.
+        case
+            Which case of a run folder; may be left out when the folder holds one case.
+
+        Raises
+        ------
+        FileNotFoundError
+            No such file, or a folder without ``timeseries.npz``.
+        KeyError
+            ``case`` is not in the run folder, or it was left out and the folder holds several
+            (the message names them).
+        """
+        path = Path(path)
+        if path.is_dir():
+            if not (path / "timeseries.npz").is_file():
+                raise FileNotFoundError(f"{path} is a folder without timeseries.npz: not a run folder")
+            path = path / "timeseries.npz"
+        with np.load(path, allow_pickle=False) as data:
+            if "header" in data.files:
+                if case is not None:
+                    raise KeyError(f"{path} holds one result (written by Result.save), not cases; drop case=")
+                return cls.from_arrays(data)
+            cases = cls._cases_in(data)
+            if case is None and len(cases) == 1:
+                case = cases[0]
+            if case is None or case not in cases:
+                what = "give case=" if case is None else f"no case {case!r};"
+                raise KeyError(f"{path} holds cases {', '.join(cases)}: {what} one of them "
+                               "(Result.load_cases reads them all)")
+            return cls.from_arrays(data, prefix=f"{case}/")
+
+    @staticmethod
+    def _cases_in(data) -> list[str]:
+        """The case names of a run folder's archive, in the order they were written."""
+        return [k[: -len("/header")] for k in data.files if k.endswith("/header")]
+
+    @classmethod
+    def load_cases(cls, path: str | Path) -> dict[str, Result]:
+        """Every case of a run folder (or of its ``timeseries.npz``), in the order written."""
+        path = Path(path)
+        if path.is_dir():
+            path = path / "timeseries.npz"
+        with np.load(path, allow_pickle=False) as data:
+            return {case: cls.from_arrays(data, prefix=f"{case}/") for case in cls._cases_in(data)}
+
+    def __repr__(self) -> str:
+        if not self.signals:
+            return "Result(no signals)"
+        span = f"{self.time[0]:g}-{self.time[-1]:g} s" if len(self.time) else "no samples"
+        parts = []
+        for name, data in list(self.signals.items())[:8]:
+            labels = self.labels.get(name)
+            comps = f"[{', '.join(labels)}]" if labels and len(labels) <= 4 else (f"[{data.shape[2]}]" if data.ndim == 3 else "")
+            unit = self.units.get(name, "")
+            parts.append(f"{name}{comps}" + (f" {unit}" if unit and "," not in unit else ""))
+        more = f", ... {len(self.signals) - 8} more" if len(self.signals) > 8 else ""
+        path = f", path {self.meta['path']}" if "path" in self.meta else ""
+        return (f"Result({self.batch_size} run(s) x {len(self.time)} samples, {span}{path}; "
+                f"{', '.join(parts)}{more})")
+
+    def to_xarray(self):
+        """The result as an :class:`xarray.Dataset`: one variable per signal, labelled axes.
+
+        Dimensions are ``run`` (the run indices of ``meta["run_indices"]`` when present), ``time``
+        [s] and, for a vector signal, ``<signal>_component`` labelled with its component names;
+        each variable's ``units`` attribute holds its unit and the dataset's ``meta`` attribute the
+        run's facts as JSON. Needs the optional ``xarray`` package (``pip install 'wheelsim[xarray]'``).
+        """
+        try:
+            import xarray as xr
+        except ImportError:
+            raise ImportError("Result.to_xarray needs the optional package xarray: "
+                              "pip install 'wheelsim[xarray]' (or pip install xarray)") from None
+        runs = self.meta.get("run_indices")
+        if not isinstance(runs, list) or len(runs) != self.batch_size:
+            runs = list(range(self.batch_size))
+        coords: dict[str, Any] = {"run": runs, "time": ("time", self.time, {"units": "s"})}
+        variables = {}
+        for name, data in self.signals.items():
+            dims: tuple[str, ...] = ("run", "time")
+            if data.ndim == 3:
+                comp = f"{name}_component"
+                dims += (comp,)
+                coords[comp] = list(self.labels.get(name) or [str(i) for i in range(data.shape[2])])
+            variables[name] = (dims, data, {"units": self.units.get(name, "")})
+        return xr.Dataset(variables, coords=coords, attrs={"meta": json.dumps(self.meta)})
 
     def _columns(self) -> list[tuple[str, str, np.ndarray]]:
         """(column name, unit, (B, T) array) for every scalar component, in signal order."""
