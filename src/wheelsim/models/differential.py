@@ -49,6 +49,10 @@ __all__ = [
     "DifferentialDrivePlant",
     "UnicyclePlant",
     "SEED001_ROBOT",
+    "SEED002_WHEEL_DRIVE",
+    "SEED002_ROBOT",
+    "seed002_velocity_model",
+    "seed002_extended_model",
     "body_velocity",
     "wheel_speeds",
     "point_velocity",
@@ -177,6 +181,91 @@ SEED001_ROBOT = DifferentialDriveParams(
     motor_left=SEED001_LEFT_MOTOR,
     source="seed 001 sec. 1.1 and REFERENCES.md; yaw inertia assumed (uniform slab)",
 )
+
+
+#: Seed 002's wheel drive as a torque source (Table 1 and eqs. 27-29): the drive imposes the motor
+#: current, so the wheel torque is tau = k u - c w with u the command and w the wheel speed. In this
+#: module's motor law tau = K_t (V - K_e w)/R_a - B w that is R_a = 1, K_t = k, K_e = 0, B = c, with
+#: V read as the command u [N m per unit gain]. The seed prints no k, c or wheel inertia: k = 1 (u in
+#: N m), c = 1 N m s/rad (eq. 29's "a_1 = -2/(M r^2 + 2 I_w)" is -2c/(...) with c = 1 in SI), I_w the
+#: inertia of a 2 kg solid disc of radius 0.125 m, (1/2) 2 0.125^2 = 0.015625 kg m^2; command limit
+#: 20 N m (assumed).
+SEED002_WHEEL_DRIVE = DCMotorParams(
+    resistance=1.0,
+    torque_constant=1.0,
+    back_emf_constant=0.0,
+    viscous_friction=1.0,
+    inertia=0.5 * 2.0 * 0.125**2,
+    voltage_limit=20.0,
+    source="seed 002 eqs. (27)-(29): torque-commanded wheel, k = 1, c = 1 N m s/rad, I_w of a 2 kg disc (assumed)",
+)
+
+#: Seed 002's robot (Table 1): M = 50 kg, r = 0.125 m, 2b = 0.5 m, the same differential drive as
+#: seed 001's (one robot model, other numbers). The yaw inertia I_v is not given: a uniform
+#: 0.6 m x 0.5 m slab of 50 kg, M (a^2 + b^2)/12 = 2.542 kg m^2 (assumed).
+SEED002_ROBOT = DifferentialDriveParams(
+    mass=50.0,
+    yaw_inertia=50.0 * (0.6**2 + 0.5**2) / 12.0,
+    wheel_radius_right=0.125,
+    wheel_radius_left=0.125,
+    track=0.5,
+    motor_right=SEED002_WHEEL_DRIVE,
+    motor_left=SEED002_WHEEL_DRIVE,
+    source="seed 002 Table 1; yaw inertia, wheel inertia, k and c assumed (SEED002_WHEEL_DRIVE)",
+)
+
+
+def seed002_velocity_model(params: DifferentialDriveParams = SEED002_ROBOT) -> tuple[np.ndarray, np.ndarray]:
+    """(A_1, B_1) of seed 002 eq. (31), x_1 = [v, omega], u_1 = [u_r, u_l], from this module's dynamics.
+
+    For equal wheels (radius r, inertia I_w, damping c, gain k; L = b = d/2) and no slip the
+    Lagrange equations of the module docstring decouple into seed 002 eqs. (27)-(29), corrected
+    (REFERENCES.md: omega' depends on omega, not v; the printed minus signs of b_1, b_2 and the
+    missing damping c are typos):
+
+        v'     = a_1 v + b_1 (u_r + u_l),     a_1 = -2 c / (M r^2 + 2 I_w),         b_1 = k r / (M r^2 + 2 I_w)
+        omega' = a_2 omega + b_2 (u_r - u_l), a_2 = -2 c L^2 / (I_v r^2 + 2 I_w L^2), b_2 = k r L / (I_v r^2 + 2 I_w L^2)
+
+    with M the body mass, I_v its yaw inertia, k = K_t / R_a and c = B + K_t K_e / R_a of the motor.
+    The parameters must describe equal wheels without slip (ValueError otherwise).
+    """
+    scalars = [params.wheel_radius_right, params.wheel_radius_left, params.track, params.mass, params.yaw_inertia,
+               params.slip_right, params.slip_left]
+    if any(np.ndim(v) for v in scalars):
+        raise ValueError("seed002_velocity_model needs scalar parameters (one robot)")
+    mr, ml = params.motor_right, params.motor_left
+    r = float(params.wheel_radius_right)
+    same = (r == float(params.wheel_radius_left) and float(mr.inertia) == float(ml.inertia)
+            and float(mr.torque_constant) / float(mr.resistance) == float(ml.torque_constant) / float(ml.resistance))
+    if not same or params.slip_right or params.slip_left:
+        raise ValueError("seed002_velocity_model needs equal wheels and motors and no slip (eqs. 27-29)")
+    k = float(mr.torque_constant) / float(mr.resistance)
+    c = float(mr.viscous_friction) + float(mr.torque_constant) * float(mr.back_emf_constant) / float(mr.resistance)
+    iw, m, iv, half = float(mr.inertia), float(params.mass), float(params.yaw_inertia), 0.5 * float(params.track)
+    den_v = m * r * r + 2.0 * iw
+    den_w = iv * r * r + 2.0 * iw * half * half
+    a1, b1 = -2.0 * c / den_v, k * r / den_v
+    a2, b2 = -2.0 * c * half * half / den_w, k * r * half / den_w
+    return np.array([[a1, 0.0], [0.0, a2]]), np.array([[b1, b1], [b2, -b2]])
+
+
+def seed002_extended_model(params: DifferentialDriveParams = SEED002_ROBOT):
+    """(A, B, C, D) of seed 002 eq. (13) for the velocity model (31) with the lumped disturbance as a state.
+
+    x = [v, omega, d]: d is the unknown acceleration on v' (input disturbance, external force,
+    parameter error, all lumped), omega' has a bounded unknown acceleration w_omega, and d' = h is
+    bounded; w = [w_omega, h]. Measured: y = [v, omega] (wheel encoders give both).
+
+        A = [[a_1, 0, 1], [0, a_2, 0], [0, 0, 0]],  B = [[b_1, b_1], [b_2, -b_2], [0, 0]],
+        C = [[1, 0, 0], [0, 1, 0]],                  D = [[0, 0], [1, 0], [0, 1]].
+    """
+    A1, B1 = seed002_velocity_model(params)
+    A = np.zeros((3, 3))
+    A[:2, :2], A[0, 2] = A1, 1.0
+    B = np.vstack([B1, np.zeros((1, 2))])
+    C = np.eye(3)[:2]
+    D = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    return A, B, C, D
 
 
 def body_velocity(wheel_speed_right, wheel_speed_left, wheel_radius_right, wheel_radius_left, track):

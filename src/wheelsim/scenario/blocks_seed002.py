@@ -1,0 +1,143 @@
+"""YAML names of seed 002's plant and blocks for ``loop: closed_loop`` (see :mod:`.blocks`).
+
+``seed002_robot``: the differential drive of :mod:`wheelsim.models.differential` with seed 002's
+numbers (:data:`~wheelsim.models.differential.SEED002_ROBOT`), input the two wheel torque commands.
+Blocks: ``disturbance_profile`` (smooth steps and sines added to a command), ``bounded_noise_sensor``
+(plant states with uniform bounded noise), ``interval_observer`` (the four designs of
+:mod:`wheelsim.estimation.interval`), ``kanayama`` and ``compensated_velocity`` (seed 002 eqs. 10
+and 15). The builders construct library blocks; nothing here computes anything.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from ..models import differential as dd
+from ..models._params import replace
+from ..planning.disturbance_profile import DisturbanceProfile
+from ..sensors.bounded_noise import BoundedNoiseSensor
+from .blocks import BLOCKS, PLANTS, BlockBase, Matrix, _input, _output
+from .schema import Strict
+
+__all__ = ["Seed002RobotConfig", "DisturbanceProfileBlock", "BoundedNoiseSensorBlock", "IntervalObserverBlock"]
+
+
+class Seed002RobotConfig(Strict):
+    """``type: seed002_robot``: seed 002's robot (Table 1); keys left out keep SEED002_ROBOT's values."""
+
+    mass: float = Field(50.0, gt=0, description="M [kg]")
+    yaw_inertia: float = Field(float(dd.SEED002_ROBOT.yaw_inertia), gt=0, description="I_v [kg m^2] (assumed)")
+    wheel_radius: float = Field(0.125, gt=0, description="r [m]")
+    track: float = Field(0.5, gt=0, description="2b [m]")
+    wheel_inertia: float = Field(float(dd.SEED002_WHEEL_DRIVE.inertia), gt=0, description="I_w [kg m^2] (assumed)")
+    damping: float = Field(1.0, ge=0, description="c [N m s/rad] (eq. 29 reads c = 1)")
+    motor_gain: float = Field(1.0, gt=0, description="k [N m per unit command]")
+    command_limit: float = Field(20.0, gt=0, description="|u| limit")
+    initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    input_signal: str = Field("wheel_torque", description="bus signal the plant reads")
+
+    def params(self) -> dd.DifferentialDriveParams:
+        drive = replace(dd.SEED002_WHEEL_DRIVE, torque_constant=self.motor_gain, viscous_friction=self.damping,
+                        inertia=self.wheel_inertia, voltage_limit=self.command_limit)
+        return replace(dd.SEED002_ROBOT, mass=self.mass, yaw_inertia=self.yaw_inertia, wheel_radius_right=self.wheel_radius,
+                       wheel_radius_left=self.wheel_radius, track=self.track, motor_right=drive, motor_left=drive,
+                       source="seed 002 config")
+
+
+@PLANTS.register("seed002_robot", Seed002RobotConfig)
+def build_seed002_robot(cfg: Seed002RobotConfig) -> dd.DifferentialDrivePlant:
+    """Seed 002's robot: the differential drive with torque-commanded wheels (eqs. 27-31)."""
+    return dd.DifferentialDrivePlant(cfg.params(), initial_pose=cfg.initial_pose, input_signal=cfg.input_signal)
+
+
+class DisturbanceProfileBlock(BlockBase):
+    """``type: disturbance_profile``: u + d(t) (:class:`~wheelsim.planning.disturbance_profile.DisturbanceProfile`)."""
+
+    steps: list[tuple[float, float, list[float]]] = Field([], description="(time, rise time, amplitudes per channel)")
+    sines: list[tuple[float, float, list[float]]] = Field([], description="(frequency Hz, phase rad, amplitudes)")
+    channels: list[str] = Field(["right", "left"], min_length=1)
+    unit: str = ""
+    command: str = _input(..., "the command u")
+    output: str = _output("wheel_torque", "u + d; also <output>_disturbance")
+
+
+@BLOCKS.register("disturbance_profile", DisturbanceProfileBlock)
+def build_disturbance_profile(cfg: DisturbanceProfileBlock) -> DisturbanceProfile:
+    """A known disturbance (smooth steps, sines) added to a command."""
+    return DisturbanceProfile(cfg.period, cfg.steps, cfg.sines, tuple(cfg.channels), command=cfg.command,
+                              output=cfg.output, name=cfg.name or "disturbance", unit=cfg.unit)
+
+
+class BoundedNoiseSensorBlock(BlockBase):
+    """``type: bounded_noise_sensor``: states with uniform noise (:class:`~wheelsim.sensors.bounded_noise.BoundedNoiseSensor`)."""
+
+    states: list[int] = Field([3, 4], min_length=1, description="plant state indices")
+    bound: float | list[float] = Field(..., ge=0, description="noise bound per reading")
+    labels: list[str] | None = None
+    unit: str = ""
+    output: str = _output("velocity_measured", "the readings")
+
+
+@BLOCKS.register("bounded_noise_sensor", BoundedNoiseSensorBlock)
+def build_bounded_noise_sensor(cfg: BoundedNoiseSensorBlock) -> BoundedNoiseSensor:
+    """Plant states with noise uniform in (-bound, bound)."""
+    return BoundedNoiseSensor(cfg.period, cfg.states, cfg.bound, output=cfg.output, labels=cfg.labels, unit=cfg.unit,
+                              name=cfg.name or "bounded_noise_sensor")
+
+
+class IntervalObserverBlock(BlockBase):
+    """``type: interval_observer``: one design of :mod:`wheelsim.estimation.interval`, sampled at ``period``.
+
+    The model is ``model: seed002_extended`` (eq. 13 for seed 002's robot, x = [v, omega, d]) or
+    the matrices A, B, C, D; ``time`` says whether they are continuous or discrete.
+    """
+
+    design: Literal["cooperative", "transformation", "tnl", "bank"]
+    model: Literal["seed002_extended", "matrices"] = "seed002_extended"
+    robot: Seed002RobotConfig = Field(default_factory=Seed002RobotConfig, description="the model's robot (seed002_extended)")
+    A: Matrix | None = None
+    B: Matrix | None = None
+    C: Matrix | None = None
+    D: Matrix | None = None
+    time: Literal["continuous", "discrete"] = "continuous"
+    w_bound: list[float] = Field(..., description="|w_i| <= w_bound[i]")
+    v_bound: list[float] = Field(..., description="|v_i| <= v_bound[i]")
+    x0_box: list[list[float]] = Field(..., description="[[lo...], [hi...]]")
+    poles: list[float] | None = Field(None, description="eig(A - L C) (transformation, bank start) or eig(T A - L C) (tnl)")
+    gain: list[list[float]] | None = Field(None, description="L (cooperative/transformation) instead of the LP / poles")
+    output_weight: float = Field(0.5, description="tnl: N = output_weight pinv(C)")
+    search_iterations: int = Field(300, ge=1, description="bank: Nelder-Mead iterations per gain entry")
+    labels: list[str] | None = None
+    input: str = _input(..., "the applied input u")
+    measurement: str = _input(..., "the measurement y")
+    output: str = _output("interval", "prefix: <output>_lower, <output>_upper", prefix=True)
+
+    def matrices(self):
+        if self.model == "seed002_extended":
+            return dd.seed002_extended_model(self.robot.params())
+        if any(m is None for m in (self.A, self.B, self.C, self.D)):
+            raise ValueError("interval_observer with model: matrices needs A, B, C and D")
+        return tuple(np.atleast_2d(np.asarray(m, float)) for m in (self.A, self.B, self.C, self.D))
+
+
+@BLOCKS.register("interval_observer", IntervalObserverBlock)
+def build_interval_observer(cfg: IntervalObserverBlock):
+    """A guaranteed interval observer (seed 002; designs 1-4 of :mod:`wheelsim.estimation.interval`)."""
+    from ..estimation import interval as iv
+
+    A, B, C, D = cfg.matrices()
+    args = (A, B, C, D, np.array(cfg.w_bound), np.array(cfg.v_bound), np.array(cfg.x0_box), cfg.period, cfg.time)
+    labels = tuple(cfg.labels) if cfg.labels else (("v", "omega", "d") if cfg.model == "seed002_extended" else None)
+    block = {"input": cfg.input, "measurement": cfg.measurement, "output": cfg.output,
+             "name": cfg.name or f"interval_{cfg.design}", "state_labels": labels}
+    gain = None if cfg.gain is None else np.array(cfg.gain)
+    if cfg.design == "cooperative":
+        return iv.cooperative_observer(*args, gain=gain, **block)
+    if cfg.design == "transformation":
+        return iv.transformation_observer(*args, gain=gain, poles=cfg.poles, **block)
+    if cfg.design == "tnl":
+        return iv.tnl_observer(*args, poles=cfg.poles, output_weight=cfg.output_weight, **block)
+    return iv.bank_observer(*args, poles=cfg.poles, search_iterations=cfg.search_iterations, **block)
