@@ -132,6 +132,7 @@ class MartinsTanhController(KernelBlockMixin):
         self.saturation = saturation
         self.pose, self.output = pose, output
         self.inputs = (pose,)
+        self.input_shapes = {pose: (3,)}  # [x, y, theta]
         self.outputs = {
             output: SignalSpec((2,), "m/s, rad/s", ("v", "omega")),
             "handle_reference": SignalSpec((2,), "m", ("x", "y")),
@@ -197,6 +198,7 @@ class WheelSpeedReference(KernelBlockMixin):
         self.wheel_radius, self.track = wheel_radius, track
         self.command, self.output = command, output
         self.inputs = (command,)
+        self.input_shapes = {command: (2,)}  # [v, Omega]
         self.outputs = {output: SignalSpec((2,), "rad/s", ("right", "left"))}
 
     def kernel_setup(self, batch: int) -> KernelSetup:

@@ -77,6 +77,7 @@ class Odometry(KernelBlockMixin):
         self.initial_pose = np.asarray(initial_pose, dtype=float)
         self.measurement, self.output = measurement, output
         self.inputs = (measurement,)
+        self.input_shapes = {measurement: (2,)}  # [w_R, w_L]
         self.outputs = {output: SignalSpec((3,), "m, m, rad", ("x", "y", "theta"))}
 
     def kernel_setup(self, batch: int) -> KernelSetup:
@@ -112,6 +113,7 @@ class PoseSensor(KernelBlockMixin):
         if len(self.pose_states) != 3:
             raise ValueError(f"pose_states names the 3 states x, y, theta; got {pose_states!r}")
         self.outputs = {output: SignalSpec((3,), "m, m, rad", ("x", "y", "theta"))}
+        self.input_shapes = {"state": (max(self.pose_states) + 1,)}  # the plant has at least these states
 
     def kernel_setup(self, batch: int) -> KernelSetup:
         """No state; the state indices as the parameter row; zeros held before the first sample."""
