@@ -49,9 +49,12 @@ from .lqr import lqr_gains
 __all__ = ["compensated_law", "compensated_law_run", "compensated_law_kernel", "DisturbanceRejectionController"]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _solve_in_place(mat, rhs):
-    """Solve mat x = rhs by Gaussian elimination with partial pivoting; x overwrites rhs."""
+    """Solve mat x = rhs by Gaussian elimination with partial pivoting; x overwrites rhs.
+
+    Inlined into its callers: called through LLVM, it would count references to its two arrays
+    at every call, which the fused loop (compiled without reference counting) otherwise avoids."""
     n = rhs.shape[0]
     for col in range(n):
         piv = col

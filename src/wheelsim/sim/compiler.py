@@ -69,21 +69,20 @@ class LoopStructure:
 
 @dataclass(frozen=True)
 class LoopSizes:
-    """The loop's array sizes, known when it first runs; the generated source writes them in as
-    literals (structure, never values), so every loop bound and every view a kernel sees has a
-    compile-time length and LLVM unrolls the small loops.
+    """The array sizes the generated source writes in as literals (structure, never values).
 
     n_states
-        Plant state size.
+        Plant state size: every state loop and the RK4 stages have a constant trip count.
     signals
-        Per bus signal of :attr:`LoopStructure.signals`, its flattened size.
-    blocks
-        Per block: (state size, parameter-row width, noise size).
+        Per bus signal of :attr:`LoopStructure.signals`: its flattened size if some kernel reads it
+        (or it drives the plant), else None. A kernel sizes its loops from its inputs (channels,
+        axes, inputs), so with literal input lengths LLVM unrolls them; outputs nobody reads, block
+        states and parameter rows keep run-time lengths, so loops that differ only in those (an
+        observer of order 1 or 2, with its longer state) share one compiled function.
     """
 
     n_states: int
-    signals: tuple[int, ...]
-    blocks: tuple[tuple[int, int, int], ...]
+    signals: tuple[int | None, ...]
 
 
 def _source(st: LoopStructure, sz: LoopSizes) -> tuple[str, list]:
@@ -93,13 +92,11 @@ def _source(st: LoopStructure, sz: LoopSizes) -> tuple[str, list]:
     nothing (the caller passes every buffer), so its array views need no counts, and none of the
     atomic increments and decrements numba would otherwise emit around every inlined kernel call
     (about 14 per block tick, and 8 per call of a non-inlined right-hand side) is left in the loop.
-    Every per-run array a kernel sees is a borrowed view (:mod:`wheelsim.sim.views`) of literal
-    length, so shape-derived loop counts are constants.
+    The bus signals kernels read are borrowed views (:mod:`wheelsim.sim.views`) of literal length
+    (:class:`LoopSizes`), so the loop counts kernels derive from them are constants.
     """
     sig = {name: f"sig_{i}" for i, name in enumerate(st.signals)}
     sig["state"] = "x"
-    size = dict(zip(st.signals, sz.signals))
-    size["state"] = sz.n_states
     n = sz.n_states
     kernels = [st.plant_rhs] + [blk[0] for blk in st.blocks]
     imports = []
@@ -121,17 +118,14 @@ def _source(st: LoopStructure, sz: LoopSizes) -> tuple[str, list]:
     L.append("x = X[b]")
     L.append("p = pp[b]")
     for i, w in enumerate(sz.signals):
-        L.append(f"sig_{i} = vector_view(I_{i}, b * {w}, {w})")
-    for i, (_, ins, outs, noise, table, latent) in enumerate(st.blocks):
-        ns, np_, nn = sz.blocks[i]
-        L.append(f"st_{i} = vector_view(S_{i}, b * {ns}, {ns})")
-        L.append(f"pa_{i} = vector_view(P_{i}, b * {np_}, {np_})")
-        if noise:
-            L.append(f"nz_{i} = N_{i}[b]")
+        L.append(f"sig_{i} = I_{i}[b]" if w is None else f"sig_{i} = vector_view(I_{i}, b * {w}, {w})")
+    for i, blk in enumerate(st.blocks):
+        L.append(f"st_{i} = S_{i}[b]")
+        L.append(f"pa_{i} = P_{i}[b]")
         L.append(f"tk_{i} = 0")
         L.append(f"nx_{i} = 0")
         L.append(f"per_{i} = per[{i}]")
-        if latent:
+        if blk[5]:
             L.append(f"lat_{i} = lat[{i}]")
             L.append(f"ns_{i} = D_{i}_0.shape[0]")
             L.append(f"dl_{i} = 0")
@@ -145,21 +139,20 @@ def _source(st: LoopStructure, sz: LoopSizes) -> tuple[str, list]:
             W.append(f"while dl_{i} < tk_{i} and dl_{i} * per_{i} + lat_{i} <= k:")
             W.append(f"    slot = dl_{i} % ns_{i}")
             for j, o in enumerate(outs):
-                W.append(f"    for j in range({size[o]}):")
+                W.append(f"    for j in range({sig[o]}.shape[0]):")
                 W.append(f"        {sig[o]}[j] = D_{i}_{j}[slot, j]")
             W.append(f"    dl_{i} += 1")
     W.append("t = k * dt")
     for i, (_, ins, outs, noise, table, latent) in enumerate(st.blocks):
-        nn = sz.blocks[i][2]
         W.append(f"if k == nx_{i}:")
         W.append(f"    nx_{i} += per_{i}")
         if latent:
             W.append(f"    slot = tk_{i} % ns_{i}")
-            targets = [f"vector_view(D_{i}_{j}[slot], 0, {size[o]})" for j, o in enumerate(outs)]
+            targets = [f"D_{i}_{j}[slot]" for j in range(len(outs))]
         else:
             targets = [sig[o] for o in outs]
         call = [f"tk_{i}", "t", f"st_{i}", f"pa_{i}",
-                f"vector_view(nz_{i}, tk_{i} * {nn}, {nn})" if noise else "EMPTY",
+                f"N_{i}[b, tk_{i}]" if noise else "EMPTY",
                 f"T_{i}[tk_{i}]" if table else "EMPTY"] + ["EMPTY" if n_ is None else sig[n_] for n_ in ins] + targets
         W.append(f"    kernel_{i}({', '.join(call)})")
         W.append(f"    tk_{i} += 1")
@@ -169,7 +162,8 @@ def _source(st: LoopStructure, sz: LoopSizes) -> tuple[str, list]:
     W.append("        rec_state[b, row, j] = x[j]")
     for name in st.recorded:
         i = st.signals.index(name)
-        W.append(f"    for j in range({sz.signals[i]}):")
+        w = sz.signals[i]
+        W.append(f"    for j in range({f'sig_{i}.shape[0]' if w is None else w}):")
         W.append(f"        R_{i}[b, row, j] = sig_{i}[j]")
     W.append("    row += 1")
     W.append("if k >= n_steps:")
@@ -295,40 +289,29 @@ class FusedLoop:
         """
         st = self.structure
         batch, n = x0.shape
-        sizes = LoopSizes(
-            n_states=int(n),
-            signals=tuple(int(initial[name].shape[1]) for name in st.signals),
-            blocks=tuple((int(s.shape[1]), int(p.shape[1]), int(noise.shape[2]) if blk[3] else 0)
-                         for (s, p, noise, _), blk in zip(block_arrays, st.blocks)),
-        )
+        read = {name for blk in st.blocks for name in blk[1] if name is not None} | {st.input_signal}
+        sizes = LoopSizes(int(n), tuple(int(initial[name].shape[1]) if name in read else None for name in st.signals))
         fn = self.load(sizes)
         fail = np.full(batch, -1, dtype=np.int64)
         x_end = np.array(x0, dtype=float, order="C")  # advanced in place: the final states
         per = np.asarray(periods, dtype=np.int64)
         lat = np.asarray(latencies, dtype=np.int64)
-        # per-run arrays flattened run-major, so the function takes run b's row as a view of literal length
-        states = [np.array(s, dtype=float, order="C").reshape(-1) for s, _, _, _ in block_arrays]
-        prms = [np.ascontiguousarray(p, dtype=float).reshape(-1) for _, p, _, _ in block_arrays]
-        noises = [np.ascontiguousarray(noise, dtype=float).reshape(noise.shape[0], -1) if blk[3] else _NO_NOISE
-                  for (_, _, noise, _), blk in zip(block_arrays, st.blocks)]
-        tables = [np.ascontiguousarray(table, dtype=float) if blk[4] else _NO_TABLE
-                  for (_, _, _, table), blk in zip(block_arrays, st.blocks)]
-        bus = [np.array(initial[name], dtype=float, order="C").reshape(-1) for name in st.signals]
+        states = [np.array(s, dtype=float, order="C") for s, _, _, _ in block_arrays]  # advanced in place
+        bus = [np.array(initial[name], dtype=float, order="C") for name in st.signals]  # likewise
+        widths = {name: bus[i].shape[1] for i, name in enumerate(st.signals)}
         # slots of each latent block's delay line: the outputs of its last lat // per + 1 ticks
         slots = [int(lat[i]) // int(per[i]) + 1 if blk[5] else 0 for i, blk in enumerate(st.blocks)]
 
         def call(sl: slice) -> None:
-            # every per-run array is sliced on its leading (run) axis: contiguous views
+            # every per-run array is sliced on its leading (run) axis: contiguous views; a signal of
+            # literal length is passed flat (run b's values at b * size)
             args = [np.int64(n_steps), float(dt), np.int64(every), bound, x_end[sl], params[sl], fail[sl],
                     state_record[sl], per, lat, np.empty(5 * n)]
-            for i, blk in enumerate(st.blocks):
-                s_w, p_w = sizes.blocks[i][0], sizes.blocks[i][1]
-                args += [states[i][sl.start * s_w:sl.stop * s_w], prms[i][sl.start * p_w:sl.stop * p_w],
-                         noises[i][sl] if blk[3] else noises[i], tables[i]]
-                if blk[5]:  # this thread's own delay line, reused run after run
-                    args += [np.empty((slots[i], st_size)) for st_size in
-                             (sizes.signals[st.signals.index(o)] for o in blk[2])]
-            args += [b[sl.start * w:sl.stop * w] for b, w in zip(bus, sizes.signals)]
+            for i, ((_, prm, noise, table), blk) in enumerate(zip(block_arrays, st.blocks)):
+                args += [states[i][sl], prm[sl], noise[sl] if blk[3] else _NO_NOISE, table if blk[4] else _NO_TABLE]
+                if blk[5]:  # this call's own delay line, reused run after run
+                    args += [np.empty((slots[i], widths[o])) for o in blk[2]]
+            args += [v[sl] if w is None else v[sl].reshape(-1) for v, w in zip(bus, sizes.signals)]
             args += [records[name][sl] for name in st.recorded]
             fn(*args)
 
@@ -345,5 +328,5 @@ class FusedLoop:
 
 
 #: What the function gets for a block without noise or without a table (never read).
-_NO_NOISE = np.zeros((1, 0))
+_NO_NOISE = np.zeros((1, 1, 0))
 _NO_TABLE = np.zeros((1, 0))
