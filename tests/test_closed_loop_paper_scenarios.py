@@ -273,6 +273,32 @@ def test_new_blocks_name_the_key_of_a_mistake(blocks, key, words):
         assert word in str(info.value), str(info.value)
 
 
+SETPOINT = {"type": "setpoint", "period": 0.01, "values": [1.0, 1.0], "output": "wheel_speed_reference"}
+SEVEN = {"type": "static_gain", "period": 0.01, "gain": 1.0, "size": 7, "input": "state", "output": "seven"}
+POSE3 = {"type": "pose_sensor", "name": "true_pose", "period": 0.01, "output": "pose3"}
+
+
+@pytest.mark.parametrize("extra, fix, key", [
+    ({"type": "martins_tanh", "period": 0.01, "path": {"type": "line"}, "pose": "voltage", "output": "cmd"},
+     {"pose": "pose3"}, "pose"),  # the PI's 2 voltages read as a pose
+    ({"type": "odometry", "period": 0.01, "wheel_radius": 0.06, "track": 0.6, "measurement": "seven"},
+     {"measurement": "wheel_speed_measured"}, "measurement"),
+    ({"type": "wheel_speed_reference", "period": 0.01, "wheel_radius": 0.06, "track": 0.6, "command": "seven", "output": "w"},
+     {"command": "wheel_speed_measured"}, "command"),
+    ({"type": "target_reference", "period": 0.01, "measurement": "seven"}, {"measurement": "wheel_speed_measured"},
+     "measurement"),
+    ({"type": "pose_sensor", "period": 0.01, "pose_states": [0, 1, 9], "output": "p"}, {"pose_states": [0, 1, 2]}, None),
+])
+def test_new_blocks_refuse_a_signal_of_the_wrong_shape(extra, fix, key):
+    """The same block reading a right-sized signal composes; the wrong size is refused at its key."""
+    blocks = [ENC, SETPOINT, PI, SEVEN, POSE3]
+    compose(_doc([*blocks, {**extra, **fix}]))
+    with pytest.raises(ConfigError) as info:
+        compose(_doc([*blocks, extra]))
+    expected = ("blocks", 5) if key is None else ("blocks", 5, key)
+    assert tuple(info.value.key_path) == expected, (info.value.key_path, str(info.value))
+
+
 def test_target_and_plant_sections_refuse_what_they_cannot_mean():
     target_ref = {"type": "target_reference", "period": 0.001, "mode": "exact",
                   "target": {"waypoints": [[1, 0], [0, 1], [-1, 0]], "radius": 2.0}}

@@ -397,10 +397,13 @@ class TargetReferenceBlock(BlockBase):
 @BLOCKS.register("target_reference", TargetReferenceBlock)
 def build_target_reference(cfg: TargetReferenceBlock) -> TargetReference:
     """Reference q_d, q_d', q_d'' from a target: Kalman-filtered or exact (seed 000 sec. 4)."""
-    return TargetReference(cfg.target.build(), cfg.period, cfg.heading, cfg.mode, measurement=cfg.measurement,
-                           measurement_period=cfg.measurement_period, acceleration_noise=cfg.acceleration_noise,
-                           measurement_std=cfg.measurement_std, noise_model=cfg.noise_model,
-                           initial_velocity_std=cfg.initial_velocity_std, name=cfg.name or "target_filter")
+    block = TargetReference(cfg.target.build(), cfg.period, cfg.heading, cfg.mode, measurement=cfg.measurement,
+                            measurement_period=cfg.measurement_period, acceleration_noise=cfg.acceleration_noise,
+                            measurement_std=cfg.measurement_std, noise_model=cfg.noise_model,
+                            initial_velocity_std=cfg.initial_velocity_std, name=cfg.name or "target_filter")
+    # the filter reads [x, y]; the class (kernel code, planning/target_reference.py) does not declare it yet
+    block.input_shapes = {name: (2,) for name in block.inputs}
+    return block
 
 
 # ---------------------------------------------------------------------------------------- pose, odometry (seed 001)
