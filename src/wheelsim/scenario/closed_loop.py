@@ -23,6 +23,10 @@ plant steps; each error names the key.
 
 The loop fuses into one compiled function when every block has a kernel (all of the registered
 ones do). ``metrics`` compute per-run numbers from the recorded signals; ``expect`` may check them.
+
+An experiment builds its loop the same way from a dict (:func:`compose`, giving a
+:class:`Composition`): the seed 000 and seed 001 scenarios turn each case into such a document,
+run it, and write it to the run folder as a ``loop: closed_loop`` file that reruns the case.
 """
 
 from __future__ import annotations
