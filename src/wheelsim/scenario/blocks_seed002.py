@@ -22,7 +22,8 @@ from ..sensors.bounded_noise import BoundedNoiseSensor
 from .blocks import BLOCKS, PLANTS, BlockBase, Matrix, _input, _output
 from .schema import Strict
 
-__all__ = ["Seed002RobotConfig", "DisturbanceProfileBlock", "BoundedNoiseSensorBlock", "IntervalObserverBlock"]
+__all__ = ["Seed002RobotConfig", "DisturbanceProfileBlock", "BoundedNoiseSensorBlock", "IntervalObserverBlock",
+           "KanayamaBlock", "CompensatedVelocityBlock"]
 
 
 class Seed002RobotConfig(Strict):
@@ -141,3 +142,48 @@ def build_interval_observer(cfg: IntervalObserverBlock):
     if cfg.design == "tnl":
         return iv.tnl_observer(*args, poles=cfg.poles, output_weight=cfg.output_weight, **block)
     return iv.bank_observer(*args, poles=cfg.poles, search_iterations=cfg.search_iterations, **block)
+
+
+class KanayamaBlock(BlockBase):
+    """``type: kanayama``: seed 002 eq. (10) on a reference (:class:`~wheelsim.control.kanayama.KanayamaController`)."""
+
+    k1: float = Field(..., gt=0)
+    k2: float = Field(..., gt=0)
+    k3: float | None = Field(None, gt=0, description="default 2 sqrt(k2): critically damped")
+    reference: Literal["circle", "figure_eight"] = "circle"
+    size: float = Field(2.0, gt=0, description="circle radius or figure-eight half width [m]")
+    trajectory_period: float = Field(25.0, gt=0, description="time of one lap [s]")
+    output: str = _output("velocity_command", "Theta_c; also <output>_rate and <output>_error")
+
+
+@BLOCKS.register("kanayama", KanayamaBlock)
+def build_kanayama(cfg: KanayamaBlock):
+    """Kanayama's tracking law (seed 002 eqs. 8-10, corrected)."""
+    from ..control.kanayama import KanayamaController
+
+    return KanayamaController(cfg.k1, cfg.k2, cfg.k3, cfg.period, kind=cfg.reference, size=cfg.size,
+                              trajectory_period=cfg.trajectory_period, output=cfg.output, name=cfg.name or "kanayama")
+
+
+class CompensatedVelocityBlock(BlockBase):
+    """``type: compensated_velocity``: seed 002 eq. (15) (:class:`~wheelsim.control.velocity_compensation.CompensatedVelocityController`)."""
+
+    robot: Seed002RobotConfig = Field(default_factory=Seed002RobotConfig, description="the nominal model (eq. 31)")
+    kx: float | list[float] = Field(..., description="K_x")
+    compensation: float = Field(..., ge=0, le=1, description="K_d: 1 compensates the ESO's estimate, 0 does not")
+    limit: float = Field(float("inf"), gt=0)
+    command: str = _input("velocity_command", "Theta_c (and <command>_rate)")
+    velocity: str = _input("eso_error_rate", "Theta^")
+    lumped: str = _input("eso_disturbance", "f^ = A Theta + D")
+    output: str = _output("torque_command", "the torque command")
+
+
+@BLOCKS.register("compensated_velocity", CompensatedVelocityBlock)
+def build_compensated_velocity(cfg: CompensatedVelocityBlock):
+    """The velocity law of seed 002 eq. (15) with or without disturbance compensation."""
+    from ..control.velocity_compensation import CompensatedVelocityController
+
+    A, B = dd.seed002_velocity_model(cfg.robot.params())
+    return CompensatedVelocityController(A, B, cfg.kx, cfg.compensation, cfg.period, limit=cfg.limit, command=cfg.command,
+                                         velocity=cfg.velocity, lumped=cfg.lumped, output=cfg.output,
+                                         name=cfg.name or "velocity_controller")
