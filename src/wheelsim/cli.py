@@ -19,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import __version__
+from . import __version__, identify_cli
 from .errors import ConfigError, ResourceError, SimulationDiverged, WheelsimError
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
@@ -81,6 +81,7 @@ def _parser() -> argparse.ArgumentParser:
     exp = sub.add_parser("explain", parents=[common], help="what a config key means: type, default, unit, bounds")
     exp.add_argument("key", nargs="?", help="dotted key path, e.g. sim.dt, robot.mass, monte_carlo.runs")
     exp.add_argument("--all", action="store_true", help="the whole config reference (Markdown)")
+    identify_cli.add_parser(sub)
     return parser
 
 
@@ -316,6 +317,7 @@ def _cmd_explain(args) -> int:
 
 COMMANDS = {"run": _cmd_run, "sweep": _cmd_sweep, "validate": _cmd_validate, "list": _cmd_list,
             "explain": _cmd_explain}
+COMMANDS["identify"] = identify_cli.run
 
 
 def _interrupted(exc: BaseException) -> bool:

@@ -1,0 +1,112 @@
+"""``wheelsim identify RECORDING.csv``: B and J of a DC motor, with intervals, from a bench recording.
+
+The command reads the CSV (its ``#`` header and an optional ``--columns`` map,
+:mod:`wheelsim.identification.recording`), identifies the motor
+(:func:`wheelsim.identification.robust.identify_recording`), prints B, J and the dry friction
+with their confidence intervals and writes a report folder (report.md, fit.png, results.json)
+atomically. Exit 0 on success, 2 on bad input (one line naming the file and the column or key).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .errors import ConfigError
+
+__all__ = ["example_recording_dirs", "resolve_recording", "add_parser", "run"]
+
+EXIT_OK, EXIT_BAD_INPUT = 0, 2
+
+
+def example_recording_dirs() -> list[Path]:
+    """Where shipped example recordings are looked for: ./examples/data, the checkout's, the package's."""
+    here = Path(__file__).resolve()
+    dirs = [Path.cwd() / "examples" / "data", here.parents[2] / "examples" / "data", here.parent / "examples" / "data"]
+    seen, out = set(), []
+    for d in dirs:
+        if d.is_dir() and d.resolve() not in seen:
+            seen.add(d.resolve())
+            out.append(d)
+    return out
+
+
+def resolve_recording(name: str, suffix: str = ".csv") -> Path:
+    """A path as given, or the shipped example of that name (with or without ``suffix``)."""
+    path = Path(name)
+    if path.exists():
+        return path
+    for d in example_recording_dirs():
+        for candidate in (d / name, d / f"{name}{suffix}"):
+            if candidate.is_file():
+                return candidate
+    raise ConfigError("no such file, and no shipped example recording of that name (examples/data/)", file=name)
+
+
+def add_parser(subparsers) -> None:
+    """Register ``identify`` on the ``wheelsim`` sub-command parsers."""
+    p = subparsers.add_parser("identify", help="identify a DC motor's B and J (with intervals) from a bench recording CSV")
+    p.add_argument("recording", help="CSV file (time, voltage or pwm, speed or counts, optional current), "
+                   "or the name of a shipped example in examples/data/")
+    p.add_argument("--columns", metavar="MAP.yaml", help="column map for another CSV layout (see docs/identify.md)")
+    p.add_argument("--out", metavar="DIR", help="report folder to create (default runs/identify-<recording>)")
+    p.add_argument("--no-plots", action="store_true", help="skip the figure")
+    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help=argparse.SUPPRESS)
+
+
+def _interval(name: str, est, unit: str, level: str) -> str:
+    return f"  {name:<4}= {est.value:.5g} {unit:<10} {level} interval [{est.low:.5g}, {est.high:.5g}]"
+
+
+def run(args) -> int:
+    """Run ``wheelsim identify``; returns the exit code (0 ok, 2 bad input)."""
+    import matplotlib
+
+    from .identification.recording import load_recording
+    from .identification.report import write_report
+    from .identification.robust import IdentificationError, identify_recording
+    from .scenario.rundir import default_run_folder
+
+    matplotlib.use("Agg")
+    try:
+        path = resolve_recording(args.recording)
+        columns = resolve_recording(args.columns, ".yaml") if args.columns else None
+        rec = load_recording(path, columns)
+        where = str(columns) if columns is not None else str(path)
+        if rec.map.motor is None:
+            raise ConfigError("no motor: section: the identification needs motor.torque_constant (and K_e, R_a "
+                              "unless the current is logged)", file=where, key_path=("motor",))
+        m, opt = rec.map.motor, rec.map.identification
+        try:
+            result = identify_recording(
+                rec.time, rec.voltage, rec.speed, m.torque_constant, m.back_emf_constant, m.resistance, rec.current,
+                armature_open=m.armature_open, friction=opt.friction, min_dwell=opt.min_dwell,
+                level_tolerance=opt.level_tolerance, steady_fraction=opt.steady_fraction,
+                run_down_floor=opt.run_down_floor, bootstrap=opt.bootstrap, confidence=opt.confidence, seed=opt.seed,
+            )
+        except IdentificationError as exc:
+            raise ConfigError(str(exc), file=str(path)) from None
+        out = Path(args.out) if args.out else default_run_folder(f"identify-{path.stem}")
+        try:
+            folder = write_report(out, result, rec, plots=not args.no_plots)
+        except OSError as exc:
+            raise ConfigError(f"cannot write the report folder: {exc.strerror or exc}", file=str(out)) from None
+    except ConfigError as exc:
+        if getattr(args, "debug", False):
+            raise
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    level = f"{100 * result.confidence:g} %"
+    s, rd = result.steps, result.run_downs
+    torque = "the measured current" if result.torque_from == "current" else "the voltage (K_e, R_a)"
+    print(f"{path.name}: {int(s.used.sum())} step(s), {int((rd.time_constant == rd.time_constant).sum())} run-down(s); "
+          f"torque from {torque}; {result.friction} friction")
+    print(_interval("B", result.viscous_friction, "N m s/rad", level))
+    print(_interval("J", result.inertia, "kg m^2", level))
+    if result.friction == "coulomb":
+        print(_interval("T_f", result.dry_friction, "N m", level))
+    for note in result.notes:
+        print(f"  note: {note}")
+    print(f"report folder: {folder}")
+    return EXIT_OK
