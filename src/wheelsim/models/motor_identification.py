@@ -58,6 +58,8 @@ __all__ = [
     "inertia_from_run_down",
     "voltage_segments",
     "run_down_time_constant",
+    "RunDownFit",
+    "fit_run_down",
     "MotorIdentification",
     "identify_motor",
 ]
@@ -126,12 +128,23 @@ def _moving_average(values: np.ndarray, width: int) -> np.ndarray:
     return np.convolve(values, kernel, mode="same") / np.convolve(np.ones_like(values), kernel, mode="same")
 
 
-def _fit_time_constant(t: np.ndarray, y: np.ndarray, upper: float) -> tuple[float, float]:
-    """(tau, amplitude) minimising sum (y - A exp(-t/tau))^2, A eliminated (variable projection)."""
+def _fit_time_constant(t: np.ndarray, y: np.ndarray, upper: float, offset: bool = False) -> tuple[float, float, float]:
+    """(tau, A, c) minimising sum (y - A exp(-t/tau) + c)^2, A and c eliminated (variable projection).
+
+    Without ``offset`` c is 0. With it, c is free: the model of a run-down against a constant
+    (dry, Coulomb) friction torque T_f, J dw/dt = -B w - T_f, whose solution is
+    w = (w0 + c) exp(-t B/J) - c with c = T_f / B until the motor stops.
+    """
 
     def residual(log_tau: float) -> float:
         e = np.exp(-t / np.exp(log_tau))
         ee = e @ e
+        if offset:  # SSE - y'y = -b' G^-1 b, G the Gram matrix of (e, 1) and b = (y'e, y'1)
+            n, se, ye, ys = float(t.size), e.sum(), y @ e, y.sum()
+            det = n * ee - se * se
+            if det <= 1e-12 * n * ee:  # e nearly constant: only the constant is fitted
+                return -(ys * ys) / n
+            return -(n * ye * ye - 2.0 * se * ye * ys + ee * ys * ys) / det
         return -((y @ e) ** 2) / ee if ee > 0 else 0.0  # SSE minus the constant sum y^2
 
     lower = max(1e-6, 0.05 * float(np.min(np.diff(t))) if t.size > 1 else 1e-6)
@@ -146,7 +159,11 @@ def _fit_time_constant(t: np.ndarray, y: np.ndarray, upper: float) -> tuple[floa
         log_tau = float(grid[i])
     tau = float(np.exp(log_tau))
     e = np.exp(-t / tau)
-    return tau, float((y @ e) / (e @ e))
+    if offset:
+        gram = np.array([[e @ e, e.sum()], [e.sum(), float(t.size)]])
+        amplitude, constant = np.linalg.lstsq(gram, np.array([y @ e, y.sum()]), rcond=None)[0]
+        return tau, float(amplitude), float(-constant)
+    return tau, float((y @ e) / (e @ e)), 0.0
 
 
 def run_down_time_constant(
@@ -197,7 +214,7 @@ def run_down_time_constant(
     if t.size < 2:
         return float("nan")
     if method == "fit":
-        tau, _ = _fit_time_constant(t, y, upper=10.0 * (end - start))
+        tau, _, _ = _fit_time_constant(t, y, upper=10.0 * (end - start))
         return tau
     if method == "area":
         widths = np.diff(np.concatenate([[0.0], t]))
@@ -215,6 +232,97 @@ def run_down_time_constant(
         y0, y1 = smooth[j - 1], smooth[j]
         t_cross = t[j - 1] + (y0 - level) / (y0 - y1) * (t[j] - t[j - 1])
     return float(t_cross - sample_delay)
+
+
+@dataclass(frozen=True)
+class RunDownFit:
+    """One run-down fitted by :func:`fit_run_down`: w(t) = w_ss (A exp(-(t - t0)/t_m) - c).
+
+    Attributes
+    ----------
+    time_constant
+        t_m [s]; NaN when the fit failed (too few samples, or t_m at the search bound).
+    amplitude, offset
+        A and c, as fractions of the steady speed (c = T_f / (B w_ss) for a dry friction T_f).
+    start, end
+        t0 and the time of the last sample fitted [s].
+    samples
+        Number of samples fitted.
+    """
+
+    time_constant: float
+    amplitude: float
+    offset: float
+    start: float
+    end: float
+    samples: int
+
+
+def fit_run_down(
+    time,
+    speed,
+    start: float,
+    steady_speed: float,
+    end: float | None = None,
+    *,
+    dry_friction: bool = True,
+    floor: float = 0.1,
+    guard: int = 1,
+) -> RunDownFit:
+    """Least-squares run-down fit with an optional dry-friction offset (seed 001 eqs. 7-9 extended).
+
+    Against a constant friction torque T_f the run-down obeys J dw/dt = -B w - T_f sgn(w), so
+    until the motor stops w(t) = (w0 + c) exp(-(t - t0)/t_m) - c with t_m = J/B and c = T_f/B
+    (Coulomb friction: Olsson et al. 1998, eq. 2); with ``dry_friction=False`` c = 0 and this
+    is the seed's eq. (8). A and c are linear in the data and eliminated (variable projection,
+    Golub & Pereyra 1973), so the fit is a search over t_m alone, as in
+    :func:`run_down_time_constant`. The free amplitude absorbs a constant delay of the samples.
+
+    Samples are used from the ``guard``-th after the first one past t0 (that one may straddle the
+    moment the voltage was removed) up to the last before the speed, smoothed over 5 samples, first
+    falls below ``floor`` times the steady speed: the fit stops before the motor does, where the
+    model no longer holds (the speed stays at zero).
+
+    Parameters
+    ----------
+    time, speed
+        1-D records [s], [rad/s].
+    start
+        t0, the time the voltage was removed [s].
+    steady_speed
+        w_ss before the removal [rad/s], non-zero (its sign is kept).
+    end
+        Last time of the run-down; default the end of the record.
+    dry_friction
+        Fit the offset c (default) or not.
+    floor
+        Fraction of w_ss at which the fitted part ends.
+    guard
+        Samples skipped after the first one past t0.
+
+    Returns
+    -------
+    RunDownFit
+    """
+    time = np.asarray(time, dtype=float)
+    speed = np.asarray(speed, dtype=float)
+    if steady_speed == 0:
+        raise ValueError("the steady speed before a run-down must be non-zero")
+    end = float(time[-1]) if end is None else float(end)
+    idx = np.flatnonzero((time > start) & (time <= end))[int(guard):]
+    y = speed[idx] / steady_speed
+    below = np.flatnonzero(_moving_average(y, 5) < floor)
+    if below.size:
+        idx, y = idx[: below[0]], y[: below[0]]
+    need = 4 if dry_friction else 3
+    if idx.size < need:
+        return RunDownFit(float("nan"), float("nan"), float("nan"), float(start), float("nan"), int(idx.size))
+    t = time[idx] - start
+    upper = 20.0 * float(t[-1])
+    tau, amplitude, offset = _fit_time_constant(t, y, upper=upper, offset=dry_friction)
+    if tau >= 0.999 * upper:  # no decay resolved within the window
+        tau = float("nan")
+    return RunDownFit(tau, amplitude, offset, float(start), float(time[idx[-1]]), int(idx.size))
 
 
 @dataclass(frozen=True)
