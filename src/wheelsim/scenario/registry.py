@@ -72,6 +72,9 @@ class Registry:
     def get(self, name: str, *, file: str | None = None, key_path=(), line: int | None = None) -> Entry:
         """The entry for ``name``, or a ConfigError naming the key and the known names."""
         load_plugins()
+        if not isinstance(name, str):
+            raise ConfigError(f"expected the name of a {self.kind} (text), got {name!r}; known: "
+                              f"{', '.join(sorted(self._entries))}", file=file, key_path=key_path, line=line)
         try:
             return self._entries[name]
         except KeyError:
