@@ -46,9 +46,13 @@ __all__ = [
 
 
 def shipped_configs_dirs() -> list[Path]:
-    """Where shipped configs are looked for: ./configs, then the source checkout's configs/."""
-    here = Path(__file__).resolve().parents[3] / "configs"
-    dirs = [Path.cwd() / "configs", here]
+    """Where shipped configs are looked for: ./configs, then those installed with the package.
+
+    The package's ``wheelsim/configs`` is the repository's ``configs/`` (a link in a checkout,
+    package data in an installed wheel), so a config is found by name from any folder.
+    """
+    package = Path(__file__).resolve().parents[1] / "configs"
+    dirs = [Path.cwd() / "configs", package]
     seen, out = set(), []
     for d in dirs:
         if d.is_dir() and d.resolve() not in seen:

@@ -160,6 +160,8 @@ class SimSettings(Strict):
             if name not in self.model_fields_set:
                 continue
             value = getattr(self, name)
+            if value is not None and not value / self.dt < 2**53:  # an integer step count (and finite)
+                raise ValueError(f"{name} = {value!r} s is more than 2^53 plant steps of dt = {self.dt!r} s")
             if value is not None and abs(round(value / self.dt) * self.dt - value) > 1e-9 * max(1.0, value):
                 raise ValueError(f"{name} = {value!r} s is not a whole multiple of dt = {self.dt!r} s")
         return self
@@ -267,7 +269,7 @@ def step_problems(dt: float, durations=(), periods=()) -> list[tuple[tuple, str]
         what = item[2] if len(item) > 2 else ".".join(map(str, path))
         try:
             steps = steps_of(value, dt, what)
-        except ValueError as exc:
+        except (ValueError, OverflowError) as exc:
             problems.append((path, str(exc)))
             continue
         if is_period and steps < 1:

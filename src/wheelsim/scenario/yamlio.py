@@ -41,7 +41,7 @@ def _walk(node: yaml.Node, path: tuple, lines: dict) -> None:
             _walk(item, path + (i,), lines)
 
 
-class _Loader(yaml.SafeLoader):
+class _Loader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # libyaml's parser when PyYAML has it
     """SafeLoader that reads ``1e6`` and ``1.0e-3`` as numbers, as YAML 1.2 (and every reader) does.
 
     PyYAML follows YAML 1.1, where a float needs a dot and a signed exponent (``1.0e+3``), so
@@ -92,11 +92,11 @@ def load_yaml(path: str | Path) -> tuple[dict[str, Any], LineMap]:
     if "\x00" in text:
         raise ConfigError("not a text file (it holds NUL bytes); a scenario is a YAML text file", file=file)
     try:
-        node = yaml.compose(text, Loader=_Loader)
         loader = _UniqueKeyLoader(text)
         loader._wheelsim_file = file
         try:
-            data = loader.get_single_data()
+            node = loader.get_single_node()  # one parse: the nodes give the lines, then the data
+            data = loader.construct_document(node) if node is not None else None
         finally:
             loader.dispose()
     except yaml.YAMLError as exc:

@@ -86,6 +86,8 @@ def input_shape_problem(name: str, shape: tuple[int, ...], specs: Mapping[str, S
 
 def steps_of(seconds: float, dt: float, what: str) -> int:
     """Convert a duration to a whole number of plant steps, or raise ValueError naming ``what``."""
+    if not abs(seconds / dt) < 2**53:  # also NaN and inf
+        raise ValueError(f"{what} = {seconds!r} s is not a finite number of plant steps of dt = {dt!r} s")
     steps = round(seconds / dt)
     if steps < 0 or abs(steps * dt - seconds) > 1e-9 * max(1.0, abs(seconds)):
         raise ValueError(f"{what} = {seconds!r} s is not a whole multiple of the plant step dt = {dt!r} s")
