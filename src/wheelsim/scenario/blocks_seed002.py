@@ -76,7 +76,7 @@ class BoundedNoiseSensorBlock(BlockBase):
     """``type: bounded_noise_sensor``: states with uniform noise (:class:`~wheelsim.sensors.bounded_noise.BoundedNoiseSensor`)."""
 
     states: list[int] = Field([3, 4], min_length=1, description="plant state indices")
-    bound: float | list[float] = Field(..., ge=0, description="noise bound per reading")
+    bound: float | list[float] = Field(..., description="noise bound per reading (>= 0)")
     labels: list[str] | None = None
     unit: str = ""
     output: str = _output("velocity_measured", "the readings")

@@ -1,0 +1,35 @@
+"""Seed 002 interval observers on the robot (loop seed002_interval_observer): containment, widths, Table 2."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wheelsim.errors import ConfigError
+from wheelsim.scenario.runner import load_scenario, run_scenario
+
+CONFIG = Path(__file__).resolve().parents[1] / "configs" / "seed002_interval_observer.yaml"
+
+
+def test_robot_interval_observers_contain_and_design4_is_narrower():
+    outcome = run_scenario(load_scenario(CONFIG, ["monte_carlo.runs=3", "sim.duration=5.0"]))
+    m, res = outcome.metrics, outcome.results["loop"]
+    assert "Metzler and Hurwitz" in res.meta["failed_designs"]["cooperative"]
+    assert res.meta["path"] == "fused"
+    for design in ("transformation", "tnl", "bank"):
+        assert np.all(m[f"{design}.margin"] >= 0.0), design
+        for s in ("v", "omega", "d"):
+            assert np.all(m[f"{design}.valid_{s}"] == 1.0)
+    for s in ("v", "omega", "d"):
+        assert np.all(m[f"ratio.{s}"] <= 0.8)
+    # the disturbance the observers were told about is what the truth did (and no more)
+    assert 0.5 < m["bounds.use_h"].max() <= 1.0 and 0.5 < m["bounds.use_w_omega"].max() <= 1.0
+    # the measurement alone bounds v to 2 x 0.005: the bank is at most that wide
+    assert np.all(res["bank_upper"][..., 0] - res["bank_lower"][..., 0] <= 0.01 * (1 + 1e-9))
+
+
+def test_a_bound_below_the_disturbance_is_refused_with_its_key():
+    with pytest.raises(ConfigError, match=r"observer.w_bound\[1\]"):
+        load_scenario(CONFIG, ["observer.w_bound=[0.38, 1.0]"])
