@@ -5,8 +5,8 @@ neighbouring samples of one constant step differ by about sqrt(2) sigma: splitti
 differ by more than a fixed tolerance (:func:`wheelsim.models.motor_identification.voltage_segments`)
 breaks every step into pieces once sigma is comparable with the tolerance. Here the signal is
 first median filtered, which keeps the edges of steps sharp while it removes the noise (Tukey
-1977; Gallagher & Wise 1981 on median-filter root signals), then grouped into runs that stay
-within a tolerance of the level at which they started, and runs shorter than a minimum dwell are
+1977; Gallagher & Wise 1981 on median-filter root signals), then grouped into runs whose samples
+stay within a tolerance of the run's mean so far, and runs shorter than a minimum dwell are
 treated as transitions, not plateaus. The tolerance follows the noise, estimated robustly from
 the median absolute deviation of the first differences (Hampel 1974): for white noise of standard
 deviation sigma, MAD(diff x) = 0.6745 sqrt(2) sigma, and the few large differences at the steps
@@ -75,7 +75,7 @@ def find_plateaus(
     min_dwell
         Shortest plateau [s]; shorter runs are transitions (ramps, filter edges, glitches).
     tolerance
-        Largest deviation of a plateau's filtered samples from the level it started at; default
+        Largest deviation of a filtered sample from the mean of its plateau so far; default
         ``max(6 sigma, 1e-9 max|x|)`` with sigma from :func:`noise_std`, so a step smaller than
         about six noise deviations is not resolved.
     kernel
@@ -103,13 +103,17 @@ def find_plateaus(
     if kernel is None:
         kernel = 1 if sigma == 0.0 else max(3, int(round(0.2 * min_dwell / h)) | 1)
     smooth = median_filter(x, size=int(kernel), mode="nearest") if kernel > 1 else x
-    # group: a run continues while its filtered samples stay within tolerance of its first one
+    # group: a run continues while its filtered samples stay within tolerance of their running mean
     starts = [0]
-    ref = smooth[0]
+    total, count = float(smooth[0]), 1
     for k in range(1, x.size):
-        if abs(smooth[k] - ref) > tolerance:
+        value = float(smooth[k])
+        if abs(value - total / count) > tolerance:
             starts.append(k)
-            ref = smooth[k]
+            total, count = value, 1
+        else:
+            total += value
+            count += 1
     bounds = list(zip(starts, starts[1:] + [x.size]))
     out = []
     for a, b in bounds:
