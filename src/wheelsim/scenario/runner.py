@@ -157,7 +157,7 @@ def scenario_from_dict(data: dict[str, Any], file: str | None = None, lines: Lin
         comps[path] = validate_section(entry.params, spec.model_extra or {}, path=path, file=file, lines=lines)
     try:
         problems = [*loop.check(cfg, comps), *expectation_problems(cfg.expect, loop.metric_units)]
-    except (ValueError, TypeError, ArithmeticError, IndexError, KeyError) as exc:  # a check not written for this input
+    except (ValueError, TypeError, ArithmeticError, IndexError, KeyError, MemoryError) as exc:  # a check not written for this input
         raise ConfigError(f"the {cfg.loop} loop cannot check this config: {type(exc).__name__}: {exc}", file=file) from None
     for path, message in problems:
         raise ConfigError(message, file=file, key_path=path, line=lines.line(path))
