@@ -162,3 +162,17 @@ def test_transformation_solves_sylvester_and_places_the_poles():
     # P (A - L C) = R P with L = P^-1 Q, and R diagonal with the placed poles
     assert np.allclose(P @ (A - m.gain @ C), m.R @ P, atol=1e-10)
     assert np.allclose(np.sort(np.diag(m.R)), [0.5, 0.6, 0.7])
+
+
+def test_a_runs_bounds_do_not_depend_on_its_batch():
+    """Batched stepping: run b of a batch of 3 gives the bits of the same run stepped alone."""
+    A = np.array([[-1.0, 0.5], [0.2, -2.0]])
+    args = (A, np.array([[1.0], [0.0]]), np.array([[1.0, 0.0]]), np.eye(2), [0.1, 0.2], [0.05], [[-1, -1], [1, 1]], 0.01)
+    batch = transformation_observer(*args, poles=[-3.0, -4.0])
+    single = transformation_observer(*args, poles=[-3.0, -4.0])
+    rng = np.random.default_rng(1)
+    for _ in range(50):
+        u, y = rng.normal(size=(3, 1)), rng.normal(size=(3, 1))
+        lo, hi = batch.step(u, y)
+        lo1, hi1 = single.step(u[1:2], y[1:2])
+        assert np.array_equal(lo[1], lo1[0]) and np.array_equal(hi[1], hi1[0])

@@ -33,3 +33,23 @@ def test_robot_interval_observers_contain_and_design4_is_narrower():
 def test_a_bound_below_the_disturbance_is_refused_with_its_key():
     with pytest.raises(ConfigError, match=r"observer.w_bound\[1\]"):
         load_scenario(CONFIG, ["observer.w_bound=[0.38, 1.0]"])
+
+
+@pytest.mark.slow
+def test_interval_loop_fused_equals_python_bitwise():
+    import copy
+
+    from wheelsim.experiments.seed002_interval_observer import Loop
+    from wheelsim.scenario.closed_loop import compose
+
+    scenario = load_scenario(CONFIG, ["designs.search_iterations=5"])
+    loop = Loop()
+    doc = loop.document(scenario.config, list(loop.buildable(scenario.config)[0]))
+    doc["sim"] = {**doc["sim"], "duration": 0.3}
+    runs = {}
+    for path in ("fused", "python"):
+        d = copy.deepcopy(doc)
+        d["path"] = path
+        runs[path] = compose(d).run([0, 3], 2)
+    assert runs["fused"].meta["path"] == "fused"
+    assert runs["fused"].equals(runs["python"])
