@@ -40,7 +40,7 @@ from ..sensors.encoder import HallEncoder
 from ..sensors.imu import SSL4Imu
 
 __all__ = ["step_commands", "ramp_turn_commands", "random_commands", "sample_hold", "rate_limited",
-           "FUSIONS", "LoopSettings", "FeedbackDesign", "design_feedback", "build_velocity_loop", "STRUCTURES"]
+           "FUSIONS", "LoopSettings", "velocity_blocks", "FeedbackDesign", "design_feedback", "build_velocity_loop", "STRUCTURES"]
 
 STRUCTURES = ("two_dof", "feedback_only")
 
@@ -111,32 +111,37 @@ def design_feedback(model: SSL4Params, s: LoopSettings) -> FeedbackDesign:
     return FeedbackDesign(bw, tuple(g[0] for g in gains), tuple(g[1] for g in gains), (kx, ky, k_enc, k_gyro), kt)
 
 
-def build_velocity_loop(truth: SSL4Params, model: SSL4Params, s: LoopSettings, design: FeedbackDesign,
-                        structure: str, command_times, command_values):
-    """(plant, blocks) of one structure ("two_dof" or "feedback_only") around the robot ``truth``.
-
-    ``truth`` may hold per-run arrays (model mismatch corners); every controller block uses ``model``.
-    """
+def velocity_blocks(truth: SSL4Params, model: SSL4Params, s: LoopSettings, design: FeedbackDesign, structure: str,
+                    command: str = "velocity_command") -> list:
+    """The on-board blocks 2-8 of the module docstring reading the velocity command ``command``."""
     if structure not in STRUCTURES:
         raise ValueError(f"structure must be one of {STRUCTURES}, not {structure!r}")
-    plant = SSL4Plant(truth)
     blocks = [
-        Setpoint(np.asarray(command_values, float), s.command_period, list(command_times), output="velocity_command",
-                 unit="m/s, m/s, rad/s", labels=("v_x", "v_y", "omega"), name="command"),
         HallEncoder(s.period, float(model.gear_ratio), s.hall_pulses_per_rev, (10, 11, 12, 13), name="encoders",
                     output="wheel_speed", labels=("w1", "w2", "w3", "w4")),
         SSL4Imu(truth, s.period, gyro_std=s.gyro_std, accel_std=s.accel_std, cutoff=s.imu_cutoff),
         _kalman(model, s),
     ]
     if structure == "two_dof":
-        blocks.append(FeedForwardReference(model, s.period, s.feedforward_gains, s.accel_limit, s.voltage_fraction))
+        blocks.append(FeedForwardReference(model, s.period, s.feedforward_gains, s.accel_limit, s.voltage_fraction,
+                                           command=command))
         ctrl = VelocityStateController(s.period, design.kp, design.ki, s.accel_limit, reference="velocity_desired",
                                        feedforward="accel_ff")
     else:
-        ctrl = VelocityStateController(s.period, design.kp, design.ki, s.accel_limit, reference="velocity_command",
+        ctrl = VelocityStateController(s.period, design.kp, design.ki, s.accel_limit, reference=command,
                                        feedforward=None)
-    blocks += [ctrl, AccelerationToTorque(model, s.period), TorqueControl(model, s.period, gain=design.torque_gain)]
-    return plant, blocks
+    return blocks + [ctrl, AccelerationToTorque(model, s.period), TorqueControl(model, s.period, gain=design.torque_gain)]
+
+
+def build_velocity_loop(truth: SSL4Params, model: SSL4Params, s: LoopSettings, design: FeedbackDesign,
+                        structure: str, command_times, command_values):
+    """(plant, blocks) of one structure ("two_dof" or "feedback_only") around the robot ``truth``.
+
+    ``truth`` may hold per-run arrays (model mismatch corners); every controller block uses ``model``.
+    """
+    command = Setpoint(np.asarray(command_values, float), s.command_period, list(command_times),
+                       output="velocity_command", unit="m/s, m/s, rad/s", labels=("v_x", "v_y", "omega"), name="command")
+    return SSL4Plant(truth), [command, *velocity_blocks(truth, model, s, design, structure)]
 
 
 # ---------------------------------------------------------------------------------------- commands

@@ -1,0 +1,133 @@
+"""Exact linearisation in the global frame and a linear position controller (seed 004 sec. 3.2, eqs. 14-18).
+
+The robot with its on-board velocity loop is, in its own frame, approximately linear (eq. 14),
+
+    v_R' = A v_R + B u,      here A = -I / tau, B = I / tau,
+
+u the velocity command sent by radio and tau the velocity loop's time constant (the feed-forward's
+1 / K_ff: the robot follows v_d, which follows u at that rate). With v_R = T(phi) v_G (eqs. 15-16)
+the global-frame model (eq. 17) is nonlinear; the input (eq. 18)
+
+    u = B^-1 T(phi) [u_bar - T^-1(phi) (A T(phi) - T'(phi)) v_G],   T' = phi' dT/dphi,
+
+turns it into v_G' = u_bar: three decoupled double integrators (Fig. 10), u_bar the global
+accelerations. The position controller on them, per global axis j,
+
+    u_bar_j = a_ref,j + k_p,j (p_ref,j - p_j) + k_d,j (v_ref,j - v_G,j)
+
+(the heading error wrapped to (-pi, pi]), with k_p = omega^2, k_d = 2 zeta omega from pole
+placement on the double integrator (python-control ``acker``).
+"""
+
+from __future__ import annotations
+
+import control
+import numpy as np
+from numba import njit
+
+from ..sim.kernel_block import KernelBlockMixin
+from ..sim.protocols import KernelSetup, SignalSpec
+
+__all__ = ["position_gains", "exact_linearisation_input", "linearising_command_run", "ExactLinearisationController",
+           "exact_linearisation_kernel"]
+
+
+def position_gains(bandwidth: float, damping: float = 1.0) -> tuple[float, float]:
+    """(k_p, k_d) placing the double integrator's poles at omega (-zeta +- j sqrt(1 - zeta^2)) (python-control)."""
+    if not bandwidth > 0 or not damping > 0:
+        raise ValueError("bandwidth and damping must be > 0")
+    a = np.array([[0.0, 1.0], [0.0, 0.0]])
+    b = np.array([[0.0], [1.0]])
+    w, z = bandwidth, damping
+    poles = np.roots([1.0, 2 * z * w, w * w])
+    k = np.asarray(control.acker(a, b, poles)).ravel()
+    return float(np.real(k[0])), float(np.real(k[1]))
+
+
+def exact_linearisation_input(phi: float, v_global, u_bar, tau: float) -> np.ndarray:
+    """Eq. (18) with A = -I / tau, B = I / tau, written with the matrices (the numpy reference)."""
+    c, s = np.cos(phi), np.sin(phi)
+    T = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+    w = float(np.asarray(v_global)[2])
+    Tdot = w * np.array([[-s, c, 0.0], [-c, -s, 0.0], [0.0, 0.0, 0.0]])
+    A = -np.eye(3) / tau
+    B = np.eye(3) / tau
+    inner = np.asarray(u_bar) - np.linalg.solve(T, (A @ T - Tdot) @ np.asarray(v_global))
+    return np.linalg.solve(B, T @ inner)
+
+
+@njit(cache=True, inline="always")
+def linearising_command_run(phi, vx, vy, w, ux, uy, uw, tau, out):
+    """Eq. (18) for A = -I/tau, B = I/tau, simplified: u = tau T u_bar + T v_G + tau T' v_G, into out (3,)."""
+    c = np.cos(phi)
+    s = np.sin(phi)
+    out[0] = tau * (c * ux + s * uy) + (c * vx + s * vy) + tau * w * (-s * vx + c * vy)
+    out[1] = tau * (-s * ux + c * uy) + (-s * vx + c * vy) + tau * w * (-c * vx - s * vy)
+    out[2] = tau * uw + w
+
+
+@njit(cache=True, inline="always")
+def exact_linearisation_kernel(tick, t, state, params, noise, table, reference, pose, velocity, command):
+    """Kernel of :class:`ExactLinearisationController`; params = [tau, k_p (3), k_d (3), u_max (3), offset].
+
+    ``reference`` = [p_ref (3), v_ref (3), a_ref (3)], ``pose`` = [x, y, phi], ``velocity`` the global
+    velocity [x', y', phi'] from index ``offset`` on (3 when it is the plant state, else 0); writes
+    the robot-frame velocity command, clipped per axis to u_max.
+    """
+    tau = params[0]
+    o = int(params[10])
+    ubar = state  # scratch (3,)
+    for j in range(3):
+        e = reference[j] - pose[j]
+        if j == 2:
+            e = np.pi - (np.pi - e) % (2.0 * np.pi)
+        ubar[j] = reference[6 + j] + params[1 + j] * e + params[4 + j] * (reference[3 + j] - velocity[o + j])
+    linearising_command_run(pose[2], velocity[o], velocity[o + 1], velocity[o + 2], ubar[0], ubar[1], ubar[2], tau,
+                            command)
+    for j in range(3):
+        lim = params[7 + j]
+        command[j] = min(max(command[j], -lim), lim)
+
+
+class ExactLinearisationController(KernelBlockMixin):
+    """Position controller on the exactly linearised robot (module docstring); writes the velocity command.
+
+    Parameters
+    ----------
+    period
+        [s].
+    tau
+        Velocity loop time constant of eq. (14)'s model [s].
+    kp, kd
+        (3,) gains [1/s^2], [1/s] (e.g. :func:`position_gains`).
+    command_limit
+        (3,) clip of the robot-frame command [m/s, m/s, rad/s].
+    reference, pose, velocity, output
+        Bus signals; ``pose`` and ``velocity`` may be the plant state (``"state"``: x, y, phi then the rates).
+    """
+
+    kernel = staticmethod(exact_linearisation_kernel)
+
+    def __init__(self, period: float, tau: float, kp, kd, command_limit=(3.0, 3.0, 10.0), reference: str = "trajectory",
+                 pose: str = "pose_estimate", velocity: str = "velocity_global_estimate",
+                 output: str = "velocity_command", name: str = "position_controller") -> None:
+        if not tau > 0:
+            raise ValueError("tau must be > 0")
+        self.name, self.period, self.latency, self.tau = name, float(period), 0.0, float(tau)
+        self.kp = np.broadcast_to(np.asarray(kp, float), (3,)).copy()
+        self.kd = np.broadcast_to(np.asarray(kd, float), (3,)).copy()
+        self.limit = np.broadcast_to(np.asarray(command_limit, float), (3,)).copy()
+        self.inputs = tuple(dict.fromkeys((reference, pose, velocity)))
+        self._kernel_inputs = (reference, pose, velocity)
+        self.input_shapes = {reference: (9,)}
+        self.output = output
+        self.outputs = {output: SignalSpec((3,), "m/s, m/s, rad/s", ("v_x", "v_y", "omega"))}
+
+    @property
+    def kernel_inputs(self):
+        return self._kernel_inputs
+
+    def kernel_setup(self, batch: int) -> KernelSetup:
+        offset = 3.0 if self._kernel_inputs[2] == "state" else 0.0
+        row = np.concatenate([[self.tau], self.kp, self.kd, self.limit, [offset]])
+        return KernelSetup(np.zeros((batch, 3)), np.tile(row, (batch, 1)), {self.output: np.zeros((batch, 3))})
