@@ -3,7 +3,7 @@
 The replicates come from :func:`scipy.stats.bootstrap` (independent resampling of each group,
 Efron & Tibshirani 1993 ch. 6). A plain percentile interval from n units is too narrow when n is
 small: the bootstrap variance of a mean is (n-1)/n of the unbiased one, and normal quantiles
-stand in for Student's. The *expanded percentile interval* (Hesterberg 2015, sec. 6.3) corrects
+stand in for Student's. The *expanded percentile interval* (Hesterberg 2015) corrects
 both by reading the bootstrap distribution at the tail probability alpha'/2 with
 
 .. math:: \\Phi^{-1}(\\alpha'/2) = -\\sqrt{\\tfrac{n}{n-p}}\\; t_{n-p,\\,1-\\alpha/2},

@@ -10,7 +10,7 @@ robust for a user's own log of voltage steps and run-downs:
 2. **Steady states.** Over the trailing ``steady_fraction`` of each step the speed w_k, voltage
    V_k and (if logged) current i_k are averaged. The motor torque is K_t i_k when the current is
    measured (then R_a is not needed), else K_t (V_k - K_e w_k)/R_a (seed 001 eq. 6). The steady
-   torque balance, with a dry (Coulomb) friction T_f (Olsson et al. 1998, eq. 2),
+   torque balance, with a dry (Coulomb) friction T_f (Olsson et al. 1998),
 
    .. math:: K_t i_k = B w_k + T_f \\operatorname{sgn} w_k ,
 

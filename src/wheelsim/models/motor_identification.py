@@ -273,7 +273,7 @@ def fit_run_down(
 
     Against a constant friction torque T_f the run-down obeys J dw/dt = -B w - T_f sgn(w), so
     until the motor stops w(t) = (w0 + c) exp(-(t - t0)/t_m) - c with t_m = J/B and c = T_f/B
-    (Coulomb friction: Olsson et al. 1998, eq. 2); with ``dry_friction=False`` c = 0 and this
+    (Coulomb friction: Olsson et al. 1998); with ``dry_friction=False`` c = 0 and this
     is the seed's eq. (8). A and c are linear in the data and eliminated (variable projection,
     Golub & Pereyra 1973), so the fit is a search over t_m alone, as in
     :func:`run_down_time_constant`. The free amplitude absorbs a constant delay of the samples.
