@@ -190,6 +190,17 @@ def test_identification_is_deterministic_per_seed(bench):
     assert identify_recording(*args, seed=4).viscous_friction.low != a.viscous_friction.low
 
 
+@pytest.mark.parametrize("v_noise", [0.1, 0.3])
+def test_steps_and_run_downs_are_found_in_a_much_noisier_log(bench, v_noise):
+    t, v, w, _ = logged(bench, 5, v_noise=v_noise)
+    res = identify_recording(t, v, w, TRUE["K_t"], TRUE["K_e"], TRUE["R"])
+    assert res.steps.used.sum() == len(STEPS) and np.isfinite(res.run_downs.time_constant).sum() == len(STEPS)
+    np.testing.assert_allclose(res.steps.start, np.arange(len(STEPS)) * (HOLD + OFF), atol=1.5 * H)
+    # the noise of the log enters B through the steps' mean voltages, and the intervals widen with it
+    assert res.viscous_friction.low <= TRUE["B"] <= res.viscous_friction.high
+    assert res.inertia.low <= TRUE["J"] <= res.inertia.high
+
+
 def test_no_step_and_missing_constants_are_refused():
     t = np.arange(0, 5, 0.01)
     with pytest.raises(IdentificationError, match="no step"):
@@ -294,3 +305,24 @@ def test_cli_bad_input_exits_2_naming_it_and_writes_nothing(tmp_path, capsys):
     assert "typo.yaml:1" in err and "colums" in err
 
     assert "nope.csv" in _bad(tmp_path, capsys, [str(tmp_path / "nope.csv")])
+
+
+def test_cli_staircase_without_run_downs_gives_B_and_says_J_is_not_identified(tmp_path, capsys, bench):
+    t, v, w, _ = logged(bench, 1)
+    keep = np.ones(t.size, bool)
+    for k in range(len(STEPS)):  # each step straight into the next: no 0 V plateau
+        keep &= ~((t >= k * (HOLD + OFF) + HOLD - 1e-9) & (t < (k + 1) * (HOLD + OFF) - 1e-9))
+    order = np.argsort(v[keep].round(0), kind="stable")  # and ascending, so every step starts from a steady speed
+    csv = tmp_path / "stairs.csv"
+    csv.write_text("# motor: {torque_constant: 0.02, back_emf_constant: 0.02, resistance: 2.0}\ntime,voltage,speed\n"
+                   + "".join(f"{k * H:.2f},{a:.4f},{b:.4f}\n" for k, (a, b) in enumerate(zip(v[keep][order], w[keep][order]))))
+    assert main(["identify", str(csv), "--out", str(tmp_path / "r"), "--no-plots"]) == 0
+    out = capsys.readouterr().out
+    assert "B   = " in out and "J   : not identified" in out and "no usable run-down" in out
+
+
+def test_cli_without_motor_constants_exits_2_naming_the_key(tmp_path, capsys):
+    csv = tmp_path / "bare.csv"
+    csv.write_text("time,voltage,speed\n" + "".join(f"{k * 0.01},1.0,3.0\n" for k in range(20)))
+    err = _bad(tmp_path, capsys, [str(csv)])
+    assert "bare.csv" in err and "motor" in err

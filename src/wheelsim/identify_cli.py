@@ -56,6 +56,10 @@ def add_parser(subparsers) -> None:
 
 
 def _interval(name: str, est, unit: str, level: str) -> str:
+    if est.value != est.value:
+        return f"  {name:<4}: not identified (see the notes)"
+    if est.low != est.low:
+        return f"  {name:<4}= {est.value:.5g} {unit:<10} (too few steps or run-downs for an interval)"
     return f"  {name:<4}= {est.value:.5g} {unit:<10} {level} interval [{est.low:.5g}, {est.high:.5g}]"
 
 
@@ -65,7 +69,7 @@ def run(args) -> int:
 
     from .identification.recording import load_recording
     from .identification.report import write_report
-    from .identification.robust import IdentificationError, identify_recording
+    from .identification.robust import identify_from_recording
     from .scenario.rundir import default_run_folder
 
     matplotlib.use("Agg")
@@ -73,20 +77,7 @@ def run(args) -> int:
         path = resolve_recording(args.recording)
         columns = resolve_recording(args.columns, ".yaml") if args.columns else None
         rec = load_recording(path, columns)
-        where = str(columns) if columns is not None else str(path)
-        if rec.map.motor is None:
-            raise ConfigError("no motor: section: the identification needs motor.torque_constant (and K_e, R_a "
-                              "unless the current is logged)", file=where, key_path=("motor",))
-        m, opt = rec.map.motor, rec.map.identification
-        try:
-            result = identify_recording(
-                rec.time, rec.voltage, rec.speed, m.torque_constant, m.back_emf_constant, m.resistance, rec.current,
-                armature_open=m.armature_open, friction=opt.friction, min_dwell=opt.min_dwell,
-                level_tolerance=opt.level_tolerance, steady_fraction=opt.steady_fraction,
-                run_down_floor=opt.run_down_floor, bootstrap=opt.bootstrap, confidence=opt.confidence, seed=opt.seed,
-            )
-        except IdentificationError as exc:
-            raise ConfigError(str(exc), file=str(path)) from None
+        result = identify_from_recording(rec)
         out = Path(args.out) if args.out else default_run_folder(f"identify-{path.stem}")
         try:
             folder = write_report(out, result, rec, plots=not args.no_plots)

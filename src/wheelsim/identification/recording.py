@@ -55,6 +55,8 @@ class Recording:
         Quantity -> the CSV column it came from.
     map
         The validated column map (header and ``--columns`` merged).
+    map_file
+        The ``--columns`` map file, or None.
     """
 
     time: np.ndarray
@@ -64,6 +66,7 @@ class Recording:
     source: str
     columns: dict[str, str]
     map: ColumnMap
+    map_file: str | None = None
 
 
 def _split_header(text: str) -> tuple[str, list[str], int]:
@@ -221,6 +224,7 @@ def load_recording(csv_path: str | Path, map_path: str | Path | None = None) -> 
         source=csv_file,
         columns={q: c.name for q, c in chosen.items()},
         map=cmap,
+        map_file=None if map_path is None else str(map_path),
     )
 
 

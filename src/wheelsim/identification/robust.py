@@ -33,11 +33,21 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from ..errors import ConfigError
 from ..models.motor_identification import fit_run_down, viscous_friction_from_steady_state
 from .bootstrap import bootstrap_replicates, expanded_interval, expanded_tail
 from .plateaus import Plateau, find_plateaus, noise_std
+from .recording import Recording
 
-__all__ = ["IdentificationError", "Estimate", "Steps", "RunDowns", "RecordingIdentification", "identify_recording"]
+__all__ = [
+    "IdentificationError",
+    "Estimate",
+    "Steps",
+    "RunDowns",
+    "RecordingIdentification",
+    "identify_recording",
+    "identify_from_recording",
+]
 
 #: a step whose steady speed is below this fraction of the fastest step's is stalled (excluded)
 STALL_FRACTION = 0.02
@@ -314,14 +324,14 @@ def identify_recording(
     def statistic(i_steps, i_rd=None):
         b, tf = _line_fit(w_used, q_used, i_steps, coulomb)
         if i_rd is None:
-            j = np.full(b.shape, np.nan)
-        else:
-            j = tau_ok[i_rd].mean(axis=-1) * (b + D_e)
-        return np.stack([b, tf, j])
+            return np.stack([b, tf])
+        return np.stack([b, tf, tau_ok[i_rd].mean(axis=-1) * (b + D_e)])
 
-    sizes = [good.size] + ([ok_rd.size] if ok_rd.size else [])
-    fn = statistic if ok_rd.size else (lambda i_steps: statistic(i_steps))
-    reps = bootstrap_replicates(fn, sizes, bootstrap, seed)
+    if ok_rd.size:
+        reps = bootstrap_replicates(statistic, [good.size, ok_rd.size], bootstrap, seed)
+    else:  # B and T_f only; J has no replicates
+        reps = bootstrap_replicates(lambda i_steps: statistic(i_steps), [good.size], bootstrap, seed)
+        reps = np.vstack([reps, np.full(reps.shape[1], np.nan)])
     tail_steps = expanded_tail(good.size, p_line, confidence)
     tail_rd = expanded_tail(ok_rd.size, 1, confidence)
     tail_J = min(tail_steps, tail_rd) if np.isfinite(tail_steps) and np.isfinite(tail_rd) else float("nan")
@@ -344,3 +354,27 @@ def identify_recording(
         run_downs=run_downs, plateaus=plateaus, voltage_noise=sigma, bootstrap=int(bootstrap), seed=int(seed),
         constants=constants, notes=notes,
     )
+
+
+def identify_from_recording(rec: Recording) -> RecordingIdentification:
+    """:func:`identify_recording` on a loaded recording, with the constants and options of its column map.
+
+    Raises
+    ------
+    ConfigError
+        The map has no ``motor:`` section, or the identification failed (the message names the CSV).
+    """
+    where = rec.map_file or rec.source
+    if rec.map.motor is None:
+        raise ConfigError("no motor: section: the identification needs motor.torque_constant (and K_e, R_a "
+                          "unless the current is logged)", file=where, key_path=("motor",))
+    m, opt = rec.map.motor, rec.map.identification
+    try:
+        return identify_recording(
+            rec.time, rec.voltage, rec.speed, m.torque_constant, m.back_emf_constant, m.resistance, rec.current,
+            armature_open=m.armature_open, friction=opt.friction, min_dwell=opt.min_dwell,
+            level_tolerance=opt.level_tolerance, steady_fraction=opt.steady_fraction,
+            run_down_floor=opt.run_down_floor, bootstrap=opt.bootstrap, confidence=opt.confidence, seed=opt.seed,
+        )
+    except IdentificationError as exc:
+        raise ConfigError(str(exc), file=rec.source) from None
