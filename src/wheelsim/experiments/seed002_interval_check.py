@@ -14,7 +14,7 @@ entry).
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import Field
@@ -171,7 +171,7 @@ class Loop:
     """
 
     perturbable: tuple[str, ...] = ()
-    metric_units: dict[str, str] = {"margin": "", "width": "", "steady_width": ""}
+    metric_units: ClassVar[dict[str, str]] = {"margin": "", **{f"{k}_x{i}": "" for k in ("width", "steady_width") for i in range(1, 7)}}
 
     def component_specs(self, cfg: Config) -> dict:
         return {}

@@ -21,7 +21,7 @@ A_33 = 0). This module holds seed 002's own numbers:
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import Field
@@ -107,7 +107,7 @@ class Loop:
     """
 
     perturbable: tuple[str, ...] = ()
-    metric_units: dict[str, str] = {"margin": "", "width_v": "m/s", "width_omega": "rad/s", "width_d": "m/s^2",
+    metric_units: ClassVar[dict[str, str]] = {"margin": "", "width_v": "m/s", "width_omega": "rad/s", "width_d": "m/s^2",
                                     "valid_v": "", "valid_omega": "", "valid_d": "", "v": "", "omega": "", "d": "",
                                     "use_w_omega": "", "use_h": ""}
 

@@ -14,6 +14,7 @@ compensation, the disturbance estimate's error), its table and Figure 3.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 from pydantic import Field
@@ -99,7 +100,7 @@ class Loop:
     """
 
     perturbable: tuple[str, ...] = ("robot",)
-    metric_units: dict[str, str] = {"position_rmse": "m", "heading_rmse": "rad", "v_rmse": "m/s", "omega_rmse": "rad/s",
+    metric_units: ClassVar[dict[str, str]] = {"position_rmse": "m", "heading_rmse": "rad", "v_rmse": "m/s", "omega_rmse": "rad/s",
                                     "disturbance_rmse_v": "m/s^2", "disturbance_rmse_omega": "rad/s^2",
                                     "position_pct": "%", "v_pct": "%", "omega_pct": "%"}
 

@@ -26,17 +26,20 @@ __all__ = ["Seed002RobotConfig", "DisturbanceProfileBlock", "BoundedNoiseSensorB
            "KanayamaBlock", "CompensatedVelocityBlock"]
 
 
+_LAYOUT = dd.DIFFDRIVE_LAYOUT
+
+
 class Seed002RobotConfig(Strict):
     """``type: seed002_robot``: seed 002's robot (Table 1); keys left out keep SEED002_ROBOT's values."""
 
-    mass: float = Field(50.0, gt=0, description="M [kg]")
-    yaw_inertia: float = Field(float(dd.SEED002_ROBOT.yaw_inertia), gt=0, description="I_v [kg m^2] (assumed)")
-    wheel_radius: float = Field(0.125, gt=0, description="r [m]")
-    track: float = Field(0.5, gt=0, description="2b [m]")
-    wheel_inertia: float = Field(float(dd.SEED002_WHEEL_DRIVE.inertia), gt=0, description="I_w [kg m^2] (assumed)")
-    damping: float = Field(1.0, ge=0, description="c [N m s/rad] (eq. 29 reads c = 1)")
-    motor_gain: float = Field(1.0, gt=0, description="k [N m per unit command]")
-    command_limit: float = Field(20.0, gt=0, description="|u| limit")
+    mass: float = Field(50.0, **_LAYOUT.schema("mass", "M of Table 1"))
+    yaw_inertia: float = Field(float(dd.SEED002_ROBOT.yaw_inertia), **_LAYOUT.schema("yaw_inertia", "I_v (assumed)"))
+    wheel_radius: float = Field(0.125, **_LAYOUT.schema("wheel_radius_right", "r of both wheels"))
+    track: float = Field(0.5, **_LAYOUT.schema("track", "2b"))
+    wheel_inertia: float = Field(float(dd.SEED002_WHEEL_DRIVE.inertia), **_LAYOUT.schema("motor_right.inertia", "I_w (assumed)"))
+    damping: float = Field(1.0, **_LAYOUT.schema("motor_right.viscous_friction", "c (eq. 29 reads c = 1)"))
+    motor_gain: float = Field(1.0, **_LAYOUT.schema("motor_right.torque_constant", "k, per unit command"))
+    command_limit: float = Field(20.0, **_LAYOUT.schema("motor_right.voltage_limit", "|u| limit"))
     initial_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
     input_signal: str = Field("wheel_torque", description="bus signal the plant reads")
 
