@@ -47,9 +47,9 @@ def scipy_bench(steps=STEPS, hold=HOLD, off=OFF, h=H, p=TRUE):
         t0, t1, t2 = k * period, k * period + hold, (k + 1) * period
         breakaway = lambda s, x: K_t * x[0] - T_f  # noqa: E731
         breakaway.terminal = True
-        stuck = solve_ivp(lambda s, x: [(V - R * x[0]) / L], (t0, t1), [0.0], events=breakaway, **opts)
+        stuck = solve_ivp(lambda s, x, V=V: [(V - R * x[0]) / L], (t0, t1), [0.0], events=breakaway, **opts)
         tb = stuck.t[-1]
-        on = solve_ivp(lambda s, x: [(K_t * x[1] - B * x[0] - T_f) / J, (V - R * x[1] - K_e * x[0]) / L, x[0]],
+        on = solve_ivp(lambda s, x, V=V: [(K_t * x[1] - B * x[0] - T_f) / J, (V - R * x[1] - K_e * x[0]) / L, x[0]],
                        (tb, t1), [0.0, stuck.y[0, -1], angle], **opts)
         stop = lambda s, x: x[0]  # noqa: E731
         stop.terminal = True

@@ -67,15 +67,15 @@ def simulate(steps, hold: float, off: float, h: float, motor=MOTOR):
         def stick_event(tt, x):
             return K_t * abs(x[0]) - T_f
         stick_event.terminal = True
-        stuck = solve_ivp(lambda tt, x: [(V - R * x[0]) / L], (t0, t1), [0.0], events=stick_event, **opts)
+        stuck = solve_ivp(lambda tt, x, V=V: [(V - R * x[0]) / L], (t0, t1), [0.0], events=stick_event, **opts)
         tb = stuck.t[-1]
-        move = solve_ivp(lambda tt, x: [(K_t * x[1] - B * x[0] - T_f * s) / J, (V - R * x[1] - K_e * x[0]) / L, x[0]],
+        move = solve_ivp(lambda tt, x, V=V, s=s: [(K_t * x[1] - B * x[0] - T_f * s) / J, (V - R * x[1] - K_e * x[0]) / L, x[0]],
                          (tb, t1), [0.0, stuck.y[0, -1], angle], **opts)
 
         def stop_event(tt, x):
             return x[0]
         stop_event.terminal = True
-        coast = solve_ivp(lambda tt, x: [(-B * x[0] - T_f * s) / J, x[0]], (t1, t2), [move.y[0, -1], move.y[2, -1]],
+        coast = solve_ivp(lambda tt, x, s=s: [(-B * x[0] - T_f * s) / J, x[0]], (t1, t2), [move.y[0, -1], move.y[2, -1]],
                           events=stop_event, **opts)
         ts = coast.t[-1]
         seg = (t >= t0 - 1e-9) & (t < t2 - 1e-9)
