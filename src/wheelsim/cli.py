@@ -320,6 +320,11 @@ COMMANDS = {"run": _cmd_run, "sweep": _cmd_sweep, "validate": _cmd_validate, "li
 COMMANDS["identify"] = identify_cli.run
 
 
+def _one_line(text: str) -> str:
+    """The message on one line: control characters from the input (a key named "a\\nb") escaped."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 def _interrupted(exc: BaseException) -> bool:
     """Whether ``exc`` is Ctrl-C, also when a C extension (numba loading its cache) wrapped it."""
     seen = set()
@@ -362,7 +367,7 @@ def main(argv: list[str] | None = None) -> int:
     except WheelsimError as exc:  # ConfigError, ModelError, PluginError, ResourceError
         if args.debug:
             raise
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"error: {_one_line(str(exc))}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         return _on_interrupt(args)
