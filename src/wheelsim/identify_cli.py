@@ -24,24 +24,17 @@ def example_recording_dirs() -> list[Path]:
     """Where shipped example recordings are looked for: ./examples/data, the checkout's, the package's."""
     here = Path(__file__).resolve()
     dirs = [Path.cwd() / "examples" / "data", here.parents[2] / "examples" / "data", here.parent / "examples" / "data"]
-    seen, out = set(), []
-    for d in dirs:
-        if d.is_dir() and d.resolve() not in seen:
-            seen.add(d.resolve())
-            out.append(d)
-    return out
+    return list({d.resolve(): d for d in dirs if d.is_dir()}.values())  # each folder once, in this order
 
 
 def resolve_recording(name: str, suffix: str = ".csv") -> Path:
     """A path as given, or the shipped example of that name (with or without ``suffix``)."""
-    path = Path(name)
-    if path.exists():
-        return path
-    for d in example_recording_dirs():
-        for candidate in (d / name, d / f"{name}{suffix}"):
-            if candidate.is_file():
-                return candidate
-    raise ConfigError("no such file, and no shipped example recording of that name (examples/data/)", file=name)
+    if Path(name).exists():
+        return Path(name)
+    found = next((c for d in example_recording_dirs() for c in (d / name, d / f"{name}{suffix}") if c.is_file()), None)
+    if found is None:
+        raise ConfigError("no such file, and no shipped example recording of that name (examples/data/)", file=name)
+    return found
 
 
 def add_parser(subparsers) -> None:
