@@ -142,17 +142,21 @@ def sampled_pair(system: SampledSystem, R: np.ndarray, Q: np.ndarray) -> tuple[n
 
 
 def member_from_sylvester(system: SampledSystem, R: np.ndarray, Q: np.ndarray, N: np.ndarray | None = None,
-                          P: np.ndarray | None = None, what: str = "observer") -> Member:
+                          P: np.ndarray | None = None, what: str = "observer", sampled: bool = False) -> Member:
     """Build a member from the design pair (R, Q) (and N of the TNL form): solve P T A_d - R_d P = Q_d C.
 
     The Sylvester equation (seed 002 eq. (33)) is solved by :func:`scipy.linalg.solve_sylvester`
     in the form (-R_d) P + P (T A_d) = Q_d C; ``P`` may be given when it is known (P = I for the
-    cooperative design in discrete time). Raises :class:`DesignError` when P is singular.
+    cooperative design in discrete time). ``sampled=True`` takes R and Q as already sampled
+    (R_d, Q_d). Raises :class:`DesignError` when P is singular.
     """
     n, p = system.n, system.C.shape[0]
     N = np.zeros((n, p)) if N is None else np.asarray(N, dtype=float)
     T = np.eye(n) - N @ system.C
-    Rd, Qd = sampled_pair(system, np.asarray(R, float), np.asarray(Q, float))
+    if sampled:
+        Rd, Qd = np.asarray(R, float), np.asarray(Q, float)
+    else:
+        Rd, Qd = sampled_pair(system, np.asarray(R, float), np.asarray(Q, float))
     if P is None:
         try:
             P = solve_sylvester(-Rd, T @ system.Ad, Qd @ system.C)

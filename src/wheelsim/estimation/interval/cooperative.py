@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._core import IntervalObserver, make_problem, member_from_sylvester
+from ._core import DesignError, IntervalObserver, make_problem, member_from_sylvester
 from .gains import cooperative_gain, is_metzler
 
 __all__ = ["cooperative_observer"]
@@ -43,11 +43,18 @@ def cooperative_observer(A, B, C, D, w_bounds, v_bounds, x0_box, dt: float, time
     L = cooperative_gain(system.A, system.C, time) if gain is None else np.atleast_2d(np.asarray(gain, float))
     M = system.A - L @ system.C
     if gain is not None and not (is_metzler(M) and (time == "continuous" or np.all(M >= 0))):
-        from ._core import DesignError
-
         raise DesignError("cooperative observer: the given gain does not make A - L C cooperative")
-    P = np.eye(system.n) if time == "discrete" else None
-    member = member_from_sylvester(system, M, L, P=P, what="cooperative observer")
+    if time == "discrete":
+        member = member_from_sylvester(system, M, L, P=np.eye(system.n), what="cooperative observer")
+    else:
+        try:
+            member = member_from_sylvester(system, M, L, what="cooperative observer")
+        except DesignError:
+            # eig(A - L C) meets eig(A), so the sampled Sylvester equation is singular: design the
+            # sampled observer directly, A_d - L_d C nonnegative and Schur (the LP in discrete time)
+            Ld = cooperative_gain(system.Ad, system.C, "discrete")
+            member = member_from_sylvester(system, system.Ad - Ld @ system.C, Ld, P=np.eye(system.n), sampled=True,
+                                           what="cooperative observer (sampled design)")
     obs = IntervalObserver(system, bounds, [member], design="cooperative", **block)
     obs.design_gain = L
     return obs
