@@ -13,10 +13,11 @@ p being the number of parameters fitted to the n units (1 for a mean, 2 for a li
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from scipy.stats import bootstrap, norm
+from scipy.stats import DegenerateDataWarning, bootstrap, norm
 from scipy.stats import t as student_t
 
 __all__ = ["expanded_tail", "bootstrap_replicates", "expanded_interval"]
@@ -37,7 +38,8 @@ def bootstrap_replicates(
     """(K, n_resamples) replicates of a K-valued ``statistic`` of independently resampled groups.
 
     ``statistic(i_1, ..., i_G)`` receives, for each group g of ``sizes[g]`` units, an integer
-    array (..., sizes[g]) of resampled unit indices and returns (K, ...). Seeded and deterministic.
+    array (..., sizes[g]) of resampled unit indices and returns (K, ...); replicates it cannot
+    compute are NaN. Seeded and deterministic.
     """
 
     def on_indices(*samples, axis=-1):
@@ -45,8 +47,10 @@ def bootstrap_replicates(
         return statistic(*idx)
 
     data = tuple(np.arange(n, dtype=float) for n in sizes)
-    res = bootstrap(data, on_indices, n_resamples=int(n_resamples), vectorized=True, paired=False,
-                    method="percentile", random_state=np.random.default_rng(seed))
+    with warnings.catch_warnings():  # NaN replicates (degenerate resamples) are counted by the caller
+        warnings.simplefilter("ignore", DegenerateDataWarning)
+        res = bootstrap(data, on_indices, n_resamples=int(n_resamples), vectorized=True, paired=False,
+                        method="percentile", random_state=np.random.default_rng(seed))
     return np.atleast_2d(res.bootstrap_distribution)
 
 

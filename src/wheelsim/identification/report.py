@@ -78,11 +78,11 @@ def _figure(path: Path, result: RecordingIdentification, rec: Recording) -> None
 
     ax_w.plot(rec.time, rec.speed, color="0.55", lw=0.6, label="measured")
     model_ss = model_steady_speeds(result)
-    for k in range(s.start.size):
+    for n, k in enumerate(np.flatnonzero(s.used)):  # the steps in the fit
         ax_w.plot([s.window_start[k], s.end[k]], [model_ss[k]] * 2, color="C2", lw=2.5,
-                  label="model, steady state" if k == 0 else None)
+                  label="model, steady state" if n == 0 else None)
         ax_r.plot(0.5 * (s.window_start[k] + s.end[k]), s.speed[k] - model_ss[k], "s", color="C2", ms=5,
-                  label="steady state (window mean)" if k == 0 else None)
+                  label="steady state (window mean)" if n == 0 else None)
     for n, (idx, model, fitted) in enumerate(model_run_downs(result, rec.time, rec.speed)):
         ax_w.plot(rec.time[idx], model, color="C3", lw=1.5, label="model, run-down" if n == 0 else None)
         ax_r.plot(rec.time[idx][fitted], (rec.speed[idx] - model)[fitted], ".", color="C3", ms=2,
