@@ -126,18 +126,22 @@ class ClosedLoop:
 
     def check(self, cfg: ClosedLoopConfig, comps: dict[tuple, Any]) -> list[tuple[tuple, str]]:
         """Timing, names and wiring, each problem with the key it is about."""
+        return self.checked_build(cfg, comps)[0]
+
+    def checked_build(self, cfg: ClosedLoopConfig, comps: dict[tuple, Any]) -> tuple[list[tuple[tuple, str]], Any, list]:
+        """(problems, plant, blocks): :meth:`check`'s problems and what it built to find them (None, [] if it could not)."""
         self.metric_units = {m.name: m.unit for m in cfg.metrics}
         periods = [(("blocks", i, "period"), comps[("blocks", i)].period) for i in range(len(cfg.blocks))]
         latencies = [(("blocks", i, "latency"), getattr(comps[("blocks", i)], "latency", 0.0)) for i in range(len(cfg.blocks))]
         problems = step_problems(cfg.sim.dt, durations=[(("sim", "duration"), cfg.sim.duration)], periods=periods)
         problems += step_problems(cfg.sim.dt, periods=[x for x in latencies if x[1]])
         if problems:
-            return problems
+            return problems, None, []
         try:
             plant, blocks = self.build(cfg, comps)
         except ValueError as exc:  # a block's own validation (shapes of gains, labels, ...)
-            return [(("blocks",), str(exc))]
-        return self._wiring_problems(cfg, comps, plant, blocks)
+            return [(("blocks",), str(exc))], None, []
+        return self._wiring_problems(cfg, comps, plant, blocks), plant, blocks
 
     def _wiring_problems(self, cfg, comps, plant, blocks) -> list[tuple[tuple, str]]:
         names: dict[str, int] = {}
@@ -258,15 +262,24 @@ class Composition:
     config: ClosedLoopConfig
     components: dict[tuple, Any]
     document: dict[str, Any]
+    #: the plant and blocks validation built and checked (the simulator runs these blocks)
+    checked: tuple[Any, tuple] = ()
 
     def build(self, plant: Any | None = None):
-        """(plant, blocks); ``plant`` replaces the plant section (e.g. a perturbed robot, which has ``params()``)."""
+        """Fresh (plant, blocks); ``plant`` replaces the plant section (e.g. a perturbed robot, which has ``params()``)."""
         return ClosedLoop().build(self.config, self.components, plant_cfg=plant)
 
     def simulator(self, plant: Any | None = None) -> Simulator:
-        """The :class:`~wheelsim.sim.Simulator` of the loop (``sim:``, ``path:``, ``record:`` of the document)."""
+        """The :class:`~wheelsim.sim.Simulator` of the loop (``sim:``, ``path:``, ``record:`` of the document).
+
+        It runs the blocks validation checked (a run resets them, so simulators made one after the
+        other may share them); ``plant`` replaces the plant section as in :meth:`build`.
+        """
         loop = ClosedLoop()
-        return loop.simulator(self.config, *loop.build(self.config, self.components, plant_cfg=plant))
+        checked_plant, blocks = self.checked
+        if plant is not None:
+            checked_plant = registry("plant").get(self.config.plant.type).build(plant)
+        return loop.simulator(self.config, checked_plant, list(blocks))
 
     def run(self, run_indices: Sequence[int], seed: int, plant: Any | None = None) -> Result:
         """Simulate the runs ``run_indices`` as one batch with the scenario seed ``seed``."""
@@ -340,9 +353,10 @@ def compose(document: Mapping[str, Any], file: str | None = None) -> Composition
     for path, (kind, spec) in loop.component_specs(cfg).items():
         entry = registry(kind).get(spec.type, file=file, key_path=path + ("type",))
         comps[path] = validate_section(entry.params, spec.model_extra or {}, path=path, file=file)
-    for path, message in loop.check(cfg, comps):
+    problems, plant, blocks = loop.checked_build(cfg, comps)
+    for path, message in problems:
         raise ConfigError(message, file=file, key_path=path)
-    return Composition(cfg, comps, doc)
+    return Composition(cfg, comps, doc, (plant, tuple(blocks)))
 
 
 @registry("loop").register("closed_loop", ClosedLoopConfig)
