@@ -50,7 +50,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.optimize import minimize_scalar
 
-from ..identification.plateaus import find_plateaus
 from .motor import DCMotorParams
 
 __all__ = [
@@ -449,6 +448,8 @@ def identify_motor(
         if min_dwell is None:
             segs = voltage_segments(voltage[r], voltage_tolerance)
         else:
+            from ..identification.plateaus import find_plateaus  # scipy.ndimage only when asked for
+
             segs = [(p.start, p.stop, p.level) for p in find_plateaus(time, voltage[r], min_dwell)]
         for i, (a, b, level) in enumerate(segs):
             if abs(level) <= voltage_tolerance:
