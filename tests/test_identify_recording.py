@@ -31,13 +31,16 @@ STEPS = (3.0, 4.5, 6.0, 7.5, 9.0, 10.5, 12.0, 5.25)
 HOLD, OFF, H, CPR = 1.0, 1.0, 0.01, 960
 
 
-def scipy_bench(steps=STEPS, hold=HOLD, off=OFF, h=H, p=TRUE):
+def scipy_bench(steps=STEPS, hold=HOLD, off=OFF, h=H, p=TRUE, shorted=False):
     """(t, applied V, current, shaft angle): each step from rest, held, then the armature opened.
 
     At rest the motor sticks until K_t i > T_f; turning forward, J w' = K_t i - B w - T_f and
     L i' = V - R i - K_e w; coasting, J w' = -B w - T_f until w = 0 (an event), then at rest.
+    ``shorted``: the driver shorts the armature instead, and the coast is braked by
+    K_t K_e / R_a too (L neglected there: its time constant L/R_a is 0.5 ms).
     """
     K_t, K_e, R, L, B, J, T_f = (p[k] for k in ("K_t", "K_e", "R", "L", "B", "J", "T_f"))
+    D = B + (K_t * K_e / R if shorted else 0.0)
     period = hold + off
     t = np.arange(round(len(steps) * period / h)) * h
     volts, amps, theta = np.zeros_like(t), np.zeros_like(t), np.zeros_like(t)
@@ -53,7 +56,7 @@ def scipy_bench(steps=STEPS, hold=HOLD, off=OFF, h=H, p=TRUE):
                        (tb, t1), [0.0, stuck.y[0, -1], angle], **opts)
         stop = lambda s, x: x[0]  # noqa: E731
         stop.terminal = True
-        coast = solve_ivp(lambda s, x: [(-B * x[0] - T_f) / J, x[0]], (t1, t2), [on.y[0, -1], on.y[2, -1]],
+        coast = solve_ivp(lambda s, x: [(-D * x[0] - T_f) / J, x[0]], (t1, t2), [on.y[0, -1], on.y[2, -1]],
                           events=stop, **opts)
         seg = (t >= t0 - 1e-9) & (t < t2 - 1e-9)
         ts = t[seg]
@@ -199,6 +202,17 @@ def test_steps_and_run_downs_are_found_in_a_much_noisier_log(bench, v_noise):
     # the noise of the log enters B through the steps' mean voltages, and the intervals widen with it
     assert res.viscous_friction.low <= TRUE["B"] <= res.viscous_friction.high
     assert res.inertia.low <= TRUE["J"] <= res.inertia.high
+
+
+def test_shorted_armature_run_downs_give_J_with_the_electrical_damping():
+    """J = t_m (B + K_t K_e / R_a) when the driver shorts the armature; read as open, J is low by B / (B + D_e)."""
+    t, v, w, _ = logged(scipy_bench(steps=STEPS[:6], h=1e-3, shorted=True), 0)
+    args = (t, v, w, TRUE["K_t"], TRUE["K_e"], TRUE["R"])
+    right = identify_recording(*args, armature_open=False)
+    assert right.inertia.low <= TRUE["J"] <= right.inertia.high
+    wrong = identify_recording(*args, armature_open=True)
+    D_e = TRUE["K_t"] * TRUE["K_e"] / TRUE["R"]
+    assert wrong.inertia.value == pytest.approx(right.inertia.value * TRUE["B"] / (TRUE["B"] + D_e), rel=0.05)
 
 
 def test_no_step_and_missing_constants_are_refused():
