@@ -157,7 +157,7 @@ class IdentifySettings(_Model):
     level_tolerance: float | None = Field(None, gt=0, description="plateau tolerance [V]; default 6 noise std")
     steady_fraction: float = Field(0.5, gt=0, le=1, description="trailing part of a plateau taken as steady")
     run_down_floor: float = Field(0.1, gt=0, lt=1, description="run-down fit stops below this fraction of w_ss")
-    bootstrap: int = Field(4000, ge=200, le=1_000_000, description="bootstrap replicates")
+    bootstrap: int = Field(4000, ge=200, le=200_000, description="bootstrap replicates")
     confidence: float = Field(0.95, gt=0.5, lt=1, description="level of the intervals")
     seed: int = Field(0, ge=0, description="seed of the bootstrap")
 

@@ -117,7 +117,15 @@ def read_column_map(csv_path: str | Path, text: str, map_path: str | Path | None
         if not isinstance(header, dict):
             raise ConfigError("the # header must be a YAML mapping of column-map keys (or prose as '## text')",
                               file=csv_file, line=1)
-    over, lines = ({}, LineMap()) if map_path is None else load_yaml(map_path)
+    over, lines = {}, LineMap()
+    if map_path is not None:
+        try:
+            over, lines = load_yaml(map_path)
+        except ConfigError as exc:
+            if not exc.message.startswith("the file must hold a mapping"):
+                raise
+            raise ConfigError("a column map must be a mapping of keys (columns:, driver:, encoder:, motor:, "
+                              "identification:)", file=exc.file, line=exc.line) from None
     try:
         return validate_column_map(_merge(header, over))
     except ConfigError as exc:
@@ -171,8 +179,10 @@ def load_recording(csv_path: str | Path, map_path: str | Path | None = None) -> 
             continue
         found = [q for q in pair if q in names]
         if not found:
+            other = [d for d in ";\t|," if len(names) == 1 and d in names[0] and d != cmap.delimiter]
+            hint = f"; is the separator {other[0]!r}? (delimiter: in the column map)" if other else ""
             raise ConfigError(f"no {pair[0]} column: name one {pair[0]!r} or {pair[1]!r}, or map it with "
-                              f"columns.{pair[0]} / columns.{pair[1]} (the header has: {', '.join(names)})",
+                              f"columns.{pair[0]} / columns.{pair[1]} (the header has: {', '.join(names)}){hint}",
                               file=csv_file, line=header_line)
         chosen[found[0]] = Column(name=found[0])
     if cols.current is not None:
