@@ -21,9 +21,12 @@ EXIT_OK, EXIT_BAD_INPUT = 0, 2
 
 
 def example_recording_dirs() -> list[Path]:
-    """Where shipped example recordings are looked for: ./examples/data, the checkout's, the package's."""
-    here = Path(__file__).resolve()
-    dirs = [Path.cwd() / "examples" / "data", here.parents[2] / "examples" / "data", here.parent / "examples" / "data"]
+    """Where shipped example recordings are looked for: ./examples/data, then the package's.
+
+    The package's ``wheelsim/examples_data`` is the repository's ``examples/data`` (a link in a
+    checkout, package data in an installed wheel), so an example is found by name from any folder.
+    """
+    dirs = [Path.cwd() / "examples" / "data", Path(__file__).resolve().parent / "examples_data"]
     return list({d.resolve(): d for d in dirs if d.is_dir()}.values())  # each folder once, in this order
 
 
