@@ -57,10 +57,22 @@ def test_check_passes_and_fails_with_exit_codes(tmp_path, capsys):
         (["run", str(FLAGSHIP), "--set", "robot.type=tank"], ["robot.type", "unknown robot"]),
         (["run", "no_such_config.yaml"], ["no_such_config.yaml", "no such file"]),
         (["validate", str(FLAGSHIP), "--set", "sim.integrator=rk5"], ["sim.integrator"]),
+        # issue 12: every one of these once ended in a traceback or was silently accepted
+        (["validate", str(FLAGSHIP), "--set", "sim.duration=.inf"], ["sim.duration", "finite"]),
+        (["run", str(FLAGSHIP), "--set", "sim.duration=.inf"], ["sim.duration", "finite"]),
+        (["validate", str(FLAGSHIP), "--set", "robot.mass=.nan"], ["robot.mass", "finite"]),
+        (["validate", str(FLAGSHIP), "--set", "robot.mass="], ["robot.mass", "no value"]),
+        (["validate", str(FLAGSHIP), "--set", 'sim.dt="0.001"'], ["sim.dt", "expected a number"]),
+        (["validate", str(FLAGSHIP), "--set", "sim.duration=1e308"], ["sim.duration", "2^53"]),
+        (["validate", str(FLAGSHIP), "--set", "expect=[{metric: line.rmse_positon_error, value: 1, tolerance: 1}]"],
+         ["expect[0].metric", "did you mean 'rmse_position_error'"]),
+        (["validate", str(FLAGSHIP), "--set", "loop={}"], ["loop", "expected the name of a loop"]),
+        (["run", str(FLAGSHIP), "--out", "/proc/nope/run"], ["--out", "/proc/nope/run"]),
+        (["explain", "sim.dtt"], ["did you mean 'sim.dt'"]),
     ],
 )
 def test_bad_input_exits_2_with_one_readable_error(tmp_path, capsys, args, words):
-    code = main(args + ["--out", str(tmp_path / "x")] if args[0] == "run" else args)
+    code = main(args + ["--out", str(tmp_path / "x")] if args[0] == "run" and "--out" not in args else args)
     err = capsys.readouterr().err
     assert code == 2
     assert err.startswith("error: ") and len(err.strip().splitlines()) <= 2
@@ -100,3 +112,63 @@ def test_console_script_and_debug_traceback(tmp_path):
     assert proc.returncode != 0 and "Traceback" in proc.stderr
     proc = subprocess.run([sys.executable, "-m", "wheelsim.cli", "validate", str(FLAGSHIP), "--set", "robot.mass=-1"], capture_output=True, text=True)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
+
+
+def test_binary_file_and_folder_are_one_line_errors(tmp_path, capsys):
+    binary = tmp_path / "scenario.yaml"
+    binary.write_bytes(bytes(range(256)))
+    assert main(["validate", str(binary)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: {binary}: not a text") and len(err.strip().splitlines()) == 1
+    assert main(["validate", str(tmp_path)]) == 2
+    assert "folder" in capsys.readouterr().err
+
+
+def test_a_monte_carlo_batch_that_cannot_fit_is_refused_up_front(tmp_path, capsys):
+    config = ROOT / "configs" / "seed001_monte_carlo.yaml"
+    code = main(["run", str(config), "--out", str(tmp_path / "x"), "--set", "monte_carlo.runs=1000000",
+                 "--set", "cases.line.duration=5.0", "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "monte_carlo.runs" in err and "1000000 runs" in err and "GiB" in err and "available" in err
+    assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("interrupt", [KeyboardInterrupt(), "wrapped"])
+def test_ctrl_c_exits_130_and_writes_nothing(tmp_path, capsys, monkeypatch, interrupt):
+    import wheelsim.scenario as scenario
+
+    def stop(*args, **kwargs):
+        if interrupt == "wrapped":  # what numba raises when Ctrl-C lands while it loads its cache
+            try:
+                raise KeyboardInterrupt
+            except KeyboardInterrupt as exc:
+                raise SystemError("<built-in function ...> returned a result with an exception set") from exc
+        raise interrupt
+
+    monkeypatch.setattr(scenario, "run_scenario", stop)
+    code = main(["run", str(FLAGSHIP), "--out", str(tmp_path / "x"), *SHORT])
+    err = capsys.readouterr().err
+    assert code == 130
+    assert "Traceback" not in err and "interrupted" in err
+    assert not (tmp_path / "x").exists()
+
+
+def test_broken_pipe_ends_quietly():
+    proc = subprocess.run(f"{sys.executable} -m wheelsim.cli list | head -n 1", shell=True, capture_output=True,
+                          text=True, executable="/bin/bash")
+    assert proc.stdout.startswith("configs")
+    assert proc.stderr == ""
+
+
+def test_quiet_run_prints_only_the_folder(tmp_path, capsys):
+    assert main(["run", str(FLAGSHIP), "--out", str(tmp_path / "q"), *SHORT, "--no-plots", "--quiet"]) == 0
+    captured = capsys.readouterr()
+    assert captured.out.strip() == f"run folder: {tmp_path / 'q'}"
+    assert captured.err == ""
+
+
+def test_shipped_config_runs_by_name_from_another_folder(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["validate", "seed001_trajectory_tracking"]) == 0
+    assert "valid" in capsys.readouterr().out

@@ -152,19 +152,19 @@ class SimSettings(Strict):
         1.0e6, description="largest |state| before the run counts as diverged: one number or per state name"
     )
 
-    @model_validator(mode="after")
-    def _whole_steps(self):
-        # time is an integer step counter (DESIGN.md principle 3): say so here, not mid-run. The
+    @field_validator("duration", "record_period")
+    @classmethod
+    def _whole_steps(cls, value: float | None, info: ValidationInfo) -> float | None:
+        # time is an integer step counter (DESIGN.md principle 3): say so here, not mid-run. A
         # default duration is not checked: some loops never use it (they time their own runs).
-        for name in ("duration", "record_period"):
-            if name not in self.model_fields_set:
-                continue
-            value = getattr(self, name)
-            if value is not None and not value / self.dt < 2**53:  # an integer step count (and finite)
-                raise ValueError(f"{name} = {value!r} s is more than 2^53 plant steps of dt = {self.dt!r} s")
-            if value is not None and abs(round(value / self.dt) * self.dt - value) > 1e-9 * max(1.0, value):
-                raise ValueError(f"{name} = {value!r} s is not a whole multiple of dt = {self.dt!r} s")
-        return self
+        dt = info.data.get("dt")
+        if value is None or dt is None:
+            return value
+        if not value / dt < 2**53:  # an integer step count (and finite)
+            raise ValueError(f"{info.field_name} = {value!r} s is more than 2^53 plant steps of dt = {dt!r} s")
+        if abs(round(value / dt) * dt - value) > 1e-9 * max(1.0, value):
+            raise ValueError(f"{info.field_name} = {value!r} s is not a whole multiple of dt = {dt!r} s")
+        return value
 
 
 class Perturbation(Strict):
@@ -372,6 +372,9 @@ def validate_section(model: type[BaseModel], data: Any, *, path=(), file: str | 
     """
     try:
         return model.model_validate(data)
+    except (ArithmeticError, TypeError, MemoryError) as exc:  # a validator not written for such a value (1e308 s)
+        raise ConfigError(f"a value is out of range for this section: {type(exc).__name__}: {exc}", file=file,
+                          key_path=tuple(path), line=lines.line(path) if lines else None) from None
     except ValidationError as exc:
         errors = exc.errors()
         first = errors[0]
