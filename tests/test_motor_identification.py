@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from wheelsim.control.open_loop import BenchCommand
-from wheelsim.experiments.motor_bench import identify_records, simulate_bench
+from wheelsim.experiments.motor_bench import bench_records, identify_records, simulate_bench
 from wheelsim.experiments.motor_identification import bench_batch
 from wheelsim.experiments.motor_identification_schema import (
     SEED001_TABLE1,
@@ -296,3 +296,26 @@ def test_scenario_rejects_a_duration_and_off_grid_times():
         scenario_from_dict({**base, "bench": {"hold": 8.005}})
     with pytest.raises(ConfigError, match="driver"):
         scenario_from_dict({**base, "bench": {"pwm_start": 10}})
+
+
+def test_recording_identification_on_the_seed001_bench_log():
+    """The simulated seed 001 bench, logged as one recording (steps and run-downs in sequence, 20 mV on
+    the voltage log, 6-pulse Hall encoder with 0.2 rad/s noise): identify_recording's intervals hold the
+    model's B and J, the dry friction it finds is nil, and eq. (6) averaged agrees."""
+    from wheelsim.identification.robust import identify_recording
+
+    motor = SEED001_LEFT_MOTOR
+    volts = pwm_to_voltage(np.arange(45, 226, 36), [25, 75, 150, 225], [0.810, 4.845, 8.430, 10.300])
+    enc = EncoderSection(period=0.01, pulses_per_rev=6, speed_noise_std=0.2)
+    res = bench_batch(motor, volts, 8.0, 4.0, enc, True, SimSettings(dt=1e-3), [0], seed=3)
+    _, v, w = bench_records(res, enc.period)
+    t = np.arange(v.size) * enc.period
+    v = v.ravel() + np.random.default_rng(0).normal(0.0, 0.02, v.size)
+    constants = (float(motor.torque_constant), float(motor.back_emf_constant), float(motor.resistance))
+    ident = identify_recording(t, v, w.ravel(), *constants)
+    assert ident.steps.used.sum() == volts.size and np.isfinite(ident.run_downs.time_constant).sum() == volts.size
+    assert ident.viscous_friction.low <= motor.viscous_friction <= ident.viscous_friction.high
+    assert ident.inertia.low <= motor.inertia <= ident.inertia.high
+    assert ident.dry_friction.low <= 0.0 <= ident.dry_friction.high
+    viscous = identify_recording(t, v, w.ravel(), *constants, friction="viscous")
+    assert viscous.viscous_friction.value == pytest.approx(motor.viscous_friction, rel=0.01)
