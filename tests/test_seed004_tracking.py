@@ -1,0 +1,192 @@
+"""Seed 004 sec. 2: the vision simulator and the Kalman tracker of late, lossy detections."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from filterpy.common import Q_continuous_white_noise
+from filterpy.kalman import KalmanFilter
+
+from wheelsim.estimation.vision_tracker import TrackerSettings, VisionPacket, VisionTracker, VisionTrackerBlock
+from wheelsim.experiments.seed004_tracking import late_fraction, replay
+from wheelsim.models.ssl4 import SSL4Plant
+from wheelsim.planning.setpoints import Setpoint
+from wheelsim.sensors.vision import Camera, VisionSimulator
+from wheelsim.sim import Simulator
+
+S = TrackerSettings()
+
+
+def _truth(t):
+    """A curving, accelerating path: x, y, phi."""
+    return np.array([0.5 * t + 0.4 * t * t, np.sin(1.3 * t), 0.8 * t])
+
+
+def _packets(n=120, seed=1, noise=(0.004, 0.01)):
+    rng = np.random.default_rng(seed)
+    times = np.cumsum(rng.uniform(0.005, 0.02, size=n))
+    out = []
+    for i, t in enumerate(times):
+        x, y, phi = _truth(t) + rng.normal(size=3) * [noise[0], noise[0], noise[1]]
+        out.append(VisionPacket(float(t), float(x), float(y), float(np.angle(np.exp(1j * phi))), camera=i % 2))
+    return out
+
+
+def _filterpy_reference(packets, settings: TrackerSettings):
+    kf = KalmanFilter(dim_x=6, dim_z=3)
+    kf.H = np.hstack([np.eye(3), np.zeros((3, 3))])
+    kf.R = np.diag([settings.position_std**2, settings.position_std**2, settings.angle_std**2])
+    p0 = packets[0]
+    kf.x = np.array([[p0.x], [p0.y], [p0.phi], [0.0], [0.0], [0.0]])
+    kf.P = np.diag([settings.position_std**2, settings.position_std**2, settings.angle_std**2,
+                    settings.initial_velocity_std**2, settings.initial_velocity_std**2,
+                    settings.initial_angular_velocity_std**2])
+    t_prev = p0.t_capture
+    for p in packets[1:]:
+        dt = p.t_capture - t_prev
+        F = np.eye(6)
+        F[0:3, 3:6] = dt * np.eye(3)
+        Q = np.zeros((6, 6))
+        for j, q in enumerate([settings.accel_std**2, settings.accel_std**2, settings.angular_accel_std**2]):
+            block = Q_continuous_white_noise(dim=2, dt=dt, spectral_density=q)
+            Q[np.ix_([j, 3 + j], [j, 3 + j])] = block
+        kf.predict(F=F, Q=Q)
+        z = np.array([[p.x], [p.y], [p.phi]])
+        # wrap the angle measurement next to the prediction (the innovation in (-pi, pi])
+        z[2, 0] = kf.x[2, 0] + np.angle(np.exp(1j * (z[2, 0] - kf.x[2, 0])))
+        kf.update(z)
+        t_prev = p.t_capture
+    return kf.x.ravel(), kf.P
+
+
+def test_in_order_fusion_equals_filterpy():
+    packets = _packets()
+    tr = VisionTracker(S)
+    for p in packets:
+        assert tr.feed(p) == "in_order"
+    mean, cov = tr.estimate(packets[-1].t_capture)
+    x_ref, p_ref = _filterpy_reference(packets, S)
+    np.testing.assert_allclose(mean, x_ref, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(cov, p_ref, rtol=1e-8, atol=1e-14)
+
+
+def test_estimate_does_not_change_the_filter():
+    tr = VisionTracker(S)
+    for p in _packets(30):
+        tr.feed(p)
+    before = tr.state.copy()
+    m1, _ = tr.estimate(5.0)
+    m2, _ = tr.estimate(0.1)
+    np.testing.assert_array_equal(tr.state, before)
+    assert not np.allclose(m1, m2)
+    again, _ = tr.estimate(5.0)
+    np.testing.assert_array_equal(m1, again)
+
+
+def test_late_packets_refiltered_equal_in_order_fusion():
+    """Out-of-order arrival within the history: re-filtering gives what in-order fusion gives, to rounding."""
+    packets = _packets(80, seed=3)
+    rng = np.random.default_rng(4)
+    order = np.arange(len(packets))
+    for i in range(2, len(order) - 3, 4):  # swap neighbours: every fourth packet arrives late
+        order[i], order[i + 1] = order[i + 1], order[i]
+    shuffled = [packets[i] for i in order]
+    tr, ref = VisionTracker(S), VisionTracker(S)
+    codes = [tr.feed(p) for p in shuffled]
+    for p in packets:
+        ref.feed(p)
+    assert codes.count("refiltered") >= 15
+    t_end = max(p.t_capture for p in packets)
+    np.testing.assert_allclose(tr.estimate(t_end)[0], ref.estimate(t_end)[0], rtol=1e-9, atol=1e-12)
+    # dropping them instead loses information: further from the in-order estimate and from the truth
+    drop = VisionTracker(TrackerSettings(late="drop"))
+    assert [drop.feed(p) for p in shuffled].count("dropped") == codes.count("refiltered")
+    assert drop.dropped > 0 and tr.late_refiltered == codes.count("refiltered")
+    del rng
+
+
+def test_late_packet_older_than_the_history_is_dropped():
+    tr = VisionTracker(TrackerSettings(history=4))
+    packets = _packets(10)
+    for p in packets[1:]:
+        tr.feed(p)
+    assert tr.feed(packets[0]) == "dropped"
+
+
+def test_out_of_order_data_tracks_the_truth():
+    packets = _packets(200, seed=8)
+    rng = np.random.default_rng(9)
+    arrival = np.array([p.t_capture for p in packets]) + rng.uniform(0.0, 0.04, size=len(packets))
+    tr = VisionTracker(S)
+    for i in np.argsort(arrival, kind="stable"):
+        tr.feed(packets[i])
+    t = packets[-1].t_capture
+    mean, cov = tr.estimate(t)
+    err = mean[:3] - _truth(t)
+    assert np.hypot(err[0], err[1]) < 0.01 and abs(np.angle(np.exp(1j * err[2]))) < 0.03
+    assert tr.late_refiltered > 20
+
+
+def test_angle_innovation_wraps_across_pi():
+    tr = VisionTracker(S)
+    for k in range(60):
+        t = 0.01 * k
+        phi = np.pi - 0.3 + 1.0 * t  # crosses +pi at t = 0.3; reported wrapped to (-pi, pi]
+        tr.feed(VisionPacket(t, 0.0, 0.0, float(np.angle(np.exp(1j * phi)))))
+    mean, _ = tr.estimate(0.59)
+    assert mean[2] == pytest.approx(np.pi - 0.3 + 0.59, abs=0.02)  # continuous, not 2 pi off
+    assert mean[5] == pytest.approx(1.0, abs=0.2)
+
+
+def test_track_dropped_after_timeout_and_restarted():
+    tr = VisionTracker(S)
+    tr.feed(VisionPacket(0.0, 1.0, 2.0, 0.0))
+    tr.expire(0.99)
+    assert tr.estimate(0.99) is not None
+    tr.expire(1.01)
+    assert tr.estimate(1.01) is None
+    tr.feed(VisionPacket(1.2, 3.0, 4.0, 0.5))
+    np.testing.assert_allclose(tr.estimate(1.2)[0][:3], [3.0, 4.0, 0.5])
+
+
+def _vision_loop(cams, occlusions, duration=1.5):
+    plant = SSL4Plant(initial_velocity=(0.8, -0.3, 1.5))
+    volts = Setpoint([[0.0, 0.0, 0.0, 0.0]], 0.001, [0.0], output="voltage")
+    vision = VisionSimulator(cams, 0.001, occlusions, capacity=16)
+    tracker = VisionTrackerBlock(S, 0.008, capacity=16)
+    return Simulator(plant, [volts, vision, tracker], dt=0.001, duration=duration, record_period=0.008)
+
+
+@pytest.mark.slow
+def test_vision_simulator_and_tracker_block_in_a_loop():
+    cams = [Camera(0.017, 0.0, 0.03, 0.01, 0.004, 0.01, 0.1), Camera(0.016, 0.005, 0.015, 0.02, 0.006, 0.015, 0.1)]
+    occlusions = [(0.6, 0.8)]
+    res = _vision_loop(cams, occlusions).run(1, seed=3)
+    out = res["vision_packets"][0].reshape(res.time.size, 16, 9)
+    seen = {int(p[0]): p for row in out for p in row if p[0] > 0}
+    pk = np.array([seen[k] for k in sorted(seen)])
+    # every capture on its camera's grid, none inside the occlusion, latency within [base, base + jitter]
+    for c, cam in enumerate(cams):
+        mine = pk[pk[:, 1] == c]
+        ticks = np.round(mine[:, 2] / 0.001).astype(int)
+        assert np.all((ticks - round(cam.phase / 0.001)) % round(cam.period / 0.001) == 0)
+        lat = mine[:, 3] - mine[:, 2]
+        assert lat.min() >= cam.latency - 1e-12 and lat.max() <= cam.latency + cam.jitter + 1e-12
+        assert np.all(mine[:, 7] == cam.position_std)
+        expected = 1.5 / cam.period * (1 - 0.2 / 1.5)
+        assert 0.75 * expected < len(mine) < 1.0 * expected + 2  # about 10 % lost
+    assert not np.any((pk[:, 2] >= 0.6) & (pk[:, 2] < 0.8))
+    assert late_fraction(res.time, res["vision_packets"][0], 16) > 0.05
+    # the block and the stand-alone tracker replayed on the same packets agree
+    est, counts = replay(res.time, res["vision_packets"][0], 16, S)
+    valid = res["track_valid"][0, :, 0] > 0.5
+    np.testing.assert_allclose(res["pose_estimate"][0][valid], est[valid], rtol=1e-10, atol=1e-12)
+    assert counts["refiltered"] > 0
+    # an estimate on every tick once the first detection has arrived, through the occlusion too
+    first = np.argmax(valid)
+    assert valid[first:].all()
+    # the robot, braked by its shorted motors, comes to rest: the estimate stays near it. Not closer than
+    # a few cm: with ER-Force's sigma_a = 4 m/s^2 the velocity estimate's noise is ~0.3 m/s, and the
+    # prediction over the 15-40 ms since the last capture carries it (docs/seed004_tracking.md)
+    err = np.linalg.norm(res["pose_estimate"][0, -20:, 0:2] - res["state"][0, -20:, 0:2], axis=1)
+    assert err.max() < 0.05
