@@ -49,12 +49,13 @@ from .lqr import lqr_gains
 __all__ = ["compensated_law", "compensated_law_run", "compensated_law_kernel", "DisturbanceRejectionController"]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, _nrt=False)
 def _solve_in_place(mat, rhs):
     """Solve mat x = rhs by Gaussian elimination with partial pivoting; x overwrites rhs.
 
-    Inlined into its callers: called through LLVM, it would count references to its two arrays
-    at every call, which the fused loop (compiled without reference counting) otherwise avoids."""
+    Compiled once, without reference counting (it allocates nothing), and called, not inlined,
+    by every loop that holds the law: each fused loop structure would otherwise compile it again
+    (about 0.4 CPU-s), and the call costs a few ns per controller tick."""
     n = rhs.shape[0]
     for col in range(n):
         piv = col

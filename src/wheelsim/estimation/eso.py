@@ -282,11 +282,15 @@ def eso_step(state, error, applied_input, known_acceleration, input_gain, phi, g
                      gain[b], predict, prior)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, _nrt=False)
 def eso_step_run(state, error, applied_input, known_acceleration, input_gain, phi, gamma, gain, predict, prior):
     """:func:`eso_step` for ONE run: state (C, n), error (C,), applied_input (m,), known_acceleration (C,),
     input_gain (C, m), gain (C, n); ``prior`` (n,) is scratch. A compiled loop over runs calls this
-    with its own scratch, so nothing is allocated per sample."""
+    with its own scratch, so nothing is allocated per sample.
+
+    Compiled once without reference counting and called (not inlined) by the observer's kernel:
+    every fused loop with an observer links this one function instead of compiling its own copy
+    (about 1 CPU-s per loop structure); the call costs a few ns per observer tick."""
     n_chan, n = state.shape
     n_in = applied_input.shape[0]
     for c in range(n_chan):
