@@ -171,9 +171,12 @@ def test_current_gives_B_without_the_resistance(bench):
     assert right.viscous_friction == wrong.viscous_friction and right.inertia == wrong.inertia
     assert right.viscous_friction.low <= TRUE["B"] <= right.viscous_friction.high
     assert right.dry_friction.value == pytest.approx(TRUE["T_f"], rel=0.1)
-    # without the current the same wrong constants do matter
+    # without the current the same wrong constants do matter, and the voltage cross-check shows it
     no_current = identify_recording(t, v, w, TRUE["K_t"], 0.5 * TRUE["K_e"], 3.0 * TRUE["R"])
     assert abs(no_current.viscous_friction.value / TRUE["B"] - 1) > 0.2
+    assert wrong.voltage_check == no_current.viscous_friction.value and np.isnan(right.voltage_check)
+    both = identify_recording(t, v, w, TRUE["K_t"], TRUE["K_e"], TRUE["R"], current=i)
+    assert both.voltage_check == pytest.approx(both.viscous_friction.value, rel=0.01)
 
 
 def test_viscous_mode_reads_dry_friction_as_viscous(bench):

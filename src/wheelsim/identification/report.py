@@ -154,6 +154,9 @@ def _markdown(result: RecordingIdentification, rec: Recording) -> str:
         f"* Torque from the {'measured current, K_t i' if result.torque_from == 'current' else 'voltage, K_t (V - K_e w)/R_a (seed 001 eq. 6)'}"
         f"; K_t = {_g(c['torque_constant'])} N m/A, K_e = {_g(c['back_emf_constant'])} V s/rad, "
         f"R_a = {_g(c['resistance'])} Ω.",
+        *([f"* Cross-check: the voltage (eq. 6, K_e and R_a) gives B = {_g(result.voltage_check)} N m s/rad, "
+           f"{100 * (result.voltage_check / B.value - 1):+.2g} % from the current's (a difference beyond the interval "
+           "points at K_e, R_a or the voltage scale)."] if np.isfinite(result.voltage_check) else []),
         f"* Friction model: {'B w + T_f sgn w fitted over the steps' if result.friction == 'coulomb' else 'viscous only, B = mean of eq. (6) over the steps'}; "
         f"run-downs with the armature {'open (J = t_m B)' if result.armature_open else 'shorted (J = t_m (B + K_t K_e/R_a))'}.",
         f"* Intervals: expanded percentile bootstrap (Hesterberg 2015), {result.bootstrap} replicates over the steps "

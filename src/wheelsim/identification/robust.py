@@ -104,7 +104,9 @@ class RecordingIdentification:
 
     ``viscous_friction`` B [N m s/rad], ``inertia`` J [kg m^2] and ``dry_friction`` T_f [N m]
     with their ``confidence`` intervals; the steps, run-downs and plateaus they came from; how the
-    torque was obtained (``torque_from``: "current" or "voltage"); notes on what was excluded.
+    torque was obtained (``torque_from``: "current" or "voltage"); notes on what was excluded;
+    ``voltage_check``, B from the voltage (eq. 6) when the current gave it and K_e, R_a are known
+    (a cross-check of the constants; NaN otherwise).
     """
 
     viscous_friction: Estimate
@@ -123,6 +125,7 @@ class RecordingIdentification:
     seed: int
     constants: dict = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    voltage_check: float = float("nan")
 
     def to_dict(self) -> dict:
         """Plain JSON-able dict (arrays as lists, NaN as None)."""
@@ -288,6 +291,10 @@ def identify_recording(
         raise IdentificationError(f"{good.size} usable step(s): the {'line B w + T_f needs two steps at different speeds' if coulomb else 'fit needs one step'}")
     w_used, q_used = st_w[good], torque[good]
     B, Tf = (float(x) for x in _line_fit(w_used, q_used, np.arange(good.size), coulomb))
+    voltage_check = float("nan")
+    if torque_from == "current" and back_emf_constant is not None and resistance is not None:
+        torque_v = (torque_constant / resistance) * (st_v[good] - back_emf_constant * w_used)
+        voltage_check = float(_line_fit(w_used, torque_v, np.arange(good.size), coulomb)[0][()])
     if not (np.isfinite(B) and B > 0):
         raise IdentificationError(f"the fitted viscous friction is not positive (B = {B:.3g}): check the constants, "
                                   "the speed sign and that each step reaches a steady speed")
@@ -352,7 +359,7 @@ def identify_recording(
         viscous_friction=est_B, inertia=est_J, dry_friction=est_T, confidence=confidence, friction=friction,
         torque_from=torque_from, armature_open=armature_open, electrical_damping=D_e, steps=steps,
         run_downs=run_downs, plateaus=plateaus, voltage_noise=sigma, bootstrap=int(bootstrap), seed=int(seed),
-        constants=constants, notes=notes,
+        constants=constants, notes=notes, voltage_check=voltage_check,
     )
 
 
