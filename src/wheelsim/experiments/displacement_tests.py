@@ -51,7 +51,10 @@ from ..scenario.components import (
     HallEncoderConfig,
     MartinsTanhConfig,
     PIConfig,
-    pi_gains,
+    build_hall,
+    build_martins,
+    build_pi,
+    wheel_speed_loop,
 )
 from ..scenario.registry import registry
 from ..scenario.schema import CommonConfig, Strict, step_problems
@@ -277,28 +280,14 @@ class Loop:
         timeline = self.timeline(cfg, name)
         robot = cfg.robot
         pose0 = (robot.initial_pose[0], robot.initial_pose[1], heading)
-        enc, traj, pi = cfg.encoder, cfg.trajectory_controller, cfg.speed_controller
-        kp, ti, _, _ = pi_gains(pi, robot)
-        r_nom, track = robot.nominal_wheel_radius, float(robot.track)
+        traj = cfg.trajectory_controller
         path = {"type": "line", "start": line.start, "end": line.end, "speed": line.speed, "acceleration": line.acceleration}
         if with_controller:
-            command = {"type": "martins_tanh", "name": "trajectory_controller", "handle_distance": traj.handle_distance,
-                       "gains": traj.gains, "saturation": traj.saturation, "pose": "pose_estimate"}
+            command = build_martins(traj, path)
         else:
-            command = {"type": "open_loop_velocity", "name": "open_loop_command"}
-        blocks = [
-            {"type": "hall_encoder", "name": "encoder", "period": enc.period,
-             "gear_ratio": [robot.motor_right.gear_ratio, robot.motor_left.gear_ratio], "pulses_per_rev": enc.pulses_per_rev,
-             "latency": enc.latency, "speed_noise_std": enc.speed_noise_std, "output": "wheel_speed_measured"},
-            {"type": "odometry", "name": "odometry", "period": enc.period, "wheel_radius": r_nom, "track": track,
-             "initial_pose": pose0, "measurement": "wheel_speed_measured", "output": "pose_estimate"},
-            {**command, "period": traj.period, "path": path, "start_delay": timeline.start, "output": "velocity_command"},
-            {"type": "wheel_speed_reference", "name": "wheel_reference", "period": traj.period, "wheel_radius": r_nom,
-             "track": track, "command": "velocity_command", "output": "wheel_speed_reference"},
-            {"type": "pi", "name": "speed_pi", "period": pi.period, "kp": kp, "ti": ti,
-             "limit": [robot.motor_right.voltage_limit, robot.motor_left.voltage_limit], "anti_windup": pi.anti_windup,
-             "reference": "wheel_speed_reference", "measurement": "wheel_speed_measured", "output": "voltage"},
-        ]
+            command = {"type": "open_loop_velocity", "name": "open_loop_command", "period": traj.period, "path": path}
+        blocks = wheel_speed_loop(robot, build_hall(cfg.encoder, robot), build_pi(cfg.speed_controller, robot),
+                                  {**command, "start_delay": timeline.start}, traj.period, initial_pose=pose0)
         sim = {**cfg.sim.model_dump(), "duration": timeline.duration}
         mode = "with_controller" if with_controller else "open_loop"
         document = {"name": f"{cfg.name}.{name}.{mode}", "seed": cfg.seed, "sim": sim, "path": cfg.path,

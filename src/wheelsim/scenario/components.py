@@ -13,8 +13,7 @@ from typing import Any, Literal
 
 from pydantic import Field, model_validator
 
-from ..control.kinematic import MartinsTanhController
-from ..control.pi import PIController, direct_synthesis
+from ..control.pi import direct_synthesis
 from ..models.differential import (
     DIFFDRIVE_LAYOUT,
     SEED001_ROBOT,
@@ -26,7 +25,6 @@ from ..models.motor import MOTOR_LAYOUT, DCMotorParams
 from ..models.omni3_params import OMNI3_ROBOT_LAYOUT, REFERENCE_OMNI3, REFERENCE_OMNI3_WITH_FRICTION, Omni3Params
 from ..planning.paths import Circle, FigureEight, Line
 from ..planning.targets import SEED000_START_POSE
-from ..sensors.encoder import HallEncoder
 from .registry import registry
 from .schema import Strict
 
@@ -44,6 +42,10 @@ __all__ = [
     "FigureEightConfig",
     "ROBOT_PRESETS",
     "pi_gains",
+    "build_hall",
+    "build_pi",
+    "build_martins",
+    "wheel_speed_loop",
 ]
 
 ROBOTS = registry("robot")
@@ -92,7 +94,7 @@ class MotorConfig(Strict):
     gear_ratio: float | None = Field(None, **_MOTOR("gear_ratio"))
     voltage_limit: float | None = Field(None, **_MOTOR("voltage_limit"))
 
-    def filled_from(self, base: DCMotorParams) -> "MotorConfig":
+    def filled_from(self, base: DCMotorParams) -> MotorConfig:
         values = {f: getattr(self, f) if getattr(self, f) is not None else float(getattr(base, f)) for f in _MOTOR_FIELDS}
         return MotorConfig(**values)
 
@@ -268,15 +270,12 @@ class HallEncoderConfig(Strict):
 
 
 @SENSORS.register("hall", HallEncoderConfig)
-def build_hall(cfg: HallEncoderConfig, gear_ratio) -> HallEncoder:
-    """Hall-pulse wheel encoders on the motor shafts, speed from pulses counted per sample."""
-    return HallEncoder(
-        period=cfg.period,
-        gear_ratio=gear_ratio,
-        pulses_per_rev=cfg.pulses_per_rev,
-        latency=cfg.latency,
-        speed_noise_std=cfg.speed_noise_std,
-    )
+def build_hall(cfg: HallEncoderConfig, robot: DifferentialDriveConfig, output: str = "wheel_speed_measured") -> dict:
+    """The ``closed_loop`` entry of Hall-pulse encoders on both motor shafts (block ``hall_encoder``),
+    speed from the pulses counted per sample, each motor's gear ratio from ``robot``."""
+    return {"type": "hall_encoder", "name": "encoder", "period": cfg.period,
+            "gear_ratio": [robot.motor_right.gear_ratio, robot.motor_left.gear_ratio], "pulses_per_rev": cfg.pulses_per_rev,
+            "latency": cfg.latency, "speed_noise_std": cfg.speed_noise_std, "output": output}
 
 
 # ---------------------------------------------------------------------------------------- speed control
@@ -323,11 +322,35 @@ def pi_gains(cfg: PIConfig, robot: DifferentialDriveConfig) -> tuple[float, floa
 
 
 @SPEED_CONTROLLERS.register("pi", PIConfig)
-def build_pi(cfg: PIConfig, robot: DifferentialDriveConfig):
-    """Discrete PI per wheel with anti-windup (seed 001 eqs. 11-13, corrected)."""
+def build_pi(cfg: PIConfig, robot: DifferentialDriveConfig, reference: str = "wheel_speed_reference",
+             measurement: str = "wheel_speed_measured", output: str = "voltage") -> dict:
+    """The ``closed_loop`` entry of a discrete PI per wheel with anti-windup (block ``pi``; seed 001
+    eqs. 11-13, corrected), gains from :func:`pi_gains` on the nominal ``robot``, limited to its motors' supply."""
     kp, ti, _, _ = pi_gains(cfg, robot)
-    limit = [robot.motor_right.voltage_limit, robot.motor_left.voltage_limit]
-    return PIController(kp, ti, cfg.period, limit=limit, anti_windup=cfg.anti_windup)
+    return {"type": "pi", "name": "speed_pi", "period": cfg.period, "kp": kp, "ti": ti,
+            "limit": [robot.motor_right.voltage_limit, robot.motor_left.voltage_limit], "anti_windup": cfg.anti_windup,
+            "reference": reference, "measurement": measurement, "output": output}
+
+
+def wheel_speed_loop(robot: DifferentialDriveConfig, encoder: dict, speed_controller: dict, command: dict,
+                     period: float, pose: dict | None = None, initial_pose=None) -> list[dict]:
+    """Seed 001's loop around a body-velocity command, as ``closed_loop`` entries, in the order they run.
+
+    Hall encoders (``encoder``, from :func:`build_hall`) -> odometry on the nominal wheel radius and
+    track, from ``initial_pose`` (default ``robot.initial_pose``), or instead ``pose`` (e.g. a
+    ``pose_sensor`` entry for the true pose) -> ``command`` (writes ``velocity_command``) ->
+    wheel-speed references by inverse kinematics at ``period`` -> PI per wheel
+    (``speed_controller``, from :func:`build_pi`) -> the plant's voltage. Every controller sees
+    the robot's nominal geometry.
+    """
+    r_nom, track = robot.nominal_wheel_radius, float(robot.track)
+    if pose is None:
+        pose = {"type": "odometry", "name": "odometry", "period": encoder["period"], "wheel_radius": r_nom, "track": track,
+                "initial_pose": robot.initial_pose if initial_pose is None else initial_pose,
+                "measurement": encoder["output"], "output": "pose_estimate"}
+    reference = {"type": "wheel_speed_reference", "name": "wheel_reference", "period": period, "wheel_radius": r_nom,
+                 "track": track, "command": "velocity_command", "output": "wheel_speed_reference"}
+    return [encoder, pose, {**command, "output": "velocity_command"}, reference, speed_controller]
 
 
 # ---------------------------------------------------------------------------------------- trajectory control
@@ -352,9 +375,13 @@ class MartinsTanhConfig(Strict):
 
 
 @TRAJECTORY_CONTROLLERS.register("martins_tanh", MartinsTanhConfig)
-def build_martins(cfg: MartinsTanhConfig, path, output: str = "velocity_command") -> MartinsTanhController:
-    """Martins et al. tanh-saturated kinematic controller of the point h (seed 001 eq. 20)."""
-    return MartinsTanhController(path, cfg.handle_distance, cfg.gains, cfg.saturation, cfg.period, output=output)
+def build_martins(cfg: MartinsTanhConfig, path: dict, pose: str = "pose_estimate",
+                  output: str = "velocity_command") -> dict:
+    """The ``closed_loop`` entry of Martins et al.'s tanh-saturated kinematic controller of the point h
+    (block ``martins_tanh``; seed 001 eq. 20) following ``path`` (a registered path's YAML entry)."""
+    return {"type": "martins_tanh", "name": "trajectory_controller", "period": cfg.period,
+            "handle_distance": cfg.handle_distance, "gains": cfg.gains, "saturation": cfg.saturation,
+            "path": path, "pose": pose, "output": output}
 
 
 # ---------------------------------------------------------------------------------------- paths

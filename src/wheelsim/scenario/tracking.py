@@ -29,7 +29,7 @@ from .. import plotting
 from ..sim import Result
 from .closed_loop import Composition, compose
 from .component_spec import ComponentSpec
-from .components import DifferentialDriveConfig, pi_gains
+from .components import DifferentialDriveConfig, wheel_speed_loop
 from .registry import registry
 from .schema import CommonConfig, Strict, step_problems
 
@@ -129,32 +129,13 @@ class TrackingLoop:
         nominal = comps[("robot",)]
         traj = comps[("trajectory_controller",)]
         path = {"type": cfg.cases[case].reference.type, **comps[("cases", case, "reference")].model_dump()}
-        martins = {"type": "martins_tanh", "name": "trajectory_controller", "period": traj.period,
-                   "handle_distance": traj.handle_distance, "gains": traj.gains, "saturation": traj.saturation,
-                   "path": path, "pose": "pose_estimate"}
+        martins = registry("trajectory_controller").get(cfg.trajectory_controller.type).build(traj, path)
         truth = {"type": "pose_sensor", "name": "pose_sensor", "period": traj.period, "output": "pose_estimate"}
         if isinstance(nominal, DifferentialDriveConfig):
-            enc = comps[("encoder",)]
-            pi = comps[("speed_controller",)]
-            kp, ti, _, _ = pi_gains(pi, nominal)
-            r_nom, track = nominal.nominal_wheel_radius, float(nominal.track)
-            pose = truth if traj.pose_source == "truth" else {
-                "type": "odometry", "name": "odometry", "period": enc.period, "wheel_radius": r_nom, "track": track,
-                "initial_pose": nominal.initial_pose, "measurement": "wheel_speed_measured", "output": "pose_estimate"}
-            blocks = [
-                {"type": "hall_encoder", "name": "encoder", "period": enc.period,
-                 "gear_ratio": [nominal.motor_right.gear_ratio, nominal.motor_left.gear_ratio],
-                 "pulses_per_rev": enc.pulses_per_rev, "latency": enc.latency, "speed_noise_std": enc.speed_noise_std,
-                 "output": "wheel_speed_measured"},
-                pose,
-                {**martins, "output": "velocity_command"},
-                {"type": "wheel_speed_reference", "name": "wheel_reference", "period": traj.period, "wheel_radius": r_nom,
-                 "track": track, "command": "velocity_command", "output": "wheel_speed_reference"},
-                {"type": "pi", "name": "speed_pi", "period": pi.period, "kp": kp, "ti": ti,
-                 "limit": [nominal.motor_right.voltage_limit, nominal.motor_left.voltage_limit],
-                 "anti_windup": pi.anti_windup, "reference": "wheel_speed_reference",
-                 "measurement": "wheel_speed_measured", "output": "voltage"},
-            ]
+            encoder = registry("sensor").get(cfg.encoder.type).build(comps[("encoder",)], nominal)
+            pi = registry("speed_controller").get(cfg.speed_controller.type).build(comps[("speed_controller",)], nominal)
+            pose = truth if traj.pose_source == "truth" else None
+            blocks = wheel_speed_loop(nominal, encoder, pi, martins, traj.period, pose=pose)
         else:  # kinematic robot: the velocity command is the plant input
             blocks = [truth, {**martins, "output": registry("plant").get(cfg.robot.type).build(nominal).input_signal}]
         sim = {**cfg.sim.model_dump(), "duration": cfg.cases[case].duration or cfg.sim.duration}
