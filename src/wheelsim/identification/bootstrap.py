@@ -13,6 +13,7 @@ p being the number of parameters fitted to the n units (1 for a mean, 2 for a li
 
 from __future__ import annotations
 
+import inspect
 import warnings
 from collections.abc import Callable, Sequence
 
@@ -21,6 +22,9 @@ from scipy.stats import DegenerateDataWarning, bootstrap, norm
 from scipy.stats import t as student_t
 
 __all__ = ["expanded_tail", "bootstrap_replicates", "expanded_interval"]
+
+#: scipy >= 1.15 names the generator ``rng`` (SPEC 7); older versions ``random_state``
+_SEED_KEYWORD = "rng" if "rng" in inspect.signature(bootstrap).parameters else "random_state"
 
 
 def expanded_tail(n: int, p: int, confidence: float) -> float:
@@ -50,7 +54,7 @@ def bootstrap_replicates(
     with warnings.catch_warnings():  # NaN replicates (degenerate resamples) are counted by the caller
         warnings.simplefilter("ignore", DegenerateDataWarning)
         res = bootstrap(data, on_indices, n_resamples=int(n_resamples), vectorized=True, paired=False,
-                        method="percentile", random_state=np.random.default_rng(seed))
+                        method="percentile", **{_SEED_KEYWORD: np.random.default_rng(seed)})
     return np.atleast_2d(res.bootstrap_distribution)
 
 
