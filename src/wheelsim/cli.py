@@ -237,13 +237,17 @@ def _cmd_sweep(args) -> int:
     return EXIT_OK
 
 
+def validated_line(scenario) -> str:
+    """What ``wheelsim validate`` prints for a valid scenario."""
+    cases = ", ".join(scenario.config.cases) if hasattr(scenario.config, "cases") else "-"
+    mc = scenario.config.monte_carlo
+    return f"{scenario.file}: valid ({scenario.config.loop} loop; cases: {cases}; runs: {mc.runs if mc else 1})"
+
+
 def _cmd_validate(args) -> int:
     from .scenario import load_scenario, resolve_config_path
 
-    scenario = load_scenario(resolve_config_path(args.config), args.overrides)
-    cases = ", ".join(scenario.config.cases) if hasattr(scenario.config, "cases") else "-"
-    mc = scenario.config.monte_carlo
-    print(f"{scenario.file}: valid ({scenario.config.loop} loop; cases: {cases}; runs: {mc.runs if mc else 1})")
+    print(validated_line(load_scenario(resolve_config_path(args.config), args.overrides)))
     return EXIT_OK
 
 
@@ -352,8 +356,18 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return EXIT_BAD_INPUT
+    return guarded(lambda: COMMANDS[args.command](args), args)
+
+
+def guarded(call, args) -> int:
+    """Run ``call()`` as the command ``args.command``: its exit code, every failure one line on stderr.
+
+    This is where no exception escapes: wheelsim's own errors, unreadable files, broken pipes and
+    interrupts get their exit codes (module docstring); anything else is an internal error, exit
+    3 (``args.debug`` re-raises instead).
+    """
     try:
-        code = COMMANDS[args.command](args)
+        code = call()
         sys.stdout.flush()  # a reader gone (| head) shows here, not at interpreter exit
         return code
     except BrokenPipeError:

@@ -251,7 +251,7 @@ class Result:
             writer.writerow(["run", "time [s]"] + [f"{n} [{u}]" if u else n for n, u, _ in cols])
             for b in range(self.batch_size):
                 block = np.column_stack([self.time] + [c[b] for _, _, c in cols])
-                for j, row in enumerate(block):
+                for row in block:
                     writer.writerow([b] + [repr(float(v)) for v in row])
         return path
 
