@@ -117,6 +117,9 @@ class Loop:
     def check(self, cfg: Config, comps: dict) -> list[tuple[tuple, str]]:
         problems = step_problems(cfg.sim.dt, [(("sim", "duration"), cfg.sim.duration)],
                                  [(("observer", "period"), cfg.observer.period)])
+        if cfg.metrics_start + 1.0 > cfg.sim.duration:
+            problems.append((("metrics_start",), f"metrics_start + 1 s (the validity test's first second) must be within "
+                                                 f"sim.duration = {cfg.sim.duration} s; got {cfg.metrics_start}"))
         for i, (_, rise, _) in enumerate(cfg.disturbance.steps):
             if rise <= 0:
                 problems.append((("disturbance", "steps", i), "an interval observer needs a bounded d': give the step a rise time > 0"))

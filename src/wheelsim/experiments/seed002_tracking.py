@@ -108,8 +108,11 @@ class Loop:
         return {}
 
     def check(self, cfg: Config, comps: dict) -> list[tuple[tuple, str]]:
-        return step_problems(cfg.sim.dt, [(("sim", "duration"), cfg.sim.duration)],
-                             [(("controller", "period"), cfg.controller.period)])
+        problems = step_problems(cfg.sim.dt, [(("sim", "duration"), cfg.sim.duration)],
+                                 [(("controller", "period"), cfg.controller.period)])
+        if cfg.metrics_start >= cfg.sim.duration:
+            problems.append((("metrics_start",), f"must be before sim.duration = {cfg.sim.duration} s; got {cfg.metrics_start}"))
+        return problems
 
     def document(self, cfg: Config, case: str) -> dict:
         """The closed_loop document of one case."""
