@@ -190,3 +190,16 @@ def test_vision_simulator_and_tracker_block_in_a_loop():
     # prediction over the 15-40 ms since the last capture carries it (docs/seed004_tracking.md)
     err = np.linalg.norm(res["pose_estimate"][0, -20:, 0:2] - res["state"][0, -20:, 0:2], axis=1)
     assert err.max() < 0.05
+
+
+def test_composed_yaml_of_the_tracking_loop_validates():
+    """configs/seed004_compose_tracking.yaml: every seed 004 block registered for closed_loop, wired correctly."""
+    from pathlib import Path
+
+    from wheelsim.scenario.runner import load_scenario
+
+    config = Path(__file__).resolve().parents[1] / "configs" / "seed004_compose_tracking.yaml"
+    scenario = load_scenario(config)
+    types = [b.type for b in scenario.config.blocks]
+    assert {"ssl_vision", "vision_tracker", "waypoint_trajectory", "exact_linearisation", "ssl4_feedforward",
+            "ssl4_state_controller", "ssl4_acceleration_to_torque", "ssl4_torque_control"} <= set(types)

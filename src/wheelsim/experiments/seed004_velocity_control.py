@@ -67,7 +67,7 @@ from .seed004_velocity_loop import (
     step_commands,
 )
 
-__all__ = ["Config", "Loop", "corner_robots", "step_metrics", "AXES", "PROFILES"]
+__all__ = ["Config", "Loop", "ControlSection", "SensingSection", "loop_settings", "corner_robots", "step_metrics", "AXES", "PROFILES"]
 
 AXES = ("x", "y", "omega")
 PROFILES = ("steps", "ramp_turn", "random")
@@ -125,13 +125,16 @@ class Config(CommonConfig):
     profiles: ProfilesSection = Field(default_factory=ProfilesSection)
 
     def settings(self, fusion: str) -> LoopSettings:
-        c, s = self.control, self.sensing
-        return LoopSettings(period=c.period, accel_limit=tuple(c.accel_limit), feedforward_gains=tuple(c.feedforward_gains),
-                            voltage_fraction=c.voltage_fraction, phase_margin=c.phase_margin,
-                            hall_pulses_per_rev=s.hall_pulses_per_rev, imu_cutoff=s.imu_cutoff, gyro_std=s.gyro_std,
-                            accel_std=s.accel_std, kalman_accel_std=s.kalman_accel_std,
-                            kalman_angular_accel_std=s.kalman_angular_accel_std, command_period=self.sim.dt,
-                            fusion=fusion)
+        return loop_settings(self.control, self.sensing, self.sim.dt, fusion)
+
+
+def loop_settings(c: ControlSection, s: SensingSection, dt: float, fusion: str) -> LoopSettings:
+    """The :class:`LoopSettings` of a ``control`` and a ``sensing`` section (commands on the plant step ``dt``)."""
+    return LoopSettings(period=c.period, accel_limit=tuple(c.accel_limit), feedforward_gains=tuple(c.feedforward_gains),
+                        voltage_fraction=c.voltage_fraction, phase_margin=c.phase_margin,
+                        hall_pulses_per_rev=s.hall_pulses_per_rev, imu_cutoff=s.imu_cutoff, gyro_std=s.gyro_std,
+                        accel_std=s.accel_std, kalman_accel_std=s.kalman_accel_std,
+                        kalman_angular_accel_std=s.kalman_angular_accel_std, command_period=dt, fusion=fusion)
 
 
 def corner_robots(nominal: SSL4Params, mass: float, motor: float) -> SSL4Params:

@@ -33,7 +33,7 @@ from ..planning.waypoints import PlannerLimits, TrajectoryReference, WaypointTra
 from ..scenario.registry import registry
 from ..scenario.schema import CommonConfig, Strict, step_problems
 from ..sim import Result, Simulator
-from .seed004_velocity_control import ControlSection, SensingSection
+from .seed004_velocity_control import ControlSection, SensingSection, loop_settings
 from .seed004_velocity_loop import LoopSettings, design_feedback, velocity_blocks
 
 __all__ = ["Config", "Loop", "PlannerSection", "PositionSection", "path_metrics"]
@@ -75,13 +75,7 @@ class Config(CommonConfig):
     sensing: SensingSection = Field(default_factory=lambda: SensingSection(fusions=["encoders_gyro_accel"]))
 
     def settings(self) -> LoopSettings:
-        c, s = self.control, self.sensing
-        return LoopSettings(period=c.period, accel_limit=tuple(c.accel_limit), feedforward_gains=tuple(c.feedforward_gains),
-                            voltage_fraction=c.voltage_fraction, phase_margin=c.phase_margin,
-                            hall_pulses_per_rev=s.hall_pulses_per_rev, imu_cutoff=s.imu_cutoff, gyro_std=s.gyro_std,
-                            accel_std=s.accel_std, kalman_accel_std=s.kalman_accel_std,
-                            kalman_angular_accel_std=s.kalman_angular_accel_std, command_period=self.sim.dt,
-                            fusion=s.fusions[0])
+        return loop_settings(self.control, self.sensing, self.sim.dt, self.sensing.fusions[0])
 
     def controller(self, pose: str = "state", velocity: str = "state") -> ExactLinearisationController:
         p = self.position
