@@ -203,3 +203,23 @@ def test_composed_yaml_of_the_tracking_loop_validates():
     types = [b.type for b in scenario.config.blocks]
     assert {"ssl_vision", "vision_tracker", "waypoint_trajectory", "exact_linearisation", "ssl4_feedforward",
             "ssl4_state_controller", "ssl4_acceleration_to_torque", "ssl4_torque_control"} <= set(types)
+
+
+@pytest.mark.slow
+def test_tracking_loop_fused_equals_python_path_bitwise():
+    """The whole seed 004 loop (vision, tracker, planner, exact linearisation, velocity loop, noise) on both paths."""
+    from pathlib import Path
+
+    from wheelsim.experiments.seed004_tracking import Loop
+    from wheelsim.scenario.runner import load_scenario
+
+    cfg = load_scenario(Path(__file__).resolve().parents[1] / "configs" / "seed004_tracking.yaml").config
+    out = {}
+    for path in ("fused", "python"):
+        plant, blocks, _ = Loop().build_tracking(cfg, "refilter")
+        sim = Simulator(plant, blocks, dt=0.001, duration=0.4, record_period=0.008, path=path,
+                        record=["pose_estimate", "voltage", "velocity_estimate"])
+        out[path] = sim.run(2, seed=5, run_indices=[3, 7])
+    for name in ("state", "pose_estimate", "voltage", "velocity_estimate"):
+        np.testing.assert_array_equal(out["fused"][name], out["python"][name])
+    assert np.abs(out["fused"]["state"][:, -1, 3:5]).max() > 0.3  # it moved
