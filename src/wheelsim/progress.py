@@ -67,7 +67,8 @@ class Task:
         if reporter is not None and reporter.mode == "bar":
             from tqdm import tqdm  # only an application showing progress needs it
 
-            self._bar = tqdm(total=total, desc=desc, unit=unit if total else f" {unit}",  # "3 simulations" leave=leave, file=reporter.stream,
+            self._bar = tqdm(total=total, desc=desc, unit=unit if total else f" {unit}",  # "3 simulation", not "3simulation"
+                             leave=leave, file=reporter.stream,
                              dynamic_ncols=True, delay=0.0 if leave else 0.5, unit_scale=unit == "step",
                              position=len(reporter.stack))
 
