@@ -288,6 +288,17 @@ def c_peer_run(robot, settings, setup, run_indices=None, seed: int = 0) -> CPeer
     return CPeerLoop(robot, settings, setup, run_indices, seed).run()
 
 
+def _built_simulator(robot, settings, setup):
+    """The :class:`~wheelsim.sim.Simulator` ``simulate_tracking`` builds for these inputs, built once:
+    timing its ``run`` times the fused loop with the engine's set-up around it (kernel set-ups, noise
+    draws, records, the Result) but not the composition, validation and building of the loop."""
+    from wheelsim.experiments.seed000_closed_loop import tracking_composition
+    from wheelsim.scenario.runner import PerturbedComponent
+
+    composition = tracking_composition(setup, settings, robot)
+    return composition.simulator(plant=PerturbedComponent(composition.components[("plant",)], {}, robot))
+
+
 def _rows(value) -> int | None:
     if value is None:
         return None
@@ -411,11 +422,13 @@ def main(argv: list[str] | None = None) -> int:
     # (path, batch, threads) -> {"all_s": [...], "loads": [...], "max_abs_state_difference_to_c": ...}
     samples: dict = {}
     inputs = {}
+    sims = {}
     for b in batches:
         runs = list(range(b))
         robot, setup, settings = case_inputs(scenario, CASE, runs)
         loop = CPeerLoop(robot, settings, setup, runs)
         inputs[b] = (robot, setup, settings, runs, loop, loop.run())  # warm-up; the trajectory the others meet
+        sims[b] = _built_simulator(robot, settings, setup)
 
     def record(key, timing, diff):
         entry = samples.setdefault(key, {"all_s": [], "cpu_s": [], "loads": [], "max_abs_state_difference_to_c": 0.0})
@@ -427,6 +440,10 @@ def main(argv: list[str] | None = None) -> int:
     timed = timed_calls
 
     breakdowns: dict = {}
+    names = {"C run_loop": "C peer, run_loop only", "C with Python set-up": "C peer, with Python set-up (blocks, noise draws)",
+             "fused": "simulate_tracking, fused (default)",
+             "fused_sim": "fused loop: Simulator.run of the loop built once",
+             "python": 'simulate_tracking, path="python"'}
     for rnd in range(args.rounds):
         for b in batches:
             robot, setup, settings, runs, loop, ref = inputs[b]
@@ -434,12 +451,14 @@ def main(argv: list[str] | None = None) -> int:
             record(("C run_loop", b, 1), timed(loop.run, reps("c", b)), 0.0)
             record(("C with Python set-up", b, 1),
                    timed(functools.partial(c_peer_run, robot, settings, setup, runs), reps("c", b)), 0.0)
-            for path in ("fused", "python"):
+            for path in ("fused", "fused_sim", "python"):
                 for threads in thread_counts:
-                    print(f"round {rnd + 1}/{args.rounds}, B = {b}: simulate_tracking path={path}, numba threads = "
+                    print(f"round {rnd + 1}/{args.rounds}, B = {b}: {names[path]}, numba threads = "
                           f"{threads} (load {os.getloadavg()[0]:.2f}) ...", flush=True)
 
-                    def call(path=path, robot=robot, settings=settings, setup=setup, runs=runs):
+                    def call(path=path, robot=robot, settings=settings, setup=setup, runs=runs, sim=sims[b]):
+                        if path == "fused_sim":
+                            return sim.run(batch=len(runs), run_indices=runs)
                         return simulate_tracking(robot, settings, setup, runs, path=path)
 
                     out = _with_threads(threads, call)  # warm-up (compiles or loads the caches)
@@ -450,8 +469,6 @@ def main(argv: list[str] | None = None) -> int:
                         bd = _with_threads(threads, lambda call=call: _breakdown(call, reps(path, b)))
                         breakdowns.setdefault((b, threads), []).append(bd)
 
-    names = {"C run_loop": "C peer, run_loop only", "C with Python set-up": "C peer, with Python set-up (blocks, noise draws)",
-             "fused": "simulate_tracking, fused (default)", "python": 'simulate_tracking, path="python"'}
     rows: list[dict] = []
     for (path, b, threads), e in samples.items():
         n = round(inputs[b][1].duration / inputs[b][1].dt)
@@ -472,11 +489,12 @@ def main(argv: list[str] | None = None) -> int:
                   for r in rows]
 
     targets = []
-    for b, limit in TARGET_RATIO.items():
-        ratio = us[("fused", b, 1)] / us[("C run_loop", b, 1)]
-        ratio_setup = us[("fused", b, 1)] / us[("C with Python set-up", b, 1)]
-        targets.append({"case": f"fused on ONE thread / C run_loop, B = {b}", "batch": b, "ratio": ratio,
-                        "ratio_to_c_with_setup": ratio_setup, "target": limit, "met": ratio <= limit})
+    for key, what in (("fused_sim", "fused loop (Simulator.run)"), ("fused", "simulate_tracking")):
+        for b, limit in TARGET_RATIO.items():
+            ratio = us[(key, b, 1)] / us[("C run_loop", b, 1)]
+            ratio_setup = us[(key, b, 1)] / us[("C with Python set-up", b, 1)]
+            targets.append({"case": f"{what} on ONE thread / C run_loop, B = {b}", "key": key, "batch": b, "ratio": ratio,
+                            "ratio_to_c_with_setup": ratio_setup, "target": limit, "met": ratio <= limit})
     target_rows = [[t["case"], f"{t['ratio']:.3g}", f"{t['ratio_to_c_with_setup']:.3g}", f"<= {t['target']:g}",
                     "yes" if t["met"] else "NO"] for t in targets]
 
