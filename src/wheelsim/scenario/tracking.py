@@ -186,17 +186,18 @@ class TrackingLoop:
         t = result.time
         pos, ref = result["handle_position"], result["handle_reference_exact"]
         files = [plotting.save(plotting.xy_figure(pos, ref[0], f"{case}: path of the point h"), folder / f"{case}_xy.png")]
-        err = pos[0] - ref[0]
+        batch = pos.shape[0]
+        err = pos - ref if batch > 1 else pos[0] - ref[0]  # a Monte Carlo batch is drawn as a band
         files.append(
             plotting.save(
                 plotting.series_figure(
                     t,
                     [
-                        ("x error", "m", [("x_d - x_h", -err[:, 0], "-")]),
-                        ("y error", "m", [("y_d - y_h", -err[:, 1], "-")]),
-                        ("|error|", "m", [("|p_d - h|", np.linalg.norm(err, axis=-1), "-")]),
+                        ("x error", "m", [("$x_d - x_h$", -err[..., 0], "-")]),
+                        ("y error", "m", [("$y_d - y_h$", -err[..., 1], "-")]),
+                        ("|error|", "m", [(r"$\|p_d - h\|$", np.linalg.norm(err, axis=-1), "-")]),
                     ],
-                    f"{case}: position error of h (run 0)",
+                    f"{case}: position error of h " + ("(run 0)" if batch == 1 else f"({batch} runs)"),
                 ),
                 folder / f"{case}_errors.png",
             )
