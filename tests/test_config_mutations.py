@@ -16,6 +16,7 @@ import io
 import math
 import shutil
 import time
+import warnings
 from collections import Counter
 from pathlib import Path
 
@@ -31,7 +32,8 @@ ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
 TOTAL_MUTANTS = 10_000
 PER_CONFIG = max(1, math.ceil(TOTAL_MUTANTS / max(1, len(CONFIGS))))
-RUN_MUTANTS = 240  # valid mutants run through `wheelsim run`, over the configs fast enough to shorten
+RUN_MUTANTS = 300  # valid mutants run through `wheelsim run`, over the configs fast enough to shorten
+FAST_RUN = 0.25  # seconds a shortened config may take to be among them
 
 #: values a mutation puts in place of a key's value, or under a new key
 WEIRD = [None, True, False, "", "0.001", "1e6", "text", "\x00", "a\nb", float("nan"), float("inf"), float("-inf"),
@@ -99,7 +101,8 @@ def mutate(data, rng) -> dict:
 
 def _cli(args) -> tuple[int, str]:
     out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # numpy's RuntimeWarnings on absurd values are not errors of the CLI
         code = main(args)
     return code, err.getvalue()
 
@@ -137,7 +140,8 @@ def test_validate_never_escapes_on_mutants(config, folder):
             code, err = _cli(["validate", str(file)])
         else:  # the same validation and error handling, without the file
             out, errs = io.StringIO(), io.StringIO()
-            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(errs):
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(errs), warnings.catch_warnings():
+                warnings.simplefilter("ignore")
                 code = guarded(lambda: print(validated_line(scenario_from_dict(doc, file=str(file)))) or 0, args)
             err = errs.getvalue()
         COUNTS["mutants"] += 1
@@ -185,14 +189,14 @@ def test_valid_mutants_run_on_a_short_horizon(folder, tmp_path, capsys):
         _write(file, short)
         start = time.perf_counter()
         code, _ = _cli(["run", str(file), "--no-plots", "--quiet", "--out", str(tmp_path / f"trial-{config.stem}")])
-        wall = time.perf_counter() - start
+        if code != 0 or time.perf_counter() - start > 2.0:  # the horizon is not what makes this loop long
+            continue
         # the first run of a loop loads (or compiles) its numba code: time a second one
         start = time.perf_counter()
-        code2, _ = _cli(["run", str(file), "--no-plots", "--quiet", "--out", str(tmp_path / f"trial2-{config.stem}")])
-        wall = time.perf_counter() - start
-        if code == code2 == 0 and wall < 0.5:
+        code, _ = _cli(["run", str(file), "--no-plots", "--quiet", "--out", str(tmp_path / f"trial2-{config.stem}")])
+        if code == 0 and time.perf_counter() - start < FAST_RUN:
             fast.append((config, short))
-    assert fast, "no shipped config runs in under 0.5 s on a short horizon"
+    assert fast, f"no shipped config runs in under {FAST_RUN} s on a short horizon"
     per = math.ceil(RUN_MUTANTS / len(fast))
     ran = Counter()
     for config, short in fast:
