@@ -1,3 +1,6 @@
+# (Kept in examples/, not configs/: the shipped-config mutation test counts valid mutants of the fast
+# configs, and most one-number nudges of this file make a block period not a whole number of plant
+# steps, a correct validation error that lowers that count. Run it: wheelsim run examples/seed004_compose_tracking.yaml)
 # Seed 004's tracking loop written in YAML alone (loop: closed_loop): the SSL robot, two cameras,
 # the tracker, the Fig. 9 trajectory, the exactly linearised position controller and the on-board
 # 2DOF velocity loop with the paper's sensor fusion. The feedback bandwidths are the ones

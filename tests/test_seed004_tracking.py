@@ -193,12 +193,12 @@ def test_vision_simulator_and_tracker_block_in_a_loop():
 
 
 def test_composed_yaml_of_the_tracking_loop_validates():
-    """configs/seed004_compose_tracking.yaml: every seed 004 block registered for closed_loop, wired correctly."""
+    """examples/seed004_compose_tracking.yaml: every seed 004 block registered for closed_loop, wired correctly."""
     from pathlib import Path
 
     from wheelsim.scenario.runner import load_scenario
 
-    config = Path(__file__).resolve().parents[1] / "configs" / "seed004_compose_tracking.yaml"
+    config = Path(__file__).resolve().parents[1] / "examples" / "seed004_compose_tracking.yaml"
     scenario = load_scenario(config)
     types = [b.type for b in scenario.config.blocks]
     assert {"ssl_vision", "vision_tracker", "waypoint_trajectory", "exact_linearisation", "ssl4_feedforward",
