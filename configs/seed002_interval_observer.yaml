@@ -17,8 +17,14 @@ notes: >
   on omega'. The observers are told |w_omega| <= 0.38 and |d'| <= 1.21 (b2 = 0.75, b1 = 0.1538:
   the disturbance profile reaches 0.375 and 1.2083; the loop refuses a bound below what the profile
   can do, and bounds.use_* print the fraction used). x(0) in [-0.05, 0.05] x [-0.05, 0.05] x [-0.5, 0.5].
+  SAMPLED MODEL (observer.model: seed002_sampled). The loop holds the torques, hence d and w_omega,
+  over each 1 ms sample and d steps at the sample instants; the observers run on the exact discrete
+  model of that (seed002_sampled_model: d held enters v like an input, its step bounded by
+  |d'| T = 1.21e-3), with the continuous poles below mapped by z = e^{sT}. The continuous model of
+  eq. (13) (observer.model: seed002_extended) assumes a d that moves continuously and can miss a
+  held-then-stepping d by O(|d'| T^2); its widths differ by < 1 %.
   DESIGN CHOICES. Design 1 (cooperative, Gouze 2000) cannot be built: X3 is unmeasured and A_33 = 0,
-  so A - L C has a zero on its diagonal for every L (REFERENCES.md found the same); the table says
+  so A_d - L C keeps a 1 on its diagonal (continuous: A - L C a 0) for every L (REFERENCES.md found the same); the table says
   so. Design 2 (coordinate transformation, Raissi, Efimov & Zolghadri 2012 / Mazenc & Bernard 2011)
   by its authors' recipe: with no cooperative gain to reuse, L places eig(A - L C) at -10, -12, -15
   (the rule of thumb of observer poles 3-5 times faster than the plant's fastest, |a2| = 3 1/s),
@@ -43,6 +49,7 @@ disturbance:
   sines: [[0.5, 0.0, [0.5, 0.0]]]
 observer:
   period: 0.001
+  model: seed002_sampled
   noise_bound: [0.005, 0.01]
   w_bound: [0.38, 1.21]
   x0_box: [[-0.05, -0.05, -0.5], [0.05, 0.05, 0.5]]

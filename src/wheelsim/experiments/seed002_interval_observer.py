@@ -65,6 +65,8 @@ class ObserverSection(Strict):
     """``observer:`` sampling, bounds and initial box shared by the designs."""
 
     period: float = Field(0.001, gt=0, description="sensor and observer period [s]")
+    model: Literal["seed002_sampled", "seed002_extended"] = Field(
+        "seed002_sampled", description="the observers' model: exact for held torques (sampled) or eq. 13 in continuous time")
     noise_bound: list[float] = Field(..., min_length=2, max_length=2, description="|noise| of v, omega")
     w_bound: list[float] = Field(..., min_length=2, max_length=2, description="[|w_omega|, |d'|] given to the observers")
     x0_box: list[list[float]] = Field(..., description="[[v, omega, d]_lo, [...]_hi]")
@@ -136,7 +138,7 @@ class Loop:
     def observer_block(self, cfg: Config, design: str) -> dict:
         o, d = cfg.observer, cfg.designs
         block = {"type": "interval_observer", "name": f"interval_{design}", "period": o.period, "design": design,
-                 "model": "seed002_extended", "robot": cfg.robot.model_dump(), "w_bound": o.w_bound,
+                 "model": o.model, "robot": cfg.robot.model_dump(), "w_bound": o.w_bound,
                  "v_bound": o.noise_bound, "x0_box": o.x0_box, "input": "torque_command",
                  "measurement": "velocity_measured", "output": design}
         if design == "transformation":

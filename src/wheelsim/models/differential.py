@@ -53,6 +53,7 @@ __all__ = [
     "SEED002_ROBOT",
     "seed002_velocity_model",
     "seed002_extended_model",
+    "seed002_sampled_model",
     "body_velocity",
     "wheel_speeds",
     "point_velocity",
@@ -266,6 +267,34 @@ def seed002_extended_model(params: DifferentialDriveParams = SEED002_ROBOT):
     C = np.eye(3)[:2]
     D = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
     return A, B, C, D
+
+
+def seed002_sampled_model(params: DifferentialDriveParams, period: float):
+    """Eq. (13)'s model sampled EXACTLY for a loop whose torques and disturbances are held over each sample.
+
+    In the simulated loop the wheel torques, and so the lumped disturbance d and the yaw disturbance
+    w_omega, are constant over each sample [t_k, t_k + T) (zero-order hold) and d steps at the
+    sample instants. The exact discrete model is then
+
+        x_{k+1} = A_d x_k + B_d u_k + D_d [w_omega,k, delta_k],    y_k = C x_k + v_k,
+
+    with A_d = e^{A T}, B_d = ∫_0^T e^{A s} ds B (A, B of :func:`seed002_extended_model`: d held
+    over the sample enters v like an input), D_d = [∫_0^T e^{A s} ds e_omega, e_d] and
+    delta_k = d_{k+1} - d_k, |delta_k| <= T max|d'|. (The continuous model with d' = h bounded
+    does not contain a d that is held and then jumps: its box misses that trajectory by O(h T^2).)
+    """
+    from scipy.linalg import expm
+
+    A, B, C, _ = seed002_extended_model(params)
+    n, m = 3, 3  # inputs of the block exponential: the two torques and w_omega
+    big = np.zeros((n + m, n + m))
+    big[:n, :n] = A * period
+    big[:n, n:n + 2] = B * period
+    big[1, n + 2] = period
+    e = expm(big)
+    Ad, Bd = e[:n, :n], e[:n, n:n + 2]
+    Dd = np.column_stack([e[:n, n + 2], [0.0, 0.0, 1.0]])
+    return Ad, Bd, C, Dd
 
 
 def body_velocity(wheel_speed_right, wheel_speed_left, wheel_radius_right, wheel_radius_left, track):

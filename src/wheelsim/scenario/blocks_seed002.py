@@ -95,12 +95,17 @@ def build_bounded_noise_sensor(cfg: BoundedNoiseSensorBlock) -> BoundedNoiseSens
 class IntervalObserverBlock(BlockBase):
     """``type: interval_observer``: one design of :mod:`wheelsim.estimation.interval`, sampled at ``period``.
 
-    The model is ``model: seed002_extended`` (eq. 13 for seed 002's robot, x = [v, omega, d]) or
-    the matrices A, B, C, D; ``time`` says whether they are continuous or discrete.
+    The model is ``model: seed002_extended`` (eq. 13 for seed 002's robot, x = [v, omega, d], d' and
+    w_omega bounded, continuous time), ``seed002_sampled`` (the same robot with its torques and
+    disturbances held over each sample: the exact discrete model of
+    :func:`~wheelsim.models.differential.seed002_sampled_model`, w_bound still [|w_omega|, |d'|],
+    the latter turned into the per-sample step bound |d'| T, and continuous ``poles`` mapped by
+    z = e^{s T}), or the matrices A, B, C, D with ``time`` saying whether they are continuous or
+    discrete.
     """
 
     design: Literal["cooperative", "transformation", "tnl", "bank"]
-    model: Literal["seed002_extended", "matrices"] = "seed002_extended"
+    model: Literal["seed002_extended", "seed002_sampled", "matrices"] = "seed002_extended"
     robot: Seed002RobotConfig = Field(default_factory=Seed002RobotConfig, description="the model's robot (seed002_extended)")
     A: Matrix | None = None
     B: Matrix | None = None
@@ -122,6 +127,8 @@ class IntervalObserverBlock(BlockBase):
     def matrices(self):
         if self.model == "seed002_extended":
             return dd.seed002_extended_model(self.robot.params())
+        if self.model == "seed002_sampled":
+            return dd.seed002_sampled_model(self.robot.params(), self.period)
         if any(m is None for m in (self.A, self.B, self.C, self.D)):
             raise ValueError("interval_observer with model: matrices needs A, B, C and D")
         return tuple(np.atleast_2d(np.asarray(m, float)) for m in (self.A, self.B, self.C, self.D))
@@ -133,18 +140,22 @@ def build_interval_observer(cfg: IntervalObserverBlock):
     from ..estimation import interval as iv
 
     A, B, C, D = cfg.matrices()
-    args = (A, B, C, D, np.array(cfg.w_bound), np.array(cfg.v_bound), np.array(cfg.x0_box), cfg.period, cfg.time)
-    labels = tuple(cfg.labels) if cfg.labels else (("v", "omega", "d") if cfg.model == "seed002_extended" else None)
+    w_bound, time, poles = np.array(cfg.w_bound, dtype=float), cfg.time, cfg.poles
+    if cfg.model == "seed002_sampled":
+        w_bound, time = w_bound * np.array([1.0, cfg.period]), "discrete"
+        poles = None if poles is None else list(np.exp(np.asarray(poles, dtype=float) * cfg.period))
+    args = (A, B, C, D, w_bound, np.array(cfg.v_bound), np.array(cfg.x0_box), cfg.period, time)
+    labels = tuple(cfg.labels) if cfg.labels else (("v", "omega", "d") if cfg.model != "matrices" else None)
     block = {"input": cfg.input, "measurement": cfg.measurement, "output": cfg.output,
              "name": cfg.name or f"interval_{cfg.design}", "state_labels": labels}
     gain = None if cfg.gain is None else np.array(cfg.gain)
     if cfg.design == "cooperative":
         return iv.cooperative_observer(*args, gain=gain, **block)
     if cfg.design == "transformation":
-        return iv.transformation_observer(*args, gain=gain, poles=cfg.poles, **block)
+        return iv.transformation_observer(*args, gain=gain, poles=poles, **block)
     if cfg.design == "tnl":
-        return iv.tnl_observer(*args, poles=cfg.poles, output_weight=cfg.output_weight, **block)
-    return iv.bank_observer(*args, poles=cfg.poles, search_iterations=cfg.search_iterations, **block)
+        return iv.tnl_observer(*args, poles=poles, output_weight=cfg.output_weight, **block)
+    return iv.bank_observer(*args, poles=poles, search_iterations=cfg.search_iterations, **block)
 
 
 class KanayamaBlock(BlockBase):
