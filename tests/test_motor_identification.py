@@ -120,8 +120,11 @@ def test_identify_motor_on_an_exact_record_with_two_steps():
     assert ident.run_down_start == pytest.approx([8.0, 20.0])
 
 
-def test_identify_motor_on_a_noisy_voltage_log_needs_plateaus():
-    """20 mV of log noise: neighbour differences break every step; min_dwell finds the plateaus (issue 12)."""
+def test_a_noisy_voltage_log_needs_plateaus_not_neighbour_differences():
+    """20 mV of log noise: identify_motor's segments break every step (issue 12); identify_recording's
+    plateaus find the two steps and their run-downs, and B and J come back as from the exact record."""
+    from wheelsim.identification.robust import identify_recording
+
     h = 1e-3
     t = np.round(np.arange(0, 24.0, h), 9)
     v = np.zeros_like(t)
@@ -130,17 +133,14 @@ def test_identify_motor_on_a_noisy_voltage_log_needs_plateaus():
     w = np.where(t < 12.0, exact_speed(OTHER, 6.0, 0.0, 8.0, t)[0], exact_speed(OTHER, 15.0, 12.0, 20.0, t)[0])
     noisy = v + np.random.default_rng(0).normal(0.0, 0.02, t.size)
     constants = (OTHER.torque_constant, OTHER.back_emf_constant, OTHER.resistance)
-    with pytest.raises(ValueError, match="min_dwell"):  # a one-sample segment has no second half
+    with pytest.raises(ValueError, match="identify_recording"):  # a one-sample segment has no second half
         identify_motor(t, noisy, w, *constants)
     assert identify_motor(t, noisy, w, *constants, steady_window=1.0).voltage.size > 100  # pieces, not 2 steps
-    clean = identify_motor(t, v, w, *constants, steady_window=1.0)
-    found = identify_motor(t, noisy, w, *constants, steady_window=1.0, min_dwell=0.5)
-    np.testing.assert_array_equal(found.step_start, clean.step_start)
-    np.testing.assert_array_equal(found.run_down_start, clean.run_down_start)
-    np.testing.assert_array_equal(found.run_down_time, clean.run_down_time)  # same samples, same fit
-    # B through eq. (6) sees the mean logged voltage: off by its noise, 0.02 V / sqrt(8000) ~ 2e-4 V
-    np.testing.assert_allclose(found.voltage, clean.voltage, atol=5 * 0.02 / np.sqrt(8000))
-    np.testing.assert_allclose(found.viscous_friction, OTHER.viscous_friction, rtol=2e-3)
+    found = identify_recording(t, noisy, w, *constants, friction="viscous")
+    assert found.steps.start == pytest.approx([0.0, 12.0]) and found.run_downs.start == pytest.approx([8.0, 20.0])
+    # B through eq. (6) sees the mean logged voltage, off by its noise: 0.02 V / sqrt(8000) ~ 2e-4 V
+    np.testing.assert_allclose(found.steps.apparent_B, OTHER.viscous_friction, rtol=2e-3)
+    assert found.inertia.value == pytest.approx(OTHER.inertia, rel=3e-3)
 
 
 def test_identify_motor_step_without_run_down_gives_B_only():

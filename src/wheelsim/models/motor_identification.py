@@ -393,12 +393,10 @@ def identify_motor(
     voltage_tolerance: float = 0.05,
     smoothing: int = 5,
     sample_delay: float = 0.0,
-    min_dwell: float | None = None,
 ) -> MotorIdentification:
     """Identify B and J from bench records of voltage steps and run-downs (seed 001 eqs. 6, 9).
 
-    Every segment of constant non-zero voltage (see :func:`voltage_segments`, or with ``min_dwell``
-    the plateaus of :func:`wheelsim.identification.plateaus.find_plateaus`) is a step: its speed
+    Every segment of constant non-zero voltage (see :func:`voltage_segments`) is a step: its speed
     is averaged over the last ``steady_window`` seconds (default: its second half) and B follows
     from eq. (6). When the next segment has zero voltage it is the step's run-down: t_m comes from
     :func:`run_down_time_constant` and J from eq. (9).
@@ -424,12 +422,13 @@ def identify_motor(
         Voltage change [V] that starts a new segment; also the largest |V| counted as "removed".
     smoothing, sample_delay
         Passed to the ``"crossing"`` method.
-    min_dwell
-        None (default): segments split where neighbouring samples differ by more than
-        ``voltage_tolerance``, right for an exactly commanded voltage. A duration [s]: segments are
-        the plateaus of the record lasting at least that long, found robustly against the noise
-        of a logged voltage (see :mod:`wheelsim.identification.plateaus`); a noisy log splits into
-        pieces with neighbour differences, and every step then fails its steady window.
+
+    Notes
+    -----
+    The segments suit an exactly commanded voltage, as the simulated bench records. A logged
+    voltage with noise splits into pieces wherever two neighbouring samples differ by more than
+    ``voltage_tolerance``; :func:`wheelsim.identification.robust.identify_recording` finds the
+    steps of such a log as plateaus instead.
 
     Returns
     -------
@@ -445,12 +444,7 @@ def identify_motor(
     electrical = 0.0 if armature_open else torque_constant * back_emf_constant / resistance
     rows: list[tuple] = []
     for r in range(voltage.shape[0]):
-        if min_dwell is None:
-            segs = voltage_segments(voltage[r], voltage_tolerance)
-        else:
-            from ..identification.plateaus import find_plateaus  # scipy.ndimage only when asked for
-
-            segs = [(p.start, p.stop, p.level) for p in find_plateaus(time, voltage[r], min_dwell)]
+        segs = voltage_segments(voltage[r], voltage_tolerance)
         for i, (a, b, level) in enumerate(segs):
             if abs(level) <= voltage_tolerance:
                 continue
@@ -459,8 +453,9 @@ def identify_motor(
             sel = slice(a, b)
             in_window = time[sel] > t_end - window
             if not in_window.any():
-                raise ValueError(f"step at t = {time[a]:g} s of record {r} has no samples in its steady window"
-                                 + (" (a noisy voltage log? give min_dwell to find its plateaus)" if min_dwell is None else ""))
+                raise ValueError(f"step at t = {time[a]:g} s of record {r} has no samples in its steady window "
+                                 "(a noisy voltage log? wheelsim.identification.robust.identify_recording finds "
+                                 "its steps as plateaus)")
             w_ss = float(np.mean(speed[r, sel][in_window]))
             B = float(viscous_friction_from_steady_state(level, w_ss, torque_constant, back_emf_constant, resistance))
             t_m = rd_start = rd_end = float("nan")
