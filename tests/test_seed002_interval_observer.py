@@ -54,19 +54,11 @@ def test_a_bound_below_the_disturbance_is_refused_with_its_key():
 
 @pytest.mark.slow
 def test_interval_loop_fused_equals_python_bitwise():
-    import copy
+    from test_seed002_tracking import assert_fused_equals_python
 
     from wheelsim.experiments.seed002_interval_observer import Loop
-    from wheelsim.scenario.closed_loop import compose
 
     scenario = load_scenario(CONFIG, ["designs.search_iterations=5"])
     loop = Loop()
     doc = loop.document(scenario.config, list(loop.buildable(scenario.config)[0]))
-    doc["sim"] = {**doc["sim"], "duration": 0.3}
-    runs = {}
-    for path in ("fused", "python"):
-        d = copy.deepcopy(doc)
-        d["path"] = path
-        runs[path] = compose(d).run([0, 3], 2)
-    assert runs["fused"].meta["path"] == "fused"
-    assert runs["fused"].equals(runs["python"])
+    assert_fused_equals_python(doc, 0.3, [0, 3], 2)

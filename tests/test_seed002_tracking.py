@@ -70,15 +70,19 @@ def test_compensation_lowers_tracking_rmse_and_command_rate_is_the_derivative():
     assert np.sqrt(np.mean((numeric - rate[keep, 0]) ** 2)) < 0.05 * np.sqrt(np.mean(rate[keep, 0] ** 2)) + 1e-3
 
 
-@pytest.mark.slow
-def test_tracking_loop_fused_equals_python_bitwise():
-    scenario = load_scenario(CONFIG)
-    doc = Loop().document(scenario.config, "compensated")
-    doc["sim"] = {**doc["sim"], "duration": 1.0}
+def assert_fused_equals_python(doc: dict, duration: float, run_indices, seed: int) -> None:
+    """The closed_loop document ``doc``, cut to ``duration``, takes the fused path and equals the Python one bit for bit."""
     runs = {}
     for path in ("fused", "python"):
         d = copy.deepcopy(doc)
+        d["sim"] = {**d["sim"], "duration": duration}
         d["path"] = path
-        runs[path] = compose(d).run([0, 1], 2)
+        runs[path] = compose(d).run(run_indices, seed)
     assert runs["fused"].meta["path"] == "fused"
     assert runs["fused"].equals(runs["python"])
+
+
+@pytest.mark.slow
+def test_tracking_loop_fused_equals_python_bitwise():
+    scenario = load_scenario(CONFIG)
+    assert_fused_equals_python(Loop().document(scenario.config, "compensated"), 1.0, [0, 1], 2)
