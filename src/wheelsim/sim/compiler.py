@@ -130,7 +130,7 @@ def _source(st: LoopStructure, sz: LoopSizes) -> tuple[str, list]:
         L.append(f"per_{i} = per[{i}]")
         if blk[5]:
             L.append(f"lat_{i} = lat[{i}]")
-            L.append(f"ns_{i} = D_{i}_0.shape[0]")
+            L.append(f"ns_{i} = lat_{i} // per_{i} + 1")
             L.append(f"dl_{i} = 0")
     L.append("nr = 0")
     L.append("row = 0")
