@@ -36,31 +36,20 @@ from pydantic import Field
 
 from ..estimation.vision_tracker import TrackerSettings, VisionPacket, VisionTracker, VisionTrackerBlock
 from ..plotting import save
+from ..scenario.blocks_seed004 import CameraSpec
 from ..scenario.registry import registry
 from ..scenario.schema import Strict
 from ..sensors.vision import Camera, VisionSimulator
 from ..sim import Result, Simulator
 from . import seed004_waypoints as waypoints
 
-__all__ = ["Config", "Loop", "CameraSection", "TrackerSection", "late_fraction", "replay"]
-
-
-class CameraSection(Strict):
-    """One camera of ``vision.cameras``."""
-
-    period: float = Field(0.017, gt=0, description="[s], whole plant steps")
-    phase: float = Field(0.0, ge=0, description="[s]")
-    latency: float = Field(0.03, ge=0, description="base latency [s]")
-    jitter: float = Field(0.01, ge=0, description="uniform extra latency up to this [s]")
-    position_std: float = Field(0.004, gt=0, description="[m]")
-    angle_std: float = Field(0.01, gt=0, description="[rad]")
-    drop: float = Field(0.05, ge=0, lt=1, description="probability a detection is lost")
+__all__ = ["Config", "Loop", "TrackerSection", "late_fraction", "replay"]
 
 
 class VisionSection(Strict):
     """``vision:``: the cameras and the occlusion windows."""
 
-    cameras: list[CameraSection] = Field(..., min_length=1, max_length=4)
+    cameras: list[CameraSpec] = Field(..., min_length=1, max_length=4)
     occlusions: list[tuple[float, float]] = Field(default_factory=list, description="(start, end) [s]")
     capacity: int = Field(16, ge=1, description="outbox size")
 

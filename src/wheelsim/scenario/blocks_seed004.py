@@ -33,7 +33,7 @@ from .schema import Strict
 
 __all__ = ["SSL4MotorSection", "SSL4RobotSection", "SSL4PlantConfig", "SSL4ImuBlock", "SSL4VelocityKalmanBlock",
            "SSL4FeedForwardBlock", "SSL4StateControllerBlock", "SSL4AccelerationToTorqueBlock", "SSL4TorqueControlBlock",
-           "WaypointTrajectoryBlock", "ExactLinearisationBlock", "SSLVisionBlock", "VisionTrackerBlockConfig"]
+           "WaypointTrajectoryBlock", "ExactLinearisationBlock", "SSLVisionBlock", "VisionTrackerBlockConfig", "CameraSpec"]
 
 Vec3 = tuple[float, float, float]
 _M = ("resistance", "inductance", "torque_constant", "back_emf_constant", "rotor_inertia",
@@ -249,15 +249,15 @@ def build_exact_linearisation(cfg: ExactLinearisationBlock) -> ExactLinearisatio
 
 
 class CameraSpec(Strict):
-    """One camera of ``ssl_vision``."""
+    """One camera (:class:`~wheelsim.sensors.vision.Camera`) of ``ssl_vision`` and of seed004_tracking's ``vision``."""
 
-    period: float = Field(0.017, gt=0)
-    phase: float = Field(0.0, ge=0)
-    latency: float = Field(0.03, ge=0)
-    jitter: float = Field(0.01, ge=0)
-    position_std: float = Field(0.004, gt=0)
-    angle_std: float = Field(0.01, gt=0)
-    drop: float = Field(0.05, ge=0, lt=1)
+    period: float = Field(0.017, gt=0, description="[s], whole plant steps")
+    phase: float = Field(0.0, ge=0, description="[s]")
+    latency: float = Field(0.03, ge=0, description="base latency [s]")
+    jitter: float = Field(0.01, ge=0, description="uniform extra latency up to this [s]")
+    position_std: float = Field(0.004, gt=0, description="[m]")
+    angle_std: float = Field(0.01, gt=0, description="[rad]")
+    drop: float = Field(0.05, ge=0, lt=1, description="probability a detection is lost")
 
 
 class SSLVisionBlock(BlockBase):
