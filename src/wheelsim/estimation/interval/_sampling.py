@@ -13,9 +13,11 @@ so for any matrix H (an observer's coordinate map) the disturbance term obeys, e
 (and the mirror bound), with M⁺ = max(M, 0), M⁻ = M⁺ - M. The bound is attained by the bang-bang
 signal w = w_hi where the integrand is positive: no smaller box holds for every admissible w.
 Where an entry of H e^{A s} D keeps one sign on [0, T] (checked on a fine grid), its part's integral is
-the part of the exact integral (Van Loan's block exponential); where it changes sign the parts are
-integrated by composite Gauss-Legendre quadrature and widened by a margin that covers the quadrature
-error (documented below), so the box is never too small.
+the part of the exact integral (Van Loan's block exponential); where it changes sign the zeros are
+located (Brent's method in each grid cell where the sign flips) and the integral over each piece
+between zeros, where the entry keeps its sign, is again exact (Van Loan), so (.)⁺ and (.)⁻ are
+summed piece by piece. Assumption: an entry does not change sign twice inside one cell of the
+grid (T / 128); a quadrature of the kinked (.)⁺ would be off by O(cell²) instead.
 
 For a discrete-time system x_{k+1} = A x_k + B u_k + D w_k the same quantities are simply A, B and
 (H D)^±.
@@ -117,19 +119,41 @@ def _integral(A: np.ndarray, H: np.ndarray, D: np.ndarray, dt: float) -> np.ndar
     return H @ expm(big)[:n, n:]
 
 
-#: Grid on which the sign of each entry of H e^{As} D is checked, and the composite quadrature
-#: used where it changes: ``_PANELS`` panels of 4-point Gauss-Legendre.
+#: Grid on which the sign of each entry of H e^{As} D is checked (and its zeros bracketed).
 _SIGN_GRID = 129
-_PANELS = 64
+
+
+def _signed_parts(A: np.ndarray, h: np.ndarray, d: np.ndarray, grid: np.ndarray, vals: np.ndarray) -> tuple[float, float]:
+    """(∫(h e^{As} d)⁺ ds, ∫(h e^{As} d)⁻ ds) over the grid's span for one entry that changes sign.
+
+    The zeros are bracketed by the grid values ``vals`` and found by :func:`scipy.optimize.brentq`;
+    on each piece between zeros the entry keeps its sign and its integral
+    ∫_a^b h e^{As} d ds = (h e^{A a}) ∫_0^{b-a} e^{As} ds d is exact (:func:`_integral`).
+    """
+    from scipy.optimize import brentq
+
+    f = lambda s: float(h @ expm(A * s) @ d)
+    cuts = [grid[0]]
+    for k in range(len(grid) - 1):
+        if vals[k] == 0.0 and k > 0:
+            cuts.append(grid[k])
+        elif vals[k] * vals[k + 1] < 0.0:
+            cuts.append(brentq(f, grid[k], grid[k + 1], xtol=1e-15 * grid[-1], rtol=4 * np.finfo(float).eps))
+    cuts.append(grid[-1])
+    plus = minus = 0.0
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        if b > a:
+            piece = float(_integral(A, h[None] @ expm(A * a), d[:, None], b - a)[0, 0])
+            plus, minus = plus + max(piece, 0.0), minus + max(-piece, 0.0)
+    return plus, minus
 
 
 def disturbance_parts(system: SampledSystem, H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(G⁺, G⁻) with H Σ_sample D w between G⁺ w_lo - G⁻ w_hi and G⁺ w_hi - G⁻ w_lo (module docstring).
 
-    Where an entry changes sign inside the sample, its parts come from composite Gauss-Legendre
-    quadrature (error ~ (T/64)^8 times the 8th derivative), and both parts are widened by
-    1e-9 times the entry's integral of |.| plus 1e-300: far above the quadrature error for any
-    sample short against the system's time constants, so the box stays guaranteed.
+    Where an entry changes sign inside the sample its parts are summed over the pieces between
+    its zeros (:func:`_signed_parts`, exact up to rounding and the zeros' location) and both are
+    widened by 1e-12 times the entry's integral of |.| plus 1e-300 for those errors.
     """
     H = np.asarray(H, dtype=float)
     if system.time == "discrete":
@@ -141,16 +165,8 @@ def disturbance_parts(system: SampledSystem, H: np.ndarray) -> tuple[np.ndarray,
     vals = H @ expm(A[None] * grid[:, None, None]) @ D
     changes = (vals.max(axis=0) > 0) & (vals.min(axis=0) < 0)
     gp, gn = pos(exact), neg(exact)
-    if np.any(changes):
-        nodes, weights = np.polynomial.legendre.leggauss(4)
-        edges = np.linspace(0.0, dt, _PANELS + 1)
-        half = 0.5 * (edges[1:] - edges[:-1])
-        s = (0.5 * (edges[1:] + edges[:-1])[:, None] + half[:, None] * nodes[None]).ravel()
-        wq = (half[:, None] * weights[None]).ravel()
-        v = H @ expm(A[None] * s[:, None, None]) @ D
-        ip = np.einsum("k,kij->ij", wq, pos(v))
-        im = np.einsum("k,kij->ij", wq, neg(v))
-        margin = 1e-9 * (ip + im) + 1e-300
-        gp = np.where(changes, ip + margin, gp)
-        gn = np.where(changes, im + margin, gn)
+    for i, j in zip(*np.nonzero(changes)):
+        ip, im = _signed_parts(A, H[i], D[:, j], grid, vals[:, i, j])
+        margin = 1e-12 * (ip + im) + 1e-300
+        gp[i, j], gn[i, j] = ip + margin, im + margin
     return gp, gn
