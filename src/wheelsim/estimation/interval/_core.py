@@ -177,9 +177,10 @@ def member_from_sylvester(system: SampledSystem, R: np.ndarray, Q: np.ndarray, N
 # ------------------------------------------------------------------------------------------ kernel
 _HEAD = 5  # params[0:5] = n, q, p, members, feedback flag
 
-#: Outward rounding: every computed bound is widened by (terms + 2) x 2^-52 x the sum of the
-#: magnitudes of its terms, which covers the rounding error of the sum (Higham 2002, eq. 3.5),
-#: so the guarantee holds for floating-point arithmetic as well, with the truth on the bound.
+#: Outward rounding: every computed bound (the z propagation, the x map and the fed-back z image)
+#: is widened by (terms + 2) x 2^-52 x the sum of the magnitudes of its terms, which covers the
+#: rounding error of the sum (Higham 2002, eq. 3.5), so the guarantee holds for floating-point
+#: arithmetic as well, with the truth on the bound.
 _ROUND = 2.0**-52
 
 
@@ -255,15 +256,21 @@ def interval_kernel(tick, t, state, params, noise, table, u, y, lower, upper):
                 zh[a + i] = scratch[n + i]
         for i in range(n):
             meas = 0.0
+            mag = 0.0
             for j in range(p):
                 meas += nn[i, j] * y[j]
+                mag += abs(nn[i, j] * y[j])
             hi = meas + cxh[i]
             lo = meas + cxl[i]
+            mag_hi = mag + abs(cxh[i])
+            mag_lo = mag + abs(cxl[i])
             for j in range(n):
                 hi += sp[i, j] * zh[a + j] - sn[i, j] * zl[a + j]
                 lo += sp[i, j] * zl[a + j] - sn[i, j] * zh[a + j]
-            upper[i] = min(upper[i], hi)
-            lower[i] = max(lower[i], lo)
+                mag_hi += abs(sp[i, j] * zh[a + j]) + abs(sn[i, j] * zl[a + j])
+                mag_lo += abs(sp[i, j] * zl[a + j]) + abs(sn[i, j] * zh[a + j])
+            upper[i] = min(upper[i], hi + _ROUND * (2 * n + p + 2) * mag_hi)
+            lower[i] = max(lower[i], lo - _ROUND * (2 * n + p + 2) * mag_lo)
     if feedback:
         om = _member_offset(n, q, p, nm)
         for i in range(p):
@@ -292,11 +299,15 @@ def interval_kernel(tick, t, state, params, noise, table, u, y, lower, upper):
             for i in range(n):
                 hi = 0.0
                 lo = 0.0
+                mag_hi = 0.0
+                mag_lo = 0.0
                 for j in range(n):
                     hi += fp[i, j] * upper[j] - fn[i, j] * lower[j]
                     lo += fp[i, j] * lower[j] - fn[i, j] * upper[j]
-                zh[a + i] = min(zh[a + i], hi)
-                zl[a + i] = max(zl[a + i], lo)
+                    mag_hi += abs(fp[i, j] * upper[j]) + abs(fn[i, j] * lower[j])
+                    mag_lo += abs(fp[i, j] * lower[j]) + abs(fn[i, j] * upper[j])
+                zh[a + i] = min(zh[a + i], hi + _ROUND * (2 * n + 2) * mag_hi)
+                zl[a + i] = max(zl[a + i], lo - _ROUND * (2 * n + 2) * mag_lo)
     for j in range(q):
         u_prev[j] = u[j]
     for j in range(p):
