@@ -2,9 +2,11 @@
 
 Property test over random stable systems of 2-6 states, continuous and discrete time; the truth is
 simulated exactly (zero-order hold over sub-steps, so a sine or a step is a legitimate signal inside
-the bounds), with disturbances that are constants, steps, sines and bang-bang at the bounds,
-measurement noise of the same kinds, and initial states inside the initial box (corners included).
-Every example runs a batch of runs through every design that can be built; > 1000 runs in all.
+the bounds), with disturbances that are constants, steps, sines and bang-bang at the bounds (slow,
+and fast enough to switch inside a sample), measurement noise of the same kinds, and initial states
+inside the initial box (corners included). Every example runs a batch of RUNS simulated runs through
+every design that can be built and checks every step with no tolerance (the kernel rounds outward);
+the simulated runs are counted: >= 1000 in all.
 """
 
 from __future__ import annotations
@@ -25,25 +27,26 @@ from wheelsim.estimation.interval import (
 )
 from wheelsim.estimation.interval.gains import is_metzler
 
-RUNS = 24
+RUNS = 64
 STEPS = 120
 SUB = 3
 TOTAL_RUNS = []
 
 
 def signal(kind: np.ndarray, lo, hi, t, phase, freq, level, switch):
-    """(runs, k) values at time t of each run's signal kind: 0 constant, 1 step, 2 sine, 3 bang-bang."""
+    """(runs, k) values at time t of each run's signal kind: 0 constant, 1 step, 2 sine, 3 bang-bang, 4 fast bang-bang."""
     mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
     const = mid + half * level
     step = np.where(t >= switch, mid + half * level, mid - half * level)
     sine = mid + half * np.sin(freq * t + phase)
     bang = np.where(np.sin(freq * t + phase) >= 0, hi, lo)
-    out = np.choose(kind, [const, step, sine, bang])
+    fast = np.where(np.sin(997.0 * freq * t + phase) >= 0, hi, lo)  # switches between sub-steps
+    out = np.choose(kind, [const, step, sine, bang, fast])
     return np.clip(out, lo, hi)
 
 
 def random_signals(rng, runs, k):
-    return {"kind": rng.integers(0, 4, (runs, k)), "phase": rng.uniform(0, 6.3, (runs, k)),
+    return {"kind": rng.integers(0, 5, (runs, k)), "phase": rng.uniform(0, 6.3, (runs, k)),
                 "freq": rng.uniform(0.5, 40.0, (runs, k)), "level": rng.uniform(-1, 1, (runs, k)),
                 "switch": rng.uniform(0.0, 1.0, (runs, k))}
 
@@ -72,8 +75,7 @@ def run_designs(A, B, C, D, wb, vb, box, dt, time, observers, rng):
         y = x @ C.T + v
         for name, obs in observers.items():
             lo, hi = obs.step(u, y)
-            tol = 1e-9 * (1.0 + np.abs(x))
-            worst[name] = min(worst[name], float(np.min(x - lo + tol)), float(np.min(hi - x + tol)))
+            worst[name] = min(worst[name], float(np.min(x - lo)), float(np.min(hi - x)))
             assert np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))
         for s in range(sub):
             w = signal(ws["kind"], -wb, wb, t + s * h, ws["phase"], ws["freq"], ws["level"], ws["switch"])
@@ -129,13 +131,13 @@ def test_every_design_contains_the_truth(case):
             continue  # an ill-conditioned random design: the builder refuses it, which is allowed
     assert "transformation" in observers or "bank" in observers or n > 4
     worst = run_designs(A, B, C, D, wb, vb, box, dt, time, observers, rng)
-    TOTAL_RUNS.append(RUNS * len(observers))
+    TOTAL_RUNS.append(RUNS)  # simulated runs, each checked by every design built
     bad = {k: v for k, v in worst.items() if v < 0}
     assert not bad, f"containment violated: {bad}"
 
 
 def test_property_test_ran_enough_runs():
-    """Runs after the property test in file order: at least 1000 observer runs were checked."""
+    """Runs after the property test in file order: at least 1000 simulated runs were checked."""
     if not TOTAL_RUNS:
         pytest.skip("property test not run in this session")
     assert sum(TOTAL_RUNS) >= 1000
