@@ -21,7 +21,6 @@ placement on the double integrator (python-control ``acker``).
 
 from __future__ import annotations
 
-import control
 import numpy as np
 from numba import njit
 
@@ -40,6 +39,8 @@ def position_gains(bandwidth: float, damping: float = 1.0) -> tuple[float, float
     b = np.array([[0.0], [1.0]])
     w, z = bandwidth, damping
     poles = np.roots([1.0, 2 * z * w, w * w])
+    import control  # python-control loads matplotlib: imported where it is used, not on `wheelsim validate`
+
     k = np.asarray(control.acker(a, b, poles)).ravel()
     return float(np.real(k[0])), float(np.real(k[1]))
 

@@ -26,13 +26,16 @@ left out of the linear model (they are in the simulation).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 from numba import njit
 from scipy.linalg import expm
 
 from ..sim.kernel_block import KernelBlockMixin
+
+if TYPE_CHECKING:  # python-control (which loads matplotlib) is imported where it is used
+    import control
 from ..sim.protocols import KernelSetup, SignalSpec
 
 __all__ = ["place_pi_gains", "AxisLoop", "axis_open_loop", "closed_loop_poles", "phase_margin", "tune_bandwidth",
@@ -47,6 +50,8 @@ def place_pi_gains(bandwidth: float) -> tuple[float, float]:
     b = np.array([[1.0], [0.0]])
     # place() wants distinct poles; a double pole is the limit of a pair split by a hair, and
     # acker (Ackermann's formula) handles the repeated pole exactly
+    import control
+
     k = np.asarray(control.acker(a, b, [-bandwidth, -bandwidth])).ravel()
     return float(k[0]), float(-k[1])
 
@@ -153,6 +158,8 @@ class AxisLoop:
         A[0, 2] = A[1, 2] = A[2, 2] = 0.0  # p itself is not a state: exact zeros, not expm's rounding
         A[3] = f_row
         A[4] = C
+        import control
+
         return control.ss(A, B.reshape(n, 1), C.reshape(1, n), np.zeros((1, 1)), t)
 
 
@@ -161,6 +168,8 @@ def axis_open_loop(loop: AxisLoop, bandwidth: float) -> control.TransferFunction
     kp, ki = place_pi_gains(bandwidth)
     t = loop.period
     # kp + ki T z / (z - 1) = ((kp + ki T) z - kp) / (z - 1)
+    import control
+
     pi = control.tf([kp + ki * t, -kp], [1.0, -1.0], t)
     return pi * control.ss2tf(loop.state_space())
 
