@@ -9,6 +9,8 @@ import numpy as np
 
 from ..errors import ModelError
 
+__all__ = ["Column", "ParameterLayout", "ParameterBoundError", "as_batch", "batch_size_of", "require", "replace"]
+
 
 def as_batch(value: object, batch: int, name: str) -> np.ndarray:
     """Broadcast a scalar or (B,) parameter to shape (batch,), or raise ModelError."""

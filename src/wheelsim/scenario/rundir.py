@@ -21,7 +21,7 @@ from ..report import check_table, metric_unit, metrics_table
 from ..sim import Result
 from .runner import metric_statistics
 
-__all__ = ["default_run_folder", "write_run_folder", "save_results", "load_results"]
+__all__ = ["default_run_folder", "write_run_folder", "write_outcome", "save_results", "load_results"]
 
 
 def default_run_folder(name: str, root: str | Path = "runs") -> Path:
