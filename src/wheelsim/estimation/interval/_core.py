@@ -385,14 +385,16 @@ class IntervalObserver(KernelBlockMixin):
         return np.ascontiguousarray(np.concatenate(parts))
 
     def kernel_setup(self, batch: int) -> KernelSetup:
-        """Every run starts from the members' images of the initial box (z = F x)."""
+        """Every run starts from the members' images of the initial box (z = F x), rounded outward."""
         s, b = self.system, self.bounds
         n, q, p, nm = s.n, s.B.shape[1], s.C.shape[0], len(self.members)
         state = np.zeros((batch, 2 * nm * n + q + p + 2 * n))
+        mag0 = np.maximum(np.abs(b.x0_lo), np.abs(b.x0_hi))
         for k, m in enumerate(self.members):
             lo, hi = box_image(m.F, b.x0_lo, b.x0_hi)
-            state[:, k * n:(k + 1) * n] = lo
-            state[:, (nm + k) * n:(nm + k + 1) * n] = hi
+            pad = _ROUND * (2 * n + 2) * (np.abs(m.F) @ mag0)  # outward, as in the kernel
+            state[:, k * n:(k + 1) * n] = lo - pad
+            state[:, (nm + k) * n:(nm + k + 1) * n] = hi + pad
         params = np.ascontiguousarray(np.broadcast_to(self._row, (batch, self._row.size)))
         outs = {f"{self.output}_lower": np.broadcast_to(b.x0_lo, (batch, n)).copy(),
                 f"{self.output}_upper": np.broadcast_to(b.x0_hi, (batch, n)).copy()}
