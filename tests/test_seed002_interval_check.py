@@ -27,3 +27,18 @@ def test_check_case_contains_the_truth_and_widths_match_the_closed_form():
     # the bank is never wider than its narrowest member's closed form
     for i in (1, 2):
         assert np.all(m[f"bank.width_x{i}"] <= m[f"bank.steady_width_x{i}"] * (1 + 1e-9))
+
+
+def test_design2_reuses_design1s_gain_where_one_exists_and_the_bank_holds_it():
+    """The issue's fair baseline: where a cooperative gain exists, design 2 is built with it (R = A - L C, P = I)."""
+    from wheelsim.experiments.seed002_interval_check import DesignSection, SystemSection, build_designs
+
+    system = SystemSection(time="discrete", A=[[0.3, 0.2], [0.1, 0.4]], B=[[1.0, 0.0], [0.0, 1.0]], C=[[1.0, 0.0]],
+                           D=[[1.0, 0.0], [0.0, 1.0]], w_bound=[0.1, 0.1], v_bound=[0.05], x0_box=[[-1, -1], [1, 1]])
+    built, failed = build_designs(system, DesignSection(poles=[0.2, 0.4], tnl_poles=[0.2, 0.4], search_iterations=20))
+    assert not failed
+    coop, trans = built["cooperative"], built["transformation"]
+    assert np.array_equal(trans.design_gain, coop.design_gain)
+    assert np.allclose(trans.steady_widths(), coop.steady_widths())
+    # design 2's gain is a member of the bank, so the bank's narrowest member is at most design 2
+    assert np.all(built["bank"].steady_widths().min(axis=0) <= trans.steady_widths()[0] * (1 + 1e-12))

@@ -141,17 +141,30 @@ class Config(CommonConfig):
 
 
 def build_designs(system: SystemSection, designs: DesignSection) -> tuple[dict[str, IntervalObserver], dict[str, str]]:
-    """The observers that can be built, and for the others the reason."""
+    """The observers that can be built, and for the others the reason.
+
+    Design 2 follows its authors' recipe: the gain of design 1 when design 1 can be built (then
+    R = A - L C, P = I), else the configured poles; design 4 holds that gain too, so it is never
+    wider than design 2.
+    """
     s = system
     box = np.array(s.x0_box)
     args = (s.A, s.B, s.C, s.D, np.array(s.w_bound), np.array(s.v_bound), box, s.dt, s.time)
+
+    def transformation():
+        if "cooperative" in built:
+            return transformation_observer(*args, gain=built["cooperative"].design_gain)
+        return transformation_observer(*args, poles=designs.poles)
+
     builders = {
         "cooperative": lambda: cooperative_observer(*args),
-        "transformation": lambda: transformation_observer(*args, poles=designs.poles),
+        "transformation": transformation,
         "tnl": lambda: tnl_observer(*args, poles=designs.tnl_poles, output_weight=designs.tnl_output_weight),
-        "bank": lambda: bank_observer(*args, poles=designs.poles, search_iterations=designs.search_iterations),
+        "bank": lambda: bank_observer(*args, poles=designs.poles, search_iterations=designs.search_iterations,
+                                      extra_gains=[built["cooperative"].design_gain] if "cooperative" in built else []),
     }
-    built, failed = {}, {}
+    built: dict[str, IntervalObserver] = {}
+    failed: dict[str, str] = {}
     for name, make in builders.items():
         try:
             built[name] = make()

@@ -91,8 +91,9 @@ def optimal_gain(A, C, D, dw, dv, state: int, L0, time: str, dt: float, iteratio
 
 
 def bank_observer(A, B, C, D, w_bounds, v_bounds, x0_box, dt: float, time: str = "continuous", poles=None,
-                  extra_poles=(), search_iterations: int = 300, **block) -> IntervalObserver:
-    """Build design 4: ``poles`` (design 2's) start the search and join the bank; ``extra_poles`` too.
+                  extra_poles=(), extra_gains=(), search_iterations: int = 300, **block) -> IntervalObserver:
+    """Build design 4: ``poles`` (design 2's) start the search and join the bank; ``extra_poles`` and
+    ``extra_gains`` (e.g. design 1's L, when design 2 reuses it) join it too.
 
     ``search_iterations`` (per gain entry) bounds the Nelder-Mead search of :func:`optimal_gain`.
     """
@@ -103,6 +104,7 @@ def bank_observer(A, B, C, D, w_bounds, v_bounds, x0_box, dt: float, time: str =
     dv = bounds.v_hi - bounds.v_lo
     A0, C0, D0 = system.A, system.C, system.D
     gains = [placed_gain(A0, C0, ps) for ps in [poles, *extra_poles]]
+    gains += [np.atleast_2d(np.asarray(g, float)) for g in extra_gains]
     gains += [optimal_gain(A0, C0, D0, dw, dv, i, gains[0], time, dt, search_iterations) for i in range(system.n)]
     members, kept = [], []
     for L in gains:

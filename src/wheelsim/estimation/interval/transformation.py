@@ -2,8 +2,8 @@
 
 The recipe of its authors: choose L with A - L C Hurwitz (the cooperative gain of design 1 when
 one exists, otherwise poles placed by :func:`scipy.signal.place_poles`); take a Metzler Hurwitz R
-with the spectrum of A - L C (diagonal, for real distinct poles; A - L C itself when it is already
-Metzler); solve the Sylvester equation P A - R P = Q C (Mazenc & Bernard's form, here with
+with the spectrum of A - L C (diagonal, for real distinct poles; A - L C itself, with P = I, when
+it is already cooperative, so that design 2 with design 1's gain is design 1); solve the Sylvester equation P A - R P = Q C (Mazenc & Bernard's form, here with
 Q = P₀ L from the eigenvectors of A - L C, so that L = P⁻¹ Q is the chosen gain) by
 :func:`scipy.linalg.solve_sylvester`; run the cooperative observer on z = P x,
 
@@ -26,6 +26,7 @@ from ._core import (
     make_problem,
     member_from_sylvester,
 )
+from .cooperative import cooperative_observer
 from .gains import is_metzler
 
 __all__ = ["placed_gain", "transformation_observer", "transformation_pair"]
@@ -65,6 +66,13 @@ def transformation_observer(A, B, C, D, w_bounds, v_bounds, x0_box, dt: float, t
         L = placed_gain(system.A, system.C, poles)
     else:
         L = np.atleast_2d(np.asarray(gain, float))
+    M = system.A - L @ system.C
+    if is_metzler(M) and (time == "continuous" or np.all(M >= 0)):
+        # A - L C is already cooperative (design 1's gain): the recipe needs no transformation, P = I,
+        # so this is design 1 with that gain (and its sampling, cooperative_observer)
+        obs = cooperative_observer(A, B, C, D, w_bounds, v_bounds, x0_box, dt, time, gain=L, **block)
+        obs.design, obs.design_R, obs.design_Q = "transformation", M, L
+        return obs
     R, Q = transformation_pair(system.A, system.C, L)
     member = member_from_sylvester(system, R, Q, what="transformation observer")
     obs = IntervalObserver(system, bounds, [member], design="transformation", **block)
