@@ -261,8 +261,18 @@ def _block_role(entry) -> str:
         returned = typing.get_type_hints(entry.build).get("return")
     except Exception:  # an annotation that does not resolve: no role to show
         returned = None
-    package = getattr(returned, "__module__", "").split(".")
-    return roles.get(package[1], "other") if len(package) > 1 and package[0] == "wheelsim" else "other"
+    for cls in getattr(returned, "__mro__", (returned,)):  # the class, or the first base from a role's package
+        package = getattr(cls, "__module__", "").split(".")
+        if len(package) > 1 and package[0] == "wheelsim" and package[1] in roles:
+            return roles[package[1]]
+    try:  # no annotation: the package the builder imports its block from
+        import inspect
+        import re
+
+        found = re.search(r"from \.\.(\w+)", inspect.getsource(entry.build))
+    except (OSError, TypeError):
+        found = None
+    return roles.get(found.group(1), "other") if found else "other"
 
 
 def _tuners() -> list[tuple[str, str]]:
