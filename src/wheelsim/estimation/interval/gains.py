@@ -13,6 +13,10 @@ The widest-box-first objective min Σ|Y| keeps the gain small. With the steady-s
 (:func:`min_width_gain`), by LP duality for positive systems the optimum is the smallest weighted
 steady-state width cᵀ W of the cooperative observer over all such gains:
 cᵀ W = cᵀ (-M)⁻¹ δ = min{ λᵀ δ : λᵀ(-M) ≥ cᵀ, λ ≥ 0 }, δ = |D|Δw + |L|Δv, and λᵀ|L| = 1ᵀ|Y|.
+The LP keeps the bound λ ≥ 1 of the feasibility problem (λ_i → 0 with Y_i fixed is an unbounded
+gain), so its optimum is the smallest width over the gains whose certificate has λ ≥ 1: an upper
+bound of the smallest over all cooperative gains, not that minimum (measured on random 3-state
+systems: the same LP with λ ≥ 0 is narrower in 33 of 83, by up to 2x).
 """
 
 from __future__ import annotations
@@ -131,7 +135,7 @@ def cooperative_gain(A, C, time: str = "continuous", margin: float | None = None
 
 
 def min_width_gain(A, C, noise_width, disturbance_width, weights=None, time: str = "continuous") -> np.ndarray | None:
-    """The cooperative gain minimising the weighted steady-state box width (module docstring), or None.
+    """A cooperative gain of small weighted steady-state box width (the LP of the module docstring, λ ≥ 1), or None.
 
     ``disturbance_width`` is |D| Δw per state (continuous: per unit time; discrete: per sample),
     ``noise_width`` is Δv per output. None when no cooperative gain exists.
