@@ -130,7 +130,7 @@ class Reporter:
         Seconds between two lines of one task in ``"lines"`` mode.
     """
 
-    def __init__(self, mode: str = "auto", stream: IO[str] | None = None, interval: float = 10.0) -> None:
+    def __init__(self, mode: str = "auto", stream: IO[str] | None = None, interval: float = 5.0) -> None:
         if mode not in ("auto", "bar", "lines", "off"):
             raise ValueError(f"mode must be auto, bar, lines or off, got {mode!r}")
         self.stream = stream if stream is not None else sys.stderr
