@@ -4,7 +4,7 @@ Usage::
 
     python benchmarks/seed000_c_peer.py            # 10 s horizon, about 1 min
     python benchmarks/seed000_c_peer.py --quick    # 2 s horizon, fewer repeats: about 15 s
-    python benchmarks/seed000_c_peer.py --rounds 3 # every measurement 3 times, interleaved; medians of all
+    python benchmarks/seed000_c_peer.py --rounds 3 # every measurement 3 times, interleaved; minima of all
 
 The C peer (``benchmarks/c/seed000_proposed.c``) is the loop that
 :func:`wheelsim.experiments.seed000_closed_loop.simulate_tracking` runs for the ``proposed`` case
@@ -387,7 +387,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="2 s horizon instead of 10 s, fewer repeats")
     parser.add_argument("--rounds", type=int, default=1,
-                        help="measure everything this many times, interleaved; each figure is the median of all "
+                        help="measure everything this many times, interleaved; each figure is the minimum of all "
                              "its calls (default: %(default)s)")
     parser.add_argument("--output", type=Path, default=DEFAULT_OUTPUT, help="JSON file (default: %(default)s)")
     args = parser.parse_args(argv)
@@ -472,9 +472,10 @@ def main(argv: list[str] | None = None) -> int:
     rows: list[dict] = []
     for (path, b, threads), e in samples.items():
         n = round(inputs[b][1].duration / inputs[b][1].dt)
-        med = statistics.median(e["all_s"])
+        # the minimum: on a shared machine the other jobs only ever add time (the median is kept too)
+        med = min(e["all_s"])
         rows.append({"path": names[path], "key": path, "batch": b, "threads": threads, "horizon_s": horizon,
-                     "repeats": len(e["all_s"]), "wall_s": med, "all_s": e["all_s"], "load_average_1min": e["loads"],
+                     "repeats": len(e["all_s"]), "wall_s": med, "wall_median_s": statistics.median(e["all_s"]), "all_s": e["all_s"], "load_average_1min": e["loads"],
                      "cpu_over_wall": statistics.median(c / w for c, w in zip(e["cpu_s"], e["all_s"])),
                      "us_per_run_step": med / (b * n) * 1e6,
                      "max_abs_state_difference_to_c": e["max_abs_state_difference_to_c"]})
@@ -509,7 +510,7 @@ def main(argv: list[str] | None = None) -> int:
                    f"{d['simulate_tracking_rest_s'] * 1e3:.3g} ms", f"{d['fused_loop_run_us_per_run_step']:.3g}"] for d in split]
 
     print()
-    print(table(["path", "B", "threads", "horizon", "wall (median)", "us/run-step", "/ C run_loop", "/ C with set-up",
+    print(table(["path", "B", "threads", "horizon", "wall (minimum)", "us/run-step", "/ C run_loop", "/ C with set-up",
                  "max |state - C|", "load avg", "CPU / wall"], table_rows))
     print()
     print(table(["target (issue)", "ratio to C run_loop", "ratio to C with set-up", "target", "met?"], target_rows))
