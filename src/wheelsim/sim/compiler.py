@@ -46,7 +46,8 @@ __all__ = ["FusedLoop", "LoopStructure", "LoopSizes", "plant_function"]
 
 @dataclass(frozen=True)
 class LoopStructure:
-    """Everything the generated source depends on (and nothing else).
+    """Everything the generated source depends on besides the array sizes of :class:`LoopSizes`
+    (and nothing else).
 
     plant_rhs
         The plant's per-run right-hand side.
