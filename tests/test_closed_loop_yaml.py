@@ -169,3 +169,16 @@ def test_engine_checks_input_shapes_for_python_built_loops():
               PIController(0.3, 0.1, 0.01, reference="r", measurement="w", channels=("a", "b", "c"))]
     with pytest.raises(ValueError, match="block 'speed_pi': expects 'r' of shape \\(3,\\), it has shape \\(2,\\)"):
         Simulator(Omni3Plant(), blocks, dt=0.001, duration=0.1)
+
+
+def test_a_metric_starting_after_the_last_recorded_sample_names_its_key():
+    def late(d):
+        d["sim"]["duration"] = 1.0
+        d["metrics"][0]["start"] = 1.5
+
+    err = _bad(late)
+    assert err.key_path == ("metrics", 0, "start")
+    assert "after the last recorded sample (1 s)" in err.message
+    ok = copy.deepcopy(OMNI)
+    ok["sim"]["duration"], ok["metrics"][0]["start"] = 1.0, 1.0  # the sample at t = 1 s is recorded: valid
+    scenario_from_dict(ok, file="ok.yaml")

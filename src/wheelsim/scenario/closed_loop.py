@@ -135,6 +135,7 @@ class ClosedLoop:
         latencies = [(("blocks", i, "latency"), getattr(comps[("blocks", i)], "latency", 0.0)) for i in range(len(cfg.blocks))]
         problems = step_problems(cfg.sim.dt, durations=[(("sim", "duration"), cfg.sim.duration)], periods=periods)
         problems += step_problems(cfg.sim.dt, periods=[x for x in latencies if x[1]])
+        problems += self._metric_window_problems(cfg)
         if problems:
             return problems, None, []
         try:
@@ -142,6 +143,16 @@ class ClosedLoop:
         except ValueError as exc:  # a block's own validation (shapes of gains, labels, ...)
             return [(("blocks",), str(exc))], None, []
         return self._wiring_problems(cfg, comps, plant, blocks), plant, blocks
+
+    @staticmethod
+    def _metric_window_problems(cfg: ClosedLoopConfig) -> list[tuple[tuple, str]]:
+        """A metric whose ``start`` is after the last recorded sample would average nothing."""
+        steps = round(cfg.sim.duration / cfg.sim.dt)
+        every = round((cfg.sim.record_period or cfg.sim.dt) / cfg.sim.dt)
+        last = (steps // every) * every * cfg.sim.dt
+        return [(("metrics", i, "start"), f"starts at {m.start:g} s, after the last recorded sample ({last:g} s); "
+                 "shorten it or lengthen sim.duration")
+                for i, m in enumerate(cfg.metrics) if m.start > last + 1e-12]
 
     def _wiring_problems(self, cfg, comps, plant, blocks) -> list[tuple[tuple, str]]:
         names: dict[str, int] = {}
