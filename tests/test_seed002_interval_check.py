@@ -40,5 +40,5 @@ def test_design2_reuses_design1s_gain_where_one_exists_and_the_bank_holds_it():
     coop, trans = built["cooperative"], built["transformation"]
     assert np.array_equal(trans.design_gain, coop.design_gain)
     assert np.allclose(trans.steady_widths(), coop.steady_widths())
-    # design 2's gain is a member of the bank, so the bank's narrowest member is at most design 2
-    assert np.all(built["bank"].steady_widths().min(axis=0) <= trans.steady_widths()[0] * (1 + 1e-12))
+    # design 2 (design 1's gain, P = I) is a member of the bank, so the bank is never wider than it
+    assert any(np.allclose(w, trans.steady_widths()[0], rtol=1e-12) for w in built["bank"].steady_widths())

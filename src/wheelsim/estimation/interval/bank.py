@@ -32,10 +32,9 @@ from ._core import (
     IntervalObserver,
     diagonal_form,
     make_problem,
-    member_from_sylvester,
 )
 from .gains import min_width_gain
-from .transformation import placed_gain, transformation_pair
+from .transformation import placed_gain, transformation_observer
 
 __all__ = ["bank_observer", "optimal_gain", "quick_widths"]
 
@@ -106,24 +105,14 @@ def bank_observer(A, B, C, D, w_bounds, v_bounds, x0_box, dt: float, time: str =
     gains = [placed_gain(A0, C0, ps) for ps in [poles, *extra_poles]]
     gains += [np.atleast_2d(np.asarray(g, float)) for g in extra_gains]
     gains += [optimal_gain(A0, C0, D0, dw, dv, i, gains[0], time, dt, search_iterations) for i in range(system.n)]
-    members, kept = [], []
-    for L in gains:
+    L = min_width_gain(A0, C0, dv, np.abs(D0) @ dw, time=time)
+    gains += [] if L is None else [L]
+    members = []
+    for L in gains:  # each as design 2 builds it (design 1's route when A - L C is already cooperative)
         try:
-            R, Q = transformation_pair(A0, C0, L)
-            members.append(member_from_sylvester(system, R, Q, what="bank member"))
-            kept.append(L)
+            members.append(transformation_observer(A, B, C, D, w_bounds, v_bounds, x0_box, dt, time, gain=L).members[0])
         except DesignError:
             continue
-    L = min_width_gain(A0, C0, dv, np.abs(D0) @ dw, time=time)
-    if L is not None:
-        try:
-            members.append(member_from_sylvester(system, A0 - L @ C0, L,
-                                                 P=np.eye(system.n) if time == "discrete" else None,
-                                                 what="bank member (min-width cooperative)"))
-        except DesignError:
-            pass
     if not members:
         raise DesignError("bank observer: no member could be built")
-    obs = IntervalObserver(system, bounds, members, feedback=True, design="bank", **block)
-    obs.member_gains = kept
-    return obs
+    return IntervalObserver(system, bounds, members, feedback=True, design="bank", **block)
