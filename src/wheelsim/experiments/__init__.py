@@ -12,8 +12,14 @@ registered. :mod:`wheelsim.scenario` never imports an experiment.
 
 from __future__ import annotations
 
-from . import displacement_tests, motor_identification, seed000_bat_tuning, seed000_target_tracking, signal_filtering
-from . import speed_loop_tuning
+from . import (
+    displacement_tests,
+    motor_identification,
+    seed000_bat_tuning,
+    seed000_target_tracking,
+    signal_filtering,
+    speed_loop_tuning,
+)
 from . import seed002_interval_check, seed002_interval_observer, seed002_tracking  # noqa: F401  (seed 002 loops register themselves)
 from . import seed004_tracking, seed004_velocity_control, seed004_waypoints  # noqa: F401  (seed 004 loops register themselves)
 
