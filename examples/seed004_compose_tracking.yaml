@@ -5,7 +5,8 @@
 # the tracker, the Fig. 9 trajectory, the exactly linearised position controller and the on-board
 # 2DOF velocity loop with the paper's sensor fusion. The feedback bandwidths are the ones
 # seed004_velocity_control tunes to 45 deg phase margin on this sensing (104.3, 104.3, 142.8 rad/s,
-# printed by that run); everything else as configs/seed004_tracking.yaml.
+# printed by that run); everything else as configs/seed004_tracking.yaml (ER-Force's discrete Q in the
+# tracker, eq. 18 and the k_d term on eq. 14's velocity state: the reasons are in that file).
 name: seed004_compose_tracking
 description: >
   The seed 004 tracking scenario composed from registered blocks: vision, tracker, waypoint
@@ -24,12 +25,13 @@ blocks:
       - {period: 0.017, phase: 0.0, latency: 0.030, jitter: 0.010, position_std: 0.004, angle_std: 0.01, drop: 0.05}
       - {period: 0.016, phase: 0.005, latency: 0.015, jitter: 0.020, position_std: 0.006, angle_std: 0.015, drop: 0.05}
     occlusions: [[2.0, 2.3], [4.5, 4.9]]
-  - {type: vision_tracker, period: 0.008}
+  - {type: vision_tracker, period: 0.008, process_noise: discrete}
   - type: waypoint_trajectory
     period: 0.008
     waypoints: [[1.0, 0.5], [2.0, 1.5], [1.5, 2.5], [0.0, 2.0], [-1.0, 1.0], [0.0, 0.0]]
     final_orientation: 1.5707963267948966
-  - {type: exact_linearisation, period: 0.008, pose: pose_estimate, velocity: velocity_global_estimate}
+  - {type: exact_linearisation, period: 0.008, pose: pose_estimate, velocity: velocity_global_estimate,
+     linearise: model, damp: model}
   - type: hall_encoder
     name: encoders
     period: 0.001

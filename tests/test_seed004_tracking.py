@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from filterpy.common import Q_continuous_white_noise
+from filterpy.common import Q_continuous_white_noise, Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 
 from wheelsim.estimation.vision_tracker import TrackerSettings, VisionPacket, VisionTracker, VisionTrackerBlock
@@ -48,7 +48,10 @@ def _filterpy_reference(packets, settings: TrackerSettings):
         F[0:3, 3:6] = dt * np.eye(3)
         Q = np.zeros((6, 6))
         for j, q in enumerate([settings.accel_std**2, settings.accel_std**2, settings.angular_accel_std**2]):
-            block = Q_continuous_white_noise(dim=2, dt=dt, spectral_density=q)
+            if settings.process_noise == "discrete":  # ER-Force's G G^T, G = (dt^2/2, dt) sigma
+                block = Q_discrete_white_noise(dim=2, dt=dt, var=q)
+            else:
+                block = Q_continuous_white_noise(dim=2, dt=dt, spectral_density=q)
             Q[np.ix_([j, 3 + j], [j, 3 + j])] = block
         kf.predict(F=F, Q=Q)
         z = np.array([[p.x], [p.y], [p.phi]])
@@ -59,13 +62,15 @@ def _filterpy_reference(packets, settings: TrackerSettings):
     return kf.x.ravel(), kf.P
 
 
-def test_in_order_fusion_equals_filterpy():
+@pytest.mark.parametrize("process_noise", ["discrete", "continuous"])
+def test_in_order_fusion_equals_filterpy(process_noise):
     packets = _packets()
-    tr = VisionTracker(S)
+    settings = TrackerSettings(process_noise=process_noise)
+    tr = VisionTracker(settings)
     for p in packets:
         assert tr.feed(p) == "in_order"
     mean, cov = tr.estimate(packets[-1].t_capture)
-    x_ref, p_ref = _filterpy_reference(packets, S)
+    x_ref, p_ref = _filterpy_reference(packets, settings)
     np.testing.assert_allclose(mean, x_ref, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(cov, p_ref, rtol=1e-8, atol=1e-14)
 
@@ -190,6 +195,22 @@ def test_vision_simulator_and_tracker_block_in_a_loop():
     # prediction over the 15-40 ms since the last capture carries it (docs/seed004_tracking.md)
     err = np.linalg.norm(res["pose_estimate"][0, -20:, 0:2] - res["state"][0, -20:, 0:2], axis=1)
     assert err.max() < 0.05
+
+
+def test_delayed_truth_is_the_truth_late_and_predicted_at_constant_velocity():
+    """The diagnostic stand-in for vision + tracker: at constant velocity its prediction is exact once the latency has passed."""
+    from wheelsim.sensors.vision import DelayedTruth
+
+    plant = SSL4Plant(initial_velocity=(0.8, -0.3, 0.0))
+    volts = Setpoint([[0.0, 0.0, 0.0, 0.0]], 0.001, [0.0], output="voltage")
+    truth = DelayedTruth(0.001, 0.03)
+    late = DelayedTruth(0.001, 0.03, horizon=0.0, pose="late_pose", velocity="late_vel", name="late")
+    res = Simulator(plant, [volts, truth, late], dt=0.001, duration=0.2, record_period=0.001,
+                    record=["pose_estimate", "late_pose"]).run(1, seed=0)
+    k = 100  # t = 0.1 s
+    x = res["state"][0]
+    np.testing.assert_allclose(res["late_pose"][0, k], x[k - 30, 0:3], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(res["pose_estimate"][0, k], x[k - 30, 0:3] + 0.03 * x[k - 30, 3:6], rtol=0, atol=1e-15)
 
 
 def test_composed_yaml_of_the_tracking_loop_validates():

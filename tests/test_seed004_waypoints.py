@@ -148,3 +148,29 @@ def test_controller_kernel_reads_the_state_or_separate_signals():
     np.testing.assert_array_equal(out_state, out_sep)
     ubar = -25.0 * x[0, :3] - 10.0 * x[0, 3:6]
     np.testing.assert_allclose(out_sep[0], exact_linearisation_input(0.3, x[0, 3:6], ubar, 0.025), rtol=1e-12)
+
+
+def test_model_velocity_option_is_eq14_run_on_the_commands_sent():
+    """linearise/damp = "model": v_m starts at the measured velocity, follows eq. (14) exactly per period,
+    and when the measured velocity IS v_m both options give the same command."""
+    tau, period = 0.025, 0.008
+    meas = ExactLinearisationController(period, tau, [25.0] * 3, [10.0] * 3, pose="pose", velocity="vel")
+    model = ExactLinearisationController(period, tau, [25.0] * 3, [10.0] * 3, pose="pose", velocity="vel",
+                                         linearise="model", damp="model")
+    meas.reset(1)
+    model.reset(1)
+    ref = np.array([[1.0, 0.5, 0.2, 0.3, -0.1, 0.5, 1.0, 0.5, 0.0]])
+    pose = np.array([[0.9, 0.55, 0.1]])
+    vel = np.array([[0.2, 0.0, 0.3]])
+    for k in range(5):
+        u_meas = meas.update(k * period, None, {"trajectory": ref, "pose": pose, "vel": vel})["velocity_command"]
+        vm = model._kstate[0, 3:6].copy() if k else vel[0].copy()
+        u_model = model.update(k * period, None, {"trajectory": ref, "pose": pose, "vel": vel})["velocity_command"]
+        np.testing.assert_allclose(u_model, u_meas, rtol=1e-12, atol=1e-12)
+        c, s = np.cos(pose[0, 2]), np.sin(pose[0, 2])
+        u_g = np.array([c * u_model[0, 0] - s * u_model[0, 1], s * u_model[0, 0] + c * u_model[0, 1], u_model[0, 2]])
+        expected = u_g + (vm - u_g) * np.exp(-period / tau)
+        np.testing.assert_allclose(model._kstate[0, 3:6], expected, rtol=1e-12, atol=1e-12)
+        vel = model._kstate[:, 3:6].copy()  # the measurement now agrees with the model
+    with pytest.raises(ValueError):
+        ExactLinearisationController(period, tau, 1.0, 1.0, linearise="tracker")

@@ -69,25 +69,47 @@ def linearising_command_run(phi, vx, vy, w, ux, uy, uw, tau, out):
 
 @njit(cache=True, inline="always")
 def exact_linearisation_kernel(tick, t, state, params, noise, table, reference, pose, velocity, command):
-    """Kernel of :class:`ExactLinearisationController`; params = [tau, k_p (3), k_d (3), u_max (3), offset].
+    """Kernel of :class:`ExactLinearisationController`.
 
+    params = [tau, k_p (3), k_d (3), u_max (3), offset, model in eq. 18 (1/0), model in the damping
+    term (1/0), 1 - exp(-period / tau)]; state = [scratch (3), model velocity v_m (3), started].
     ``reference`` = [p_ref (3), v_ref (3), a_ref (3)], ``pose`` = [x, y, phi], ``velocity`` the global
     velocity [x', y', phi'] from index ``offset`` on (3 when it is the plant state, else 0); writes
-    the robot-frame velocity command, clipped per axis to u_max.
+    the robot-frame velocity command, clipped per axis to u_max. With the model flags, v_m (eq. 14's
+    velocity state run on the commands sent, see the class) replaces the measured velocity in eq. 18
+    and/or in the k_d term.
     """
     tau = params[0]
     o = int(params[10])
-    ubar = state  # scratch (3,)
+    if state[6] < 0.5:  # first tick: the model starts at the measured velocity
+        for j in range(3):
+            state[3 + j] = velocity[o + j]
+        state[6] = 1.0
+    lin_model = params[11] > 0.5
+    damp_model = params[12] > 0.5
     for j in range(3):
         e = reference[j] - pose[j]
         if j == 2:
             e = np.pi - (np.pi - e) % (2.0 * np.pi)
-        ubar[j] = reference[6 + j] + params[1 + j] * e + params[4 + j] * (reference[3 + j] - velocity[o + j])
-    linearising_command_run(pose[2], velocity[o], velocity[o + 1], velocity[o + 2], ubar[0], ubar[1], ubar[2], tau,
-                            command)
+        vd = state[3 + j] if damp_model else velocity[o + j]
+        state[j] = reference[6 + j] + params[1 + j] * e + params[4 + j] * (reference[3 + j] - vd)
+    if lin_model:
+        linearising_command_run(pose[2], state[3], state[4], state[5], state[0], state[1], state[2], tau, command)
+    else:
+        linearising_command_run(pose[2], velocity[o], velocity[o + 1], velocity[o + 2], state[0], state[1], state[2],
+                                tau, command)
     for j in range(3):
         lim = params[7 + j]
         command[j] = min(max(command[j], -lim), lim)
+    # eq. (14) over one period with the command held (exact for A = -I/tau), in the global frame at phi
+    c = np.cos(pose[2])
+    s = np.sin(pose[2])
+    g = params[13]
+    ux = c * command[0] - s * command[1]
+    uy = s * command[0] + c * command[1]
+    state[3] += g * (ux - state[3])
+    state[4] += g * (uy - state[4])
+    state[5] += g * (command[2] - state[5])
 
 
 class ExactLinearisationController(KernelBlockMixin):
@@ -105,15 +127,29 @@ class ExactLinearisationController(KernelBlockMixin):
         (3,) clip of the robot-frame command [m/s, m/s, rad/s].
     reference, pose, velocity, output
         Bus signals; ``pose`` and ``velocity`` may be the plant state (``"state"``: x, y, phi then the rates).
+    linearise, damp
+        Which velocity enters eq. (18)'s compensation (``linearise``) and the k_d term (``damp``):
+        ``"measured"`` (the ``velocity`` input, default: the paper's eq. 18 on the state as measured)
+        or ``"model"``: v_m, eq. (14)'s velocity state computed from the commands this controller
+        sent (v_m <- v_m + (1 - exp(-T/tau)) (T^-1(phi) u - v_m) per period T, starting at the
+        measured velocity). Not in the paper (it does not say where v_G comes from): with vision,
+        the measured velocity is tens of ms old and eq. (18) weights it by 1 (against tau k_d for
+        the k_d term), so its lag and noise go straight into the command; v_m is the velocity the
+        robot's own feed-forward model (eq. 3, the on-board v_d) is at now. Measured in
+        docs/seed004_tracking.md.
     """
 
     kernel = staticmethod(exact_linearisation_kernel)
 
     def __init__(self, period: float, tau: float, kp, kd, command_limit=(3.0, 3.0, 10.0), reference: str = "trajectory",
                  pose: str = "pose_estimate", velocity: str = "velocity_global_estimate",
-                 output: str = "velocity_command", name: str = "position_controller") -> None:
+                 output: str = "velocity_command", name: str = "position_controller", linearise: str = "measured",
+                 damp: str = "measured") -> None:
         if not tau > 0:
             raise ValueError("tau must be > 0")
+        if linearise not in ("measured", "model") or damp not in ("measured", "model"):
+            raise ValueError("linearise and damp must be 'measured' or 'model'")
+        self.linearise, self.damp = linearise, damp
         self.name, self.period, self.latency, self.tau = name, float(period), 0.0, float(tau)
         self.kp = np.broadcast_to(np.asarray(kp, float), (3,)).copy()
         self.kd = np.broadcast_to(np.asarray(kd, float), (3,)).copy()
@@ -130,5 +166,7 @@ class ExactLinearisationController(KernelBlockMixin):
 
     def kernel_setup(self, batch: int) -> KernelSetup:
         offset = 3.0 if self._kernel_inputs[2] == "state" else 0.0
-        row = np.concatenate([[self.tau], self.kp, self.kd, self.limit, [offset]])
-        return KernelSetup(np.zeros((batch, 3)), np.tile(row, (batch, 1)), {self.output: np.zeros((batch, 3))})
+        flags = [1.0 if self.linearise == "model" else 0.0, 1.0 if self.damp == "model" else 0.0,
+                 -np.expm1(-self.period / self.tau)]
+        row = np.concatenate([[self.tau], self.kp, self.kd, self.limit, [offset], flags])
+        return KernelSetup(np.zeros((batch, 7)), np.tile(row, (batch, 1)), {self.output: np.zeros((batch, 3))})

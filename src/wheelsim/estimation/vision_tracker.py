@@ -1,10 +1,13 @@
 """Kalman tracking of late, lossy vision for one robot (seed 004 sec. 2; ER-Force's tracker in REFERENCES.md).
 
-State [x, y, phi, v_x, v_y, omega] (global frame), constant velocity with continuous white-noise
-acceleration of spectral densities sigma_a^2 (x, y) and sigma_phi^2 (phi) (Bar-Shalom et al. 2001,
-sec. 6.2):
+State [x, y, phi, v_x, v_y, omega] (global frame), constant velocity with a white-noise acceleration
+of standard deviation sigma_a (x, y) and sigma_phi (phi), q_j = sigma_j^2, F = [[I, dt I], [0, I]]
+and, per axis j (Bar-Shalom et al. 2001, sec. 6.2-6.3),
 
-    F = [[I, dt I], [0, I]],   Q_j = q_j [[dt^3/3, dt^2/2], [dt^2/2, dt]] per axis j,
+    process_noise="discrete" (default):  Q_j = q_j G G^T, G = [dt^2/2, dt]  (piecewise-constant
+        acceleration: ER-Force's own tracker, robotics-erlangen/framework tracking/robotfilter.cpp),
+    process_noise="continuous":          Q_j = q_j [[dt^3/3, dt^2/2], [dt^2/2, dt]]  (q_j a spectral
+        density; at 8-16 ms steps it puts 60-125x more noise on the velocity),
 
 ER-Force's settings sigma_a = 4 m/s^2, sigma_phi = 10 rad/s^2; measurement z = [x, y, phi] with
 R = diag(0.004^2, 0.004^2, 0.01^2) by default and per camera / per packet when the packet carries
@@ -51,7 +54,7 @@ PACKET_FIELDS = 9
 _X, _P, _TF, _TDET, _ALIVE, _NH, _NLATE, _NDROP = 0, 6, 42, 43, 44, 45, 46, 47
 _HIST = 48
 _ENTRY = 1 + 3 + 3 + 6 + 36  # t, z, r (variances), x, P
-# params layout: [q_a, q_phi, timeout, initial velocity var, initial omega var, refilter (1/0), H]
+# params layout: [q_a, q_phi, timeout, initial velocity var, initial omega var, refilter (1/0), H, discrete Q (1/0)]
 
 
 def tracker_state_size(history: int) -> int:
@@ -72,10 +75,13 @@ class TrackerSettings:
     initial_angular_velocity_std: float = 10.0
     late: str = "refilter"
     history: int = 24
+    process_noise: str = "discrete"
 
     def __post_init__(self) -> None:
         if self.late not in ("refilter", "drop"):
             raise ValueError(f"late must be 'refilter' or 'drop', not {self.late!r}")
+        if self.process_noise not in ("discrete", "continuous"):
+            raise ValueError(f"process_noise must be 'discrete' or 'continuous', not {self.process_noise!r}")
         if min(self.accel_std, self.angular_accel_std, self.position_std, self.angle_std, self.timeout) <= 0:
             raise ValueError("tracker noise levels and the timeout must be positive")
         if self.history < 1:
@@ -84,12 +90,16 @@ class TrackerSettings:
     def params(self) -> np.ndarray:
         return np.array([self.accel_std**2, self.angular_accel_std**2, self.timeout, self.initial_velocity_std**2,
                          self.initial_angular_velocity_std**2, 1.0 if self.late == "refilter" else 0.0,
-                         float(self.history)])
+                         float(self.history), 1.0 if self.process_noise == "discrete" else 0.0])
 
 
 @njit(cache=True, inline="always")
-def cv_predict(x, P, dt, qa, qphi):
-    """x <- F x, P <- F P F^T + Q for the constant-velocity model (module docstring), in place."""
+def cv_predict(x, P, dt, qa, qphi, discrete):
+    """x <- F x, P <- F P F^T + Q for the constant-velocity model (module docstring), in place.
+
+    ``discrete`` > 0.5: Q = q G G^T, G = [dt^2/2, dt] (piecewise-constant acceleration, ER-Force's
+    model); else the continuous white-noise Q = q [[dt^3/3, dt^2/2], [dt^2/2, dt]].
+    """
     for j in range(3):
         x[j] += dt * x[3 + j]
     # P11 += dt (P12 + P21) + dt^2 P22; P12 += dt P22; P21 += dt P22
@@ -104,10 +114,17 @@ def cv_predict(x, P, dt, qa, qphi):
             P[3 + i, j] += dt * p22
     for j in range(3):
         q = qa if j < 2 else qphi
-        P[j, j] += q * dt * dt * dt / 3.0
-        P[j, 3 + j] += q * dt * dt / 2.0
-        P[3 + j, j] += q * dt * dt / 2.0
-        P[3 + j, 3 + j] += q * dt
+        if discrete > 0.5:
+            g0 = 0.5 * dt * dt
+            P[j, j] += q * g0 * g0
+            P[j, 3 + j] += q * g0 * dt
+            P[3 + j, j] += q * dt * g0
+            P[3 + j, 3 + j] += q * dt * dt
+        else:
+            P[j, j] += q * dt * dt * dt / 3.0
+            P[j, 3 + j] += q * dt * dt / 2.0
+            P[3 + j, j] += q * dt * dt / 2.0
+            P[3 + j, 3 + j] += q * dt
 
 
 @njit(cache=True, inline="always")
@@ -191,7 +208,7 @@ def tracker_feed(state, params, t, z0, z1, z2, r0, r1, r2):
         _store(state, 0, t, z0, z1, z2, r0, r1, r2)
         return 0
     if t >= state[_TF]:
-        cv_predict(x, P, t - state[_TF], params[0], params[1])
+        cv_predict(x, P, t - state[_TF], params[0], params[1], params[7])
         cv_update(x, P, z0, z1, z2, r0, r1, r2, scratch)
         state[_TF] = t
         state[_TDET] = max(state[_TDET], t)
@@ -236,14 +253,14 @@ def tracker_feed(state, params, t, z0, z1, z2, r0, r1, r2):
         ins = before + 1
         n_new = n + 1
     # fuse the late one, then every later one again, storing their new posteriors
-    cv_predict(x, P, t - t_f, params[0], params[1])
+    cv_predict(x, P, t - t_f, params[0], params[1], params[7])
     cv_update(x, P, z0, z1, z2, r0, r1, r2, scratch)
     _store(state, ins, t, z0, z1, z2, r0, r1, r2)
     t_f = t
     for k in range(ins + 1, n_new):
         b = _HIST + k * _ENTRY
         tk = state[b]
-        cv_predict(x, P, tk - t_f, params[0], params[1])
+        cv_predict(x, P, tk - t_f, params[0], params[1], params[7])
         cv_update(x, P, state[b + 1], state[b + 2], state[b + 3], state[b + 4], state[b + 5], state[b + 6], scratch)
         for i in range(42):
             state[b + 7 + i] = state[i]
@@ -263,7 +280,7 @@ def tracker_estimate(state, params, t, mean, cov):
         mean[i] = state[_X + i]
         for j in range(6):
             cov[i, j] = state[_P + 6 * i + j]
-    cv_predict(mean, cov, t - state[_TF], params[0], params[1])
+    cv_predict(mean, cov, t - state[_TF], params[0], params[1], params[7])
     return True
 
 
@@ -328,7 +345,7 @@ class VisionTracker:
 def vision_tracker_kernel(tick, t, state, params, noise, table, packets, pose, velocity, valid, raw):
     """Kernel of :class:`VisionTrackerBlock`; params = [tracker params (7), default pos var, ang var, capacity K];
     state = [tracker state, last sequence number fused, last raw detection (3), order scratch (K)]."""
-    k_cap = int(params[9])
+    k_cap = int(params[10])
     size = state.shape[0] - 4 - k_cap
     tr = vector_view(state, 0, size)
     last_seq = state[size]
@@ -358,8 +375,8 @@ def vision_tracker_kernel(tick, t, state, params, noise, table, packets, pose, v
         b = int(order[i]) * 9
         ps = packets[b + 7]
         an = packets[b + 8]
-        rp = ps * ps if ps > 0 else params[7]
-        ra = an * an if an > 0 else params[8]
+        rp = ps * ps if ps > 0 else params[8]
+        ra = an * an if an > 0 else params[9]
         tracker_feed(tr, params, packets[b + 2], packets[b + 4], packets[b + 5], packets[b + 6], rp, rp, ra)
     state[size] = newest
     if tr[_ALIVE] > 0.5 and t - tr[_TDET] > params[2]:

@@ -64,10 +64,13 @@ class TrackerSection(Strict):
     angle_std: float = Field(0.01, gt=0)
     timeout: float = Field(1.0, gt=0)
     history: int = Field(24, ge=1)
+    process_noise: str = Field("discrete", pattern="^(discrete|continuous)$",
+                               description="Q from sigma: ER-Force's piecewise-constant acceleration (G G^T) or "
+                                           "continuous white noise (spectral density sigma^2)")
 
     def settings(self, late: str) -> TrackerSettings:
         return TrackerSettings(self.accel_std, self.angular_accel_std, self.position_std, self.angle_std, self.timeout,
-                               late=late, history=self.history)
+                               late=late, history=self.history, process_noise=self.process_noise)
 
 
 class Config(waypoints.Config):

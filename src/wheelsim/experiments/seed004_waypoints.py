@@ -64,6 +64,10 @@ class PositionSection(Strict):
     damping: float = Field(1.0, gt=0)
     tau: float | None = Field(None, gt=0, description="eq. (14)'s velocity-loop time constant [s]; default 1 / K_ff")
     command_limit: tuple[float, float, float] = Field((3.0, 3.0, 10.0), description="[m/s, m/s, rad/s]")
+    linearise: str = Field("measured", pattern="^(measured|model)$",
+                           description="velocity in eq. (18): the measured one, or eq. (14)'s state run on the "
+                                       "commands sent (ExactLinearisationController)")
+    damp: str = Field("measured", pattern="^(measured|model)$", description="velocity in the k_d term: likewise")
 
 
 class Config(CommonConfig):
@@ -82,7 +86,8 @@ class Config(CommonConfig):
         gains = [position_gains(w, p.damping) for w in p.bandwidth]
         tau = p.tau if p.tau is not None else 1.0 / self.control.feedforward_gains[0]
         return ExactLinearisationController(p.period, tau, [g[0] for g in gains], [g[1] for g in gains],
-                                            p.command_limit, pose=pose, velocity=velocity)
+                                            p.command_limit, pose=pose, velocity=velocity, linearise=p.linearise,
+                                            damp=p.damp)
 
 
 def path_metrics(time: np.ndarray, state: np.ndarray, reference: np.ndarray, trajectory: WaypointTrajectory,

@@ -233,6 +233,9 @@ class ExactLinearisationBlock(BlockBase):
     bandwidth: Vec3 = Field((5.0, 5.0, 5.0), description="omega per global axis [rad/s]")
     damping: float = Field(1.0, gt=0)
     command_limit: Vec3 = Field((3.0, 3.0, 10.0))
+    linearise: str = Field("measured", pattern="^(measured|model)$",
+                           description="velocity in eq. (18): the measured input, or eq. (14)'s state run on the commands sent")
+    damp: str = Field("measured", pattern="^(measured|model)$", description="velocity in the k_d term: likewise")
     reference: str = _input("trajectory", "[p, v, a] (9,)")
     pose: str = _input("state", "[x, y, phi] (or the plant state)")
     velocity: str = _input("state", "[x', y', phi'] global (or the plant state)")
@@ -245,7 +248,7 @@ def build_exact_linearisation(cfg: ExactLinearisationBlock) -> ExactLinearisatio
     gains = [position_gains(w, cfg.damping) for w in cfg.bandwidth]
     return ExactLinearisationController(cfg.period, cfg.tau, [g[0] for g in gains], [g[1] for g in gains],
                                         cfg.command_limit, cfg.reference, cfg.pose, cfg.velocity, cfg.output,
-                                        name=cfg.name or "position_controller")
+                                        name=cfg.name or "position_controller", linearise=cfg.linearise, damp=cfg.damp)
 
 
 class CameraSpec(Strict):
@@ -286,6 +289,8 @@ class VisionTrackerBlockConfig(BlockBase):
     timeout: float = Field(1.0, gt=0)
     late: str = Field("refilter", pattern="^(refilter|drop)$")
     history: int = Field(24, ge=1)
+    process_noise: str = Field("discrete", pattern="^(discrete|continuous)$",
+                               description="Q from sigma: ER-Force's G G^T (discrete) or continuous white noise")
     capacity: int = Field(16, ge=1, description="the vision outbox size")
     packets: str = _input("vision_packets", "the vision outbox")
     pose: str = _output("pose_estimate", "pose at now")
@@ -298,6 +303,6 @@ class VisionTrackerBlockConfig(BlockBase):
 def build_vision_tracker(cfg: VisionTrackerBlockConfig) -> VisionTrackerBlock:
     """The tracker of late, lossy vision in a fixed-rate loop (seed 004 sec. 2)."""
     settings = TrackerSettings(cfg.accel_std, cfg.angular_accel_std, cfg.position_std, cfg.angle_std, cfg.timeout,
-                               late=cfg.late, history=cfg.history)
+                               late=cfg.late, history=cfg.history, process_noise=cfg.process_noise)
     return VisionTrackerBlock(settings, cfg.period, cfg.capacity, cfg.packets, cfg.pose, cfg.velocity, cfg.valid,
                               cfg.raw, name=cfg.name or "tracker")

@@ -31,7 +31,7 @@ from ..sim.kernel_block import KernelBlockMixin
 from ..sim.protocols import KernelSetup, SignalSpec
 from ..sim.views import matrix_view
 
-__all__ = ["Camera", "VisionSimulator", "vision_kernel", "MAX_WINDOWS"]
+__all__ = ["Camera", "VisionSimulator", "vision_kernel", "MAX_WINDOWS", "DelayedTruth", "delayed_truth_kernel"]
 
 MAX_WINDOWS = 8
 _FIELDS = 9
@@ -172,3 +172,46 @@ class VisionSimulator(KernelBlockMixin):
         size = 2 + (self.pending_capacity + self.capacity) * _FIELDS
         return KernelSetup(np.zeros((batch, size)), np.tile(row, (batch, 1)),
                            {self.output: np.zeros((batch, self.capacity * _FIELDS))})
+
+
+@njit(cache=True, inline="always")
+def delayed_truth_kernel(tick, t, state, params, noise, table, x, pose, velocity):
+    """Kernel of :class:`DelayedTruth`: pose = p + h v, velocity = v from the TRUE state (x, y, phi, rates).
+
+    params = [h]: the constant-velocity prediction horizon [s]; the block's latency delays what the
+    bus sees, so with h = latency the output is the truth of ``latency`` ago predicted to now at
+    constant velocity: what a noise-free, loss-free tracker of vision that late would deliver.
+    """
+    h = params[0]
+    for j in range(3):
+        pose[j] = x[j] + h * x[3 + j]
+        velocity[j] = x[3 + j]
+
+
+class DelayedTruth(KernelBlockMixin):
+    """A diagnostic stand-in for vision + tracker: the true pose and velocity, ``latency`` late, predicted ``horizon``.
+
+    Writes the tracker's signals (``pose_estimate``, ``velocity_global_estimate``); with
+    ``horizon = latency`` it is an ideal constant-velocity tracker of perfect but late detections,
+    with ``latency = 0`` the true state itself. Not in the paper: the seed 004 tracking experiment
+    uses it to split the closed loop's path error into what the latency costs and what the noise,
+    losses and occlusions add (docs/seed004_tracking.md).
+    """
+
+    kernel = staticmethod(delayed_truth_kernel)
+    inputs = ("state",)
+
+    def __init__(self, dt: float, latency: float, horizon: float | None = None, pose: str = "pose_estimate",
+                 velocity: str = "velocity_global_estimate", name: str = "delayed_truth") -> None:
+        if latency < 0:
+            raise ValueError("latency must be >= 0")
+        self.name, self.period, self.latency = name, float(dt), float(latency)
+        self.horizon = float(latency if horizon is None else horizon)
+        self.pose, self.velocity = pose, velocity
+        self.input_shapes = {"state": (6,)}
+        self.outputs = {pose: SignalSpec((3,), "m, m, rad", ("x", "y", "phi")),
+                        velocity: SignalSpec((3,), "m/s, m/s, rad/s", ("x_dot", "y_dot", "phi_dot"))}
+
+    def kernel_setup(self, batch: int) -> KernelSetup:
+        return KernelSetup(np.zeros((batch, 0)), np.full((batch, 1), self.horizon),
+                           {self.pose: np.zeros((batch, 3)), self.velocity: np.zeros((batch, 3))})
