@@ -178,3 +178,24 @@ def test_a_runs_bounds_do_not_depend_on_its_batch():
         lo, hi = batch.step(u, y)
         lo1, hi1 = single.step(u[1:2], y[1:2])
         assert np.array_equal(lo[1], lo1[0]) and np.array_equal(hi[1], hi1[0])
+
+
+def test_disturbance_parts_of_a_sign_changing_entry_bound_the_exact_integrals():
+    """∫(H e^{As} D)^± ds where the entry changes sign inside the sample: never below scipy's quad, and tight.
+
+    (A composite Gauss-Legendre quadrature of the kinked (.)^+ fell short by up to 1e-5 of the integral.)
+    """
+    from scipy.integrate import quad
+
+    from wheelsim.estimation.interval._sampling import disturbance_parts, sample_system
+
+    A, dt = np.diag([-1.0, -50.0]), 0.05
+    system = sample_system(A, np.zeros((2, 1)), np.eye(2), np.ones((2, 1)), dt)
+    for s0 in np.linspace(0.11, 0.89, 9) * dt:
+        H = np.array([[np.exp(-49.0 * s0), -1.0]])  # H e^{As} D = e^{-49 s0} e^{-s} - e^{-50 s}: zero at s0
+        f = lambda s: np.exp(-49.0 * s0 - s) - np.exp(-50.0 * s)  # noqa: E731
+        exact_p = quad(lambda s: max(f(s), 0.0), 0, dt, points=[s0], epsabs=1e-17, epsrel=1e-13)[0]
+        exact_n = quad(lambda s: max(-f(s), 0.0), 0, dt, points=[s0], epsabs=1e-17, epsrel=1e-13)[0]
+        gp, gn = disturbance_parts(system, H)
+        total = exact_p + exact_n
+        assert exact_p <= gp[0, 0] <= exact_p + 1e-9 * total and exact_n <= gn[0, 0] <= exact_n + 1e-9 * total
