@@ -17,7 +17,6 @@ when S mixes the coordinates. Sampled: :mod:`._core` (R_d = e^{R T}, Q_d, discre
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import place_poles
 
 from ._core import (
     DesignError,
@@ -34,6 +33,10 @@ __all__ = ["placed_gain", "transformation_observer", "transformation_pair"]
 
 def placed_gain(A: np.ndarray, C: np.ndarray, poles) -> np.ndarray:
     """L with eig(A - L C) = poles (:func:`scipy.signal.place_poles` on the dual pair)."""
+    # imported here for speed: scipy.signal (with scipy.stats) takes ~0.5-0.9 s to import and
+    # validating a config imports this module (issue 12)
+    from scipy.signal import place_poles
+
     poles = np.asarray(poles, dtype=float)
     if poles.shape != (A.shape[0],):
         raise DesignError(f"pole placement needs {A.shape[0]} poles; got {poles.tolist()}")
