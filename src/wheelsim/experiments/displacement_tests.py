@@ -37,7 +37,6 @@ import math
 from pathlib import Path
 from typing import Literal
 
-import matplotlib.pyplot as plt
 import numpy as np
 from pydantic import Field, model_validator
 
@@ -485,6 +484,7 @@ class Loop:
 
     def figures(self, outcome, folder: Path) -> list[Path]:
         """Seed Fig. 8 (paths of the four modes, test 1), Fig. 9 (speeds, test 1), all paths."""
+        import matplotlib.pyplot as plt  # here for speed: validating a config imports this module (issue 12)
         tests = list(outcome.scenario.config.tests)
         files = []
         first = tests[0]
@@ -519,6 +519,7 @@ class Loop:
         ax.grid(True, alpha=0.3)
 
     def _paths_figure(self, outcome, t: str, title: str):
+        import matplotlib.pyplot as plt  # here for speed: validating a config imports this module (issue 12)
         fig, ax = plt.subplots(figsize=(11, 4))
         self._draw_paths(ax, outcome, t)
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
@@ -527,6 +528,7 @@ class Loop:
         return fig
 
     def _speed_figure(self, outcome, t: str):
+        import matplotlib.pyplot as plt  # here for speed: validating a config imports this module (issue 12)
         closed, scans = outcome.results[t], outcome.results[f"{t}_lidar"]
         cfg = outcome.scenario.config
         tl = self.timeline(cfg, t)

@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 
 from .. import plotting
@@ -31,6 +30,7 @@ def _run_down_panel(ax, t, w, ident: MotorIdentification, i: int, label: str, co
 
 
 def figures(outcome, folder: Path) -> list[Path]:
+    import matplotlib.pyplot as plt  # here for speed: validating a config imports this module (issue 12)
     loop = outcome.scenario.loop
     cfg: Config = outcome.scenario.config
     files = []

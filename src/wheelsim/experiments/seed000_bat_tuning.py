@@ -47,7 +47,6 @@ import time
 from datetime import date
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 from pydantic import Field, model_validator
 
@@ -459,6 +458,7 @@ class Loop:
                 + (gfile or "")]
 
     def figures(self, outcome, folder: Path) -> list[Path]:
+        import matplotlib.pyplot as plt  # here for speed: validating a config imports this module (issue 12)
         res = outcome.results["tuning"]
         it = res.time
         fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)

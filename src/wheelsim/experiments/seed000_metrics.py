@@ -47,7 +47,6 @@ from __future__ import annotations
 
 import dataclasses
 
-import matplotlib.pyplot as plt
 import numpy as np
 from numba import njit
 
@@ -347,6 +346,7 @@ def _shade_events(ax, events) -> None:
 
 def case_figures(result: Result, case: str, folder) -> list:
     """xy paths (Figs. 1-4), errors over time, and the disturbance estimate (Fig. 6) of one case."""
+    import matplotlib.pyplot as plt  # here for speed: validating a config imports this module (issue 12)
     files = []
     t = result.time
     pos = result["state"][..., 0:2]
@@ -417,6 +417,7 @@ def case_figures(result: Result, case: str, folder) -> list:
 
 def comparison_figure(outcome, folder):
     """Fig. 5: tracking error of every case over time (run 0) and the per-run RMSE of each case."""
+    import matplotlib.pyplot as plt  # here for speed: validating a config imports this module (issue 12)
     names = list(outcome.results)
     fig, axes = plt.subplots(2, 1, figsize=(8, 7))
     for i, name in enumerate(names):

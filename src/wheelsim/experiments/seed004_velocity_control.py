@@ -44,7 +44,6 @@ import dataclasses
 from pathlib import Path
 from typing import Literal
 
-import matplotlib.pyplot as plt
 import numpy as np
 from pydantic import Field
 
@@ -297,6 +296,7 @@ class Loop:
         return out
 
     def figures(self, outcome, folder: Path) -> list[Path]:
+        import matplotlib.pyplot as plt  # here for speed: validating a config imports this module (issue 12)
         cfg: Config = outcome.scenario.config
         paths = []
         for fusion in cfg.sensing.fusions:

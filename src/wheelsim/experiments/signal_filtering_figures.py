@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 
 from .. import plotting
@@ -19,6 +18,7 @@ __all__ = ["figures"]
 
 def figures(outcome, folder: Path) -> list[Path]:
     """Figs. 6 and 7 of the seed (run 0), the current's spectrum, and the per-run errors."""
+    import matplotlib.pyplot as plt  # here for speed: validating a config imports this module (issue 12)
     result = outcome.results["filtering"]
     cfg: Config = outcome.scenario.config
     t = result.time
@@ -59,6 +59,7 @@ def figures(outcome, folder: Path) -> list[Path]:
 
 def _spectrum_figure(outcome):
     """Periodogram of the raw steady-state current and both filters' steady-state gains."""
+    import matplotlib.pyplot as plt  # here for speed: validating a config imports this module (issue 12)
     result = outcome.results["filtering"]
     cfg: Config = outcome.scenario.config
     m = outcome.metrics
@@ -93,6 +94,7 @@ def _spectrum_figure(outcome):
 
 def _runs_figure(outcome):
     """Per-run RMSE of the Kalman filter against the first-order filter, both signals."""
+    import matplotlib.pyplot as plt  # here for speed: validating a config imports this module (issue 12)
     m = outcome.metrics
     fig, axes = plt.subplots(1, 2, figsize=(9, 4.2))
     for ax, (signal, (_, unit)) in zip(axes, SIGNALS.items()):

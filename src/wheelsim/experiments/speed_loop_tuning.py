@@ -30,7 +30,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Literal
 
-import matplotlib.pyplot as plt
 import numpy as np
 from pydantic import Field, model_validator
 
@@ -525,6 +524,7 @@ class Loop:
 
     def figures(self, outcome, folder: Path) -> list[Path]:
         """Speed and voltage against time for every T_c, with and without the ramp."""
+        import matplotlib.pyplot as plt  # here for speed: validating a config imports this module (issue 12)
         cfg: Config = outcome.scenario.config
         res = outcome.results["closed_loop"]
         cases = self.cases(cfg)
