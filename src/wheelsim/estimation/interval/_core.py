@@ -82,8 +82,11 @@ class Bounds:
 
         def pair(value, size, name):
             arr = np.asarray(value, dtype=float)
-            if arr.ndim == 0 or arr.shape == (size,):  # symmetric |.| <= value
-                hi = np.broadcast_to(np.abs(arr), (size,)).astype(float)
+            if arr.ndim == 0 or arr.shape == (size,):  # symmetric |.| <= value, per channel (wins over [lo, hi])
+                if np.any(arr < 0) or not np.all(np.isfinite(arr)):
+                    raise ValueError(f"interval observer: {name} as a bound b (|.| <= b) needs finite b >= 0; "
+                                     f"got {arr.tolist()} (give [lo, hi] for a box that is not symmetric)")
+                hi = np.broadcast_to(arr, (size,)).astype(float)
                 return -hi, hi.copy()
             if arr.shape != (2, size) and arr.shape != (2,):
                 raise ValueError(f"interval observer: {name} must be a bound b (|.| <= b), a pair [lo, hi] or "
