@@ -140,3 +140,26 @@ def test_invalid_parameters_are_refused():
         CurrentSensorParams(zero_current_output=6.0)
     with pytest.raises(ValueError):
         CurrentSensorParams(adc_bits=10.5)
+
+
+def test_kernel_equals_the_numpy_model_with_the_same_streams():
+    """The kernel block against the module's numpy formulas, written out: i from the recorded speed,
+    the ripple at t_k with the phase drawn first from run i's stream, then one normal per sample
+    from the same stream, then adc_code and current_from_code: bit for bit."""
+    from wheelsim.sim import run_generators
+
+    p, period, runs = CurrentSensorParams(), 0.05, [4, 9]
+    res = simulate(p, period=period, duration=2.0, batch=2, seed=3, run_indices=runs)
+    n = res.time.shape[0]
+    m = SEED001_LEFT_MOTOR
+    speed = res["state"][:, :, 0]
+    current = (np.clip(10.30, -m.voltage_limit, m.voltage_limit) - m.back_emf_constant * speed) / m.resistance
+    for b, g in enumerate(run_generators(3, runs, "current_sensor")):
+        phase = g.uniform(0.0, 2.0 * np.pi)
+        noise = np.array([g.standard_normal() for _ in range(n)])
+        t = np.arange(n) * period
+        sensed = current[b] + p.ripple_amplitude * np.sin(2.0 * np.pi * p.ripple_frequency * t + phase) + p.noise_std * noise
+        code = adc_code(p.zero_current_output + p.sensitivity * sensed, p)
+        assert np.array_equal(res["current_measured_code"][b, :, 0], code)
+        assert np.array_equal(res["current_measured"][b, :, 0], current_from_code(code, p))
+        assert np.array_equal(res["current_measured_true"][b, :, 0], current[b])

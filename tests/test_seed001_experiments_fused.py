@@ -6,10 +6,9 @@ Martins controller or the open-loop velocity command, wheel-speed references, PI
 block and their plants have a compiled ``rhs``, so the shipped configs fuse by default. The
 experiments are run exactly as ``wheelsim run`` runs them, with the engine path forced by handing
 the experiment modules a ``Simulator`` with ``path=`` set; every recorded signal and every metric is
-compared with ``np.array_equal``. The signal-filtering loop keeps its current sensor in Python
-(its PWM phase is a uniform draw at reset, before the per-tick normals: see
-:class:`wheelsim.sensors.current.CurrentSensor`), so it runs on the Python path; the rest of that
-loop is tested fused here without it.
+compared with ``np.array_equal``. The signal-filtering loop's current sensor draws its PWM phase
+at set-up, before its per-tick normals (``setup_draws``: see
+:class:`wheelsim.sensors.current.CurrentSensor`); it fuses too.
 """
 
 from __future__ import annotations
@@ -27,6 +26,7 @@ from wheelsim.estimation.kalman import FirstOrderFilterBlock, ScalarKalmanBlock
 from wheelsim.models.motor import SEED001_LEFT_MOTOR, MotorPlant
 from wheelsim.scenario import load_scenario, run_scenario
 from wheelsim.sensors.encoder import HallEncoder
+from wheelsim.sensors.current import CurrentSensor, CurrentSensorParams
 from wheelsim.sensors.noise import AdditiveNoise
 from wheelsim.sim import Simulator
 
@@ -119,32 +119,36 @@ def test_steady_speeds_fuses_and_equals_python(monkeypatch):
     np.testing.assert_allclose(speeds["fused"], SEED001_LEFT_MOTOR.steady_state_speed(volts), rtol=1e-3)
 
 
-@pytest.mark.parametrize("batch", [1, 6])
-def test_signal_filtering_blocks_fuse_and_equal_python(batch):
-    """The signal-filtering loop without its current sensor: voltage step, Hall encoder, additive noise,
-    scalar Kalman and first-order filters (per-run settings) on the motor."""
-    ts = 0.05
+@pytest.mark.parametrize("runs", [[3], [3, 4, 5, 6, 7, 8], [2, 5, 2]])
+def test_signal_filtering_blocks_fuse_and_equal_python(runs):
+    """The signal-filtering loop: voltage step, Hall encoder, additive noise, the current sensor (its
+    phase drawn at set-up), scalar Kalman and first-order filters (per-run settings) on the motor;
+    a repeated run index draws the same numbers (common random numbers)."""
+    ts, batch = 0.05, len(runs)
 
     def loop(path):
         blocks = [
             ConstantVoltage(10.3, ts),
             HallEncoder(ts, gear_ratio=64.0, angle_states=(1,), name="encoder", output="speed_encoder", labels=("wheel",)),
             AdditiveNoise("speed_encoder", "speed_measured", 0.3, ts, unit="rad/s", name="speed_noise"),
+            CurrentSensor(CurrentSensorParams(), SEED001_LEFT_MOTOR, ts),
+            ScalarKalmanBlock("current_measured", "current_kalman", ts, np.linspace(0.01, 0.2, batch), 0.7, 100.0, 0.0),
             ScalarKalmanBlock("speed_measured", "speed_kalman", ts, np.linspace(0.01, 0.2, batch), 0.4, 100.0, 0.0),
             FirstOrderFilterBlock("speed_measured", "speed_lowpass", ts, np.linspace(0.03, 0.1, batch)),
         ]
         return Simulator(MotorPlant(SEED001_LEFT_MOTOR), blocks, dt=1e-3, duration=3.0, record_period=ts, path=path)
 
-    runs = list(range(3, 3 + batch))
     fused, python = loop("auto").run(batch=batch, seed=5, run_indices=runs), loop("python").run(batch=batch, seed=5, run_indices=runs)
     assert fused.meta["path"] == "fused" and python.meta["path"] == "python"
     for name in fused.signals:
         assert np.array_equal(fused[name], python[name]), name
     assert fused["speed_kalman"][:, -1, 0].min() > 10.0  # the motor spun up and the filters followed
+    if runs == [2, 5, 2]:
+        assert np.array_equal(fused["current_measured"][0], fused["current_measured"][2])
+        assert not np.array_equal(fused["current_measured"][0], fused["current_measured"][1])
 
 
-def test_signal_filtering_config_runs_on_the_python_path_and_says_why():
+def test_signal_filtering_config_runs_fused():
     outcome = run_scenario(load_scenario(CONFIGS / "seed001_signal_filtering.yaml"), run_indices=[0, 1])
     result = outcome.results["filtering"]
-    assert result.meta["path"] == "python"
-    assert "current_sensor" in result.meta["path_reason"] and "no kernel" in result.meta["path_reason"]
+    assert result.meta["path"] == "fused", result.meta["path_reason"]

@@ -33,9 +33,12 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
+from ..models._params import as_batch
 from ..models.motor import DCMotorParams
-from ..sim.protocols import SignalSpec
+from ..sim.kernel_block import KernelBlockMixin
+from ..sim.protocols import KernelSetup, SignalSpec
 
 __all__ = [
     "ARDUINO_MEGA_PWM_FREQUENCY",
@@ -44,6 +47,7 @@ __all__ = [
     "adc_code",
     "current_from_code",
     "CurrentSensor",
+    "current_sensor_kernel",
 ]
 
 #: Default PWM frequency of the Arduino Mega 2560 on the timer 1-5 pins: 16 MHz / (64 * 510) [Hz]
@@ -150,7 +154,29 @@ def current_from_code(code, params: CurrentSensorParams) -> np.ndarray:
     return (np.asarray(code, dtype=float) + 0.5 - params.zero_code) * params.resolution
 
 
-class CurrentSensor:
+# Columns of the kernel's parameter row (CurrentSensor._row).
+_R, _KE, _VMAX, _SPEED, _ZERO_V, _SENS, _LSB, _TOP, _ZERO_CODE, _RES, _AMP, _FREQ, _SIGMA = range(13)
+
+
+@njit(cache=True, inline="always")
+def current_sensor_kernel(tick, t, state, params, noise, table, x, voltage, measured, true, code):
+    """Kernel of :class:`CurrentSensor` for one run (module docstring, steps 1-5).
+
+    state = [phi], the PWM phase drawn at set-up; noise = [n_k]. The expressions keep the order of
+    the numpy formulas (:func:`adc_code`, :func:`current_from_code`) so both give the same bits.
+    """
+    vmax = params[_VMAX]
+    volts = min(max(voltage[0], -vmax), vmax)
+    current = (volts - params[_KE] * x[int(params[_SPEED])]) / params[_R]
+    sensed = current + params[_AMP] * np.sin(2.0 * np.pi * params[_FREQ] * t + state[0]) + params[_SIGMA] * noise[0]
+    level = np.floor((params[_ZERO_V] + params[_SENS] * sensed) / params[_LSB])
+    level = min(max(level, 0.0), params[_TOP])
+    measured[0] = (level + 0.5 - params[_ZERO_CODE]) * params[_RES]
+    true[0] = current
+    code[0] = level
+
+
+class CurrentSensor(KernelBlockMixin):
     """Engine block: samples the motor current through the sensor model every ``period``.
 
     Reads the motor speed from the plant state and the applied voltage from the bus, computes the
@@ -172,13 +198,13 @@ class CurrentSensor:
 
     Notes
     -----
-    A plain Python block (no kernel), so a loop that holds it runs on the Python engine path. Its
-    numbers are, from each run's stream, the PWM phase (ONE uniform draw at reset) and then one
-    standard normal per sample. A kernel block gets only standard normals, drawn per tick from a
-    fresh stream (:mod:`wheelsim.sim.protocols`); the uniform shifts the stream by one 64-bit
-    draw, and no function of those normals gives back the phase and the shifted normals exactly,
-    so a kernel would change the numbers of every seed.
+    A kernel block (:func:`current_sensor_kernel`) whose set-up draws: from each run's stream,
+    the PWM phase (ONE uniform draw, ``setup_draws``), then one standard normal per sample.
     """
+
+    kernel = staticmethod(current_sensor_kernel)
+    noise_size = 1
+    setup_draws = True
 
     def __init__(
         self,
@@ -206,29 +232,28 @@ class CurrentSensor:
             f"{output}_code": SignalSpec((1,), "count"),
         }
 
-    def reset(self, batch: int, rngs) -> dict[str, np.ndarray]:
-        self._rngs = list(rngs)
-        if len(self._rngs) != batch:
+    def _row(self, batch: int) -> np.ndarray:
+        """(B, 13) kernel parameters: the motor's R_a, K_e, V_max, the speed's state index, then the
+        sensor's constants as :class:`CurrentSensorParams` computes them."""
+        p, m = self.params, self.motor
+        per_run = [as_batch(v, batch, n) for v, n in ((m.resistance, "resistance"), (m.back_emf_constant, "back_emf_constant"),
+                                                        (m.voltage_limit, "voltage_limit"))]
+        fixed = [float(self.speed_state), p.zero_current_output, p.sensitivity, p.lsb_voltage, float(p.levels - 1),
+                 p.zero_code, p.resolution, p.ripple_amplitude, p.ripple_frequency, p.noise_std]
+        return np.column_stack(per_run + [np.full(batch, float(v)) for v in fixed])
+
+    def kernel_setup(self, batch: int, rngs) -> KernelSetup:
+        """State [phi]: the PWM counter's phase at t = 0, one uniform draw from each run's stream."""
+        rngs = list(rngs)
+        if len(rngs) != batch:
             raise ValueError("one random generator per run is needed")
-        # the PWM counter's phase at t = 0, then one normal per sample, each from its run's stream
-        self._phase = np.array([g.uniform(0.0, 2.0 * np.pi) for g in self._rngs])
-        self._vmax = np.broadcast_to(np.asarray(self.motor.voltage_limit, dtype=float), (batch,))
+        phase = np.array([[g.uniform(0.0, 2.0 * np.pi)] for g in rngs])
         zero = np.zeros((batch, 1))
-        return {self.output: zero.copy(), f"{self.output}_true": zero.copy(), f"{self.output}_code": np.full((batch, 1), np.floor(self.params.zero_code))}
+        return KernelSetup(phase, self._row(batch), {self.output: zero.copy(), f"{self.output}_true": zero.copy(),
+                                                     f"{self.output}_code": np.full((batch, 1), np.floor(self.params.zero_code))})
 
     def true_current(self, voltage: np.ndarray, speed: np.ndarray) -> np.ndarray:
-        """i = (V - K_e w) / R_a (seed 001 eqs. 1, 5), (B,) from (B,) voltage and speed."""
-        volts = np.clip(voltage, -self._vmax, self._vmax)
+        """i = (V - K_e w) / R_a (seed 001 eqs. 1, 5), (B,) from (B,) voltage and speed, V clipped to V_max."""
+        vmax = np.asarray(self.motor.voltage_limit, dtype=float)
+        volts = np.clip(voltage, -vmax, vmax)
         return np.asarray(self.motor.current(volts, speed), dtype=float)
-
-    def update(self, t: float, state: np.ndarray, bus: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        p = self.params
-        current = self.true_current(np.asarray(bus[self.voltage_signal], dtype=float)[:, 0], state[:, self.speed_state])
-        noise = np.array([g.standard_normal() for g in self._rngs])
-        sensed = current + p.ripple_amplitude * np.sin(2.0 * np.pi * p.ripple_frequency * t + self._phase) + p.noise_std * noise
-        code = adc_code(p.zero_current_output + p.sensitivity * sensed, p)
-        return {
-            self.output: current_from_code(code, p)[:, None],
-            f"{self.output}_true": current[:, None],
-            f"{self.output}_code": code[:, None],
-        }

@@ -354,8 +354,13 @@ class Simulator:
         initial: dict[str, np.ndarray] = {}
         per_block = []
         ticks = [n_steps // per + 1 for per in self.periods]
-        for block, n_ticks, per in zip(self.blocks, ticks, self.periods):
-            setup = block.kernel_setup(batch)
+        setup_rngs: dict[int, list[np.random.Generator]] = {}  # blocks whose set-up draws: their runs' streams
+        for i, (block, n_ticks, per) in enumerate(zip(self.blocks, ticks, self.periods)):
+            if getattr(block, "setup_draws", False):
+                setup_rngs[i] = run_generators(seed, run_indices, block.name)
+                setup = block.kernel_setup(batch, setup_rngs[i])
+            else:
+                setup = block.kernel_setup(batch)
             initial.update(self._checked(block, setup.outputs, batch))
             table = np.zeros((1, 0))
             if block.table_width:
@@ -375,9 +380,11 @@ class Simulator:
         for lo in range(0, batch, chunk):
             sl = slice(lo, min(batch, lo + chunk))
             arrays = []
-            for block, n_ticks, (st, pa, table) in zip(self.blocks, ticks, per_block):
+            for i, (block, n_ticks, (st, pa, table)) in enumerate(zip(self.blocks, ticks, per_block)):
                 noise = np.zeros((1, 1, 0))
-                if block.noise_size:
+                if block.noise_size and i in setup_rngs:  # continue the streams its set-up drew from
+                    noise = np.stack([g.standard_normal((n_ticks, block.noise_size)) for g in setup_rngs[i][sl]])
+                elif block.noise_size:
                     noise = draw_normals(seed, run_indices[sl], block.name, (n_ticks, block.noise_size))
                 arrays.append((st[sl], pa[sl], noise, table))
             fail, x_end = loop.run(

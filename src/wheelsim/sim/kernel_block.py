@@ -65,6 +65,7 @@ class KernelBlockMixin:
     noise_size: int = 0
     table_width: int = 0
     latency: float = 0.0
+    setup_draws: bool = False  # kernel_setup(batch, rngs) draws from the runs' streams (sim.protocols)
 
     @property
     def kernel_inputs(self) -> tuple[str | None, ...]:
@@ -79,7 +80,9 @@ class KernelBlockMixin:
         return np.zeros((len(times), 0))
 
     def reset(self, batch: int, rngs: Sequence[np.random.Generator] | None = None) -> dict[str, np.ndarray]:
-        setup = self.kernel_setup(batch)
+        if (self.noise_size or self.setup_draws) and (rngs is None or len(rngs) != batch):
+            raise ValueError(f"block {self.name!r} draws random numbers: reset needs one Generator per run")
+        setup = self.kernel_setup(batch, rngs) if self.setup_draws else self.kernel_setup(batch)
         self._kstate = np.array(setup.state, dtype=float, order="C")
         self._kparams = np.array(setup.params, dtype=float, order="C")
         self._kout = {n: np.array(setup.outputs[n], dtype=float, order="C").reshape(batch, -1)
@@ -87,8 +90,6 @@ class KernelBlockMixin:
         self._ktick = 0
         self._kbatch = batch
         if self.noise_size:
-            if rngs is None or len(rngs) != batch:
-                raise ValueError(f"block {self.name!r} draws noise: reset needs one Generator per run")
             self._krngs = list(rngs)
         self._knoise = np.zeros((batch, 0, 0))
         self._knoise_at = 0

@@ -154,6 +154,12 @@ class KernelBlock(Block, Protocol):
     ``noise_size`` is the number of standard normals drawn per tick and run; ``table_width`` the
     width of the shared per-tick table ``kernel_table(times)`` returns (shape (len(times), W)),
     evaluated at the block's tick times.
+
+    A block whose initial state is itself random (a PWM counter's phase) sets the optional class
+    attribute ``setup_draws = True``: it is then called as ``kernel_setup(batch, rngs)`` with its
+    runs' Generators (the ones :meth:`Block.reset` gets), draws what it needs, and every engine
+    path draws the block's per-tick normals from THE SAME Generators afterwards, so the numbers
+    are those of a Python block that draws at reset and then per tick.
     """
 
     kernel: Any
