@@ -22,7 +22,6 @@ from typing import Literal
 
 import numpy as np
 from pydantic import Field, model_validator
-from scipy.interpolate import PchipInterpolator
 
 from ..models.motor import SEED001_LEFT_MOTOR, DCMotorParams
 from ..models.motor_identification import RUN_DOWN_METHODS
@@ -120,6 +119,8 @@ def pwm_to_voltage(pwm, pwm_points: Sequence[float], voltage_points: Sequence[fl
     if interpolation == "linear":
         return np.interp(pwm, x, y)
     if interpolation == "pchip":
+        from scipy.interpolate import PchipInterpolator  # here for speed: validating imports this module (issue 12)
+
         return PchipInterpolator(x, y)(pwm)
     raise ValueError(f"interpolation must be 'pchip' or 'linear', got {interpolation!r}")
 

@@ -48,7 +48,6 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from .motor import DCMotorParams
 
@@ -153,6 +152,7 @@ def _fit_time_constant(t: np.ndarray, y: np.ndarray, upper: float, offset: bool 
     i = int(np.argmin(values))
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
     if hi > lo:
+        from scipy.optimize import minimize_scalar  # here for speed: scipy.optimize takes ~0.2-0.4 s and validating imports this module (issue 12)
         best = minimize_scalar(residual, bounds=(lo, hi), method="bounded", options={"xatol": 1e-10})
         log_tau = float(best.x) if best.fun <= values[i] else float(grid[i])
     else:

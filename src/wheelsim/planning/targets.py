@@ -23,9 +23,12 @@ Times before 0 or after the first lap continue the periodic motion.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.interpolate import CubicSpline
+
+if TYPE_CHECKING:
+    from scipy.interpolate import CubicSpline
 
 __all__ = ["WaypointTarget", "ten_targets", "SEED000_START_POSE"]
 
@@ -62,6 +65,10 @@ class WaypointTarget:
         object.__setattr__(self, "waypoints", tuple(map(tuple, pts.tolist())))
         knots = self.leg_time * np.arange(pts.shape[0] + 1)
         closed = np.vstack([pts, pts[:1]])
+        # imported here for speed: scipy.interpolate takes ~0.2-0.4 s and validating a config imports
+        # this module for SEED000_START_POSE (issue 12)
+        from scipy.interpolate import CubicSpline
+
         object.__setattr__(self, "_spline", CubicSpline(knots, closed, axis=0, bc_type="periodic"))
 
     @property

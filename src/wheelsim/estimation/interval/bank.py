@@ -25,7 +25,6 @@ smaller still, because a member whose x box is wide on one state is reset on the
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ._core import (
     DesignError,
@@ -84,6 +83,7 @@ def optimal_gain(A, C, D, dw, dv, state: int, L0, time: str, dt: float, iteratio
         w = quick_widths(A, C, D, theta.reshape(shape), dw, dv, time, dt, top)[state]
         return w if np.isfinite(w) else 1e300
 
+    from scipy.optimize import minimize  # here for speed: scipy.optimize takes ~0.2-0.4 s and validating imports this module (issue 12)
     res = minimize(cost, L0.ravel(), method="Nelder-Mead",
                    options={"xatol": 1e-6, "fatol": 1e-12, "maxiter": iterations * L0.size, "adaptive": True})
     return res.x.reshape(shape) if res.fun < cost(L0.ravel()) else L0

@@ -22,7 +22,6 @@ systems: the same LP with λ ≥ 0 is narrower in 33 of 83, by up to 2x).
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import linprog
 
 from ._core import DesignError
 
@@ -101,6 +100,7 @@ def _lp(A: np.ndarray, C: np.ndarray, time: str, cost_lambda: np.ndarray, cost_y
             rhs.append(0.0)
     cost = np.concatenate([cost_lambda, np.zeros(n * p), cost_y.ravel()])
     bounds = [(1.0, 1e9)] * n + [(None, None)] * (n * p) + [(0.0, None)] * (n * p)
+    from scipy.optimize import linprog  # here for speed: scipy.optimize takes ~0.2-0.4 s and validating imports this module (issue 12)
     res = linprog(cost, A_ub=np.array(rows), b_ub=np.array(rhs), bounds=bounds, method="highs")
     if res.status != 0:
         return None
