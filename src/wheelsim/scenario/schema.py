@@ -125,7 +125,9 @@ class Strict(BaseModel):
     :func:`_number_problem`).
     """
 
-    model_config = ConfigDict(extra="forbid", strict=False, frozen=False)
+    # defer_build: a model's validator is built on its first use, not when its module is imported;
+    # `wheelsim validate` imports every registered component's model and uses a few (issue 12)
+    model_config = ConfigDict(extra="forbid", strict=False, frozen=False, defer_build=True)
 
     @field_validator("*", mode="before")
     @classmethod
