@@ -30,7 +30,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
-from scipy.linalg import expm
 
 from ..sim.kernel_block import KernelBlockMixin
 
@@ -114,6 +113,7 @@ class AxisLoop:
         the velocity, the encoders' mean speed over the last sample, the IMU low-pass state and the
         last estimate.
         """
+        from scipy.linalg import expm  # here for speed: validating a config imports this module (issue 12)
         t = self.period
         cont = np.array([[-1.0 / self.armature_lag, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
         inp = np.array([[1.0 / self.armature_lag], [0.0], [0.0]])

@@ -18,7 +18,6 @@ from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import Field
-from scipy.linalg import expm
 
 from .. import plotting
 from ..estimation.interval import (
@@ -70,6 +69,7 @@ def simulate_linear(obs: dict[str, IntervalObserver], A, B, C, D, bounds, steps:
     Continuous time: w is held over ``substeps`` sub-steps of each sample and the transition is
     exact (a legitimate signal inside the bounds); u_k = amplitude cos(0.3 k) per input.
     """
+    from scipy.linalg import expm  # here for speed: validating a config imports this module (issue 12)
     A, B, C, D = (np.atleast_2d(np.asarray(m, float)) for m in (A, B, C, D))
     n, m, q, p = A.shape[0], B.shape[1], D.shape[1], C.shape[0]
     runs = len(run_indices)

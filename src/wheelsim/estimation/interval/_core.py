@@ -41,7 +41,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numba import njit
-from scipy.linalg import expm, solve_sylvester
 
 from ...sim.kernel_block import KernelBlockMixin
 from ...sim.protocols import KernelSetup, SignalSpec
@@ -135,6 +134,7 @@ def sampled_pair(system: SampledSystem, R: np.ndarray, Q: np.ndarray) -> tuple[n
     R_d = e^{R T} (nonnegative when R is Metzler, Schur when R is Hurwitz) and Q_d = ∫_0^T e^{R s} ds Q,
     the exact sampled image of ż = R z + Q (.) (held input); in discrete time R and Q as given.
     """
+    from scipy.linalg import expm  # here for speed: validating a config imports this module (issue 12)
     if system.time == "discrete":
         return np.asarray(R, float), np.asarray(Q, float)
     n, p = Q.shape
@@ -153,6 +153,7 @@ def member_from_sylvester(system: SampledSystem, R: np.ndarray, Q: np.ndarray, N
     cooperative design in discrete time). ``sampled=True`` takes R and Q as already sampled
     (R_d, Q_d). Raises :class:`DesignError` when P is singular.
     """
+    from scipy.linalg import solve_sylvester  # here for speed: validating a config imports this module (issue 12)
     n, p = system.n, system.C.shape[0]
     N = np.zeros((n, p)) if N is None else np.asarray(N, dtype=float)
     T = np.eye(n) - N @ system.C

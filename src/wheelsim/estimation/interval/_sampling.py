@@ -28,7 +28,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
 
 __all__ = ["SampledSystem", "box_image", "disturbance_parts", "neg", "pos", "sample_system"]
 
@@ -90,6 +89,7 @@ def _as_matrix(m, rows: int | None, name: str) -> np.ndarray:
 
 def sample_system(A, B, C, D, dt: float, time: str = "continuous") -> SampledSystem:
     """Validate (A, B, C, D) and compute the exact zero-order-hold transition (module docstring)."""
+    from scipy.linalg import expm  # here for speed: validating a config imports this module (issue 12)
     A = _as_matrix(A, None, "A")
     n = A.shape[0]
     if A.shape != (n, n):
@@ -113,6 +113,7 @@ def sample_system(A, B, C, D, dt: float, time: str = "continuous") -> SampledSys
 
 def _integral(A: np.ndarray, H: np.ndarray, D: np.ndarray, dt: float) -> np.ndarray:
     """∫_0^T H e^{A s} D ds exactly, by the block exponential exp([[A, D], [0, 0]] T) (Van Loan 1978)."""
+    from scipy.linalg import expm  # here for speed: validating a config imports this module (issue 12)
     n, q = D.shape
     big = np.zeros((n + q, n + q))
     big[:n, :n], big[:n, n:] = A * dt, D * dt
@@ -130,6 +131,7 @@ def _signed_parts(A: np.ndarray, h: np.ndarray, d: np.ndarray, grid: np.ndarray,
     on each piece between zeros the entry keeps its sign and its integral
     ∫_a^b h e^{As} d ds = (h e^{A a}) ∫_0^{b-a} e^{As} ds d is exact (:func:`_integral`).
     """
+    from scipy.linalg import expm  # here for speed: validating a config imports this module (issue 12)
     from scipy.optimize import brentq
 
     f = lambda s: float(h @ expm(A * s) @ d)
@@ -155,6 +157,7 @@ def disturbance_parts(system: SampledSystem, H: np.ndarray) -> tuple[np.ndarray,
     its zeros (:func:`_signed_parts`, exact up to rounding and the zeros' location) and both are
     widened by 1e-12 times the entry's integral of |.| plus 1e-300 for those errors.
     """
+    from scipy.linalg import expm  # here for speed: validating a config imports this module (issue 12)
     H = np.asarray(H, dtype=float)
     if system.time == "discrete":
         g = H @ system.D
