@@ -22,11 +22,17 @@
 # 15-40 ms old, noisy velocity moves the robot 0.2 m off the plan (measured, with every other choice
 # the same: docs/seed004_tracking.md); the paper does not say where v_G comes from. The gains and
 # feed-forward (a_ref, v_ref of the plan) are seed004_waypoints'.
-# "Stays on the path" as a number: the largest distance from the planned position, averaged over the
-# 16 runs, at most the robot radius (0.089 m, REFERENCES.md): the plan never leaves the robot's
-# footprint; and every run passes every waypoint, in order, within 5 cm. NOT claimed: every run
-# within the robot radius -- the worst of the 16 strays 0.12 m in the 0.4 s blackout, where the
-# tracker's straight-line prediction (the paper's constant-velocity model) steers it.
+# The pose fed back (position.predict: model, NOT in the 2012 paper, optional): the tracker's pose at
+# its last fused capture moved on to now by the integral of that model velocity, instead of the
+# tracker's constant-velocity prediction. The tracker itself is the paper's; ER-Force's later
+# tracker predicts with its radio commands likewise. Why: in the 0.3-0.4 s blackouts the straight-
+# line prediction is 0.23-0.34 m off in the curves and the controller steered by it (worst run 0.12 m
+# off the plan); the loop with the paper's prediction still runs, as case paper_prediction.
+# "Stays on the path" as a number: in every one of the 16 runs the largest distance from the planned
+# position at most the robot radius (0.089 m, REFERENCES.md: the plan never leaves the robot's
+# footprint), and every waypoint passed within 5 cm, in order. With the paper's prediction only the
+# mean over the runs of that largest distance stays within the robot radius (0.069 m; worst run
+# 0.116 m): docs/seed004_tracking.md.
 name: seed004_tracking
 description: >
   ER-Force SSL robot on the six-waypoint path with the position loop closed through simulated
@@ -49,6 +55,7 @@ position:
   bandwidth: [5.0, 5.0, 5.0]
   linearise: model   # eq. (18) on eq. (14)'s velocity state, not the tracker's late velocity (see above)
   damp: model        # likewise in the k_d term; the tracker's pose closes the loop
+  predict: model     # the tracker's last capture moved on by the model velocity (see above; not in the paper)
 sensing:
   fusions: [encoders_gyro_accel]
 vision:
@@ -80,11 +87,22 @@ expect:
   - metric: refilter.tracking_max
     value: 0.089
     compare: at_most
-    statistic: mean
+    statistic: max
     source: "issue 11: the closed loop stays on the path; bound: the robot radius (REFERENCES.md)"
-    note: "mean over the runs of each run's largest distance from the planned position; the worst run is in metrics.json (docs/seed004_tracking.md)"
+    note: "each run's largest distance from the planned position, the worst of the runs"
   - metric: refilter.waypoints_in_order
     value: 1.0
     compare: at_least
     statistic: min
     source: "issue 11: the closed loop stays on the path (every waypoint passed within 5 cm, in order, in every run)"
+  - metric: paper_prediction.tracking_max
+    value: 0.089
+    compare: at_most
+    statistic: mean
+    source: "issue 11, with the paper's constant-velocity prediction fed back: the bound holds on average only"
+    note: "the worst run is in metrics.json (docs/seed004_tracking.md)"
+  - metric: paper_prediction.waypoints_in_order
+    value: 1.0
+    compare: at_least
+    statistic: min
+    source: "issue 11, with the paper's prediction: every waypoint within 5 cm, in order, in every run"

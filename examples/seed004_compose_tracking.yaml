@@ -6,7 +6,8 @@
 # 2DOF velocity loop with the paper's sensor fusion. The feedback bandwidths are the ones
 # seed004_velocity_control tunes to 45 deg phase margin on this sensing (104.3, 104.3, 142.8 rad/s,
 # printed by that run); everything else as configs/seed004_tracking.yaml (ER-Force's discrete Q in the
-# tracker, eq. 18 and the k_d term on eq. 14's velocity state: the reasons are in that file).
+# tracker, eq. 18 and the k_d term on eq. 14's velocity state, the tracker's last capture moved on by
+# it: the reasons are in that file).
 name: seed004_compose_tracking
 description: >
   The seed 004 tracking scenario composed from registered blocks: vision, tracker, waypoint
@@ -31,7 +32,7 @@ blocks:
     waypoints: [[1.0, 0.5], [2.0, 1.5], [1.5, 2.5], [0.0, 2.0], [-1.0, 1.0], [0.0, 0.0]]
     final_orientation: 1.5707963267948966
   - {type: exact_linearisation, period: 0.008, pose: pose_estimate, velocity: velocity_global_estimate,
-     linearise: model, damp: model}
+     linearise: model, damp: model, capture: track_capture}
   - type: hall_encoder
     name: encoders
     period: 0.001

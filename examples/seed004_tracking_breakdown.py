@@ -6,7 +6,11 @@ Each case is configs/seed004_tracking.yaml with ONE thing changed (or the vision
 by :class:`~wheelsim.sensors.vision.DelayedTruth`: the true pose and velocity, late, predicted at
 constant velocity), run in the same closed loop; printed: the path error against the plan (RMSE
 and largest distance, the mean over the runs and the worst run), the largest waypoint miss, and the
-error of what the controller was fed (position and velocity RMSE against the truth).
+error of the tracker's (or stand-in's) "now" estimate (position and velocity RMSE against the truth).
+
+"before": the first version (the tracker's Q read as continuous white noise; eq. 18, the k_d term and
+the pose fed back all the tracker's); "paper prediction": the shipped config but the pose fed back
+is the tracker's own constant-velocity prediction; "now": the shipped config.
 """
 
 from __future__ import annotations
@@ -54,12 +58,14 @@ def run_case(cfg, runs: int, stand_in=None, radio_latency: float = 0.0, seed: in
 
 def main(runs: int = 16) -> None:
     shipped = load_scenario(CONFIG).config
-    old = variant(shipped, tracker={"process_noise": "continuous"}, position={"linearise": "measured", "damp": "measured"})
+    old = variant(shipped, tracker={"process_noise": "continuous"},
+                  position={"linearise": "measured", "damp": "measured", "predict": "tracker"})
     cams = shipped.model_dump()["vision"]["cameras"]
     no_loss = [dict(c, drop=0.0) for c in cams]
     clean = [dict(c, drop=0.0, position_std=1e-6, angle_std=1e-6) for c in cams]
     cases = []
-    for tag, base in (("before", old), ("now", shipped)):
+    paper = variant(shipped, position={"predict": "tracker"})
+    for tag, base in (("before", old), ("paper prediction", paper), ("now", shipped)):
         cases += [
             (f"{tag}: as configured", base, None, 0.0),
             (f"{tag}: no occlusions", variant(base, vision={"occlusions": []}), None, 0.0),
@@ -75,9 +81,10 @@ def main(runs: int = 16) -> None:
             (f"{tag}: position bandwidth 8 rad/s", variant(base, position={"bandwidth": [8.0, 8.0, 8.0]}), None, 0.0),
         ]
     cases += [
-        ("one change: Q discrete (ER-Force's), eq. 18 measured", variant(old, tracker={"process_noise": "discrete"}), None, 0.0),
-        ("one change: eq. 18 + k_d on the model, Q continuous", variant(shipped, tracker={"process_noise": "continuous"}), None, 0.0),
-        ("Q discrete, eq. 18 on the model, k_d on the tracker", variant(shipped, position={"damp": "measured"}), None, 0.0),
+        ("before + one change: Q discrete (ER-Force's)", variant(old, tracker={"process_noise": "discrete"}), None, 0.0),
+        ("before + one change: eq. 18 and k_d on the model velocity", variant(old, position={"linearise": "model", "damp": "model"}), None, 0.0),
+        ("before + one change: pose moved on by the model velocity", variant(old, position={"predict": "model"}), None, 0.0),
+        ("paper prediction, but k_d on the tracker's velocity", variant(paper, position={"damp": "measured"}), None, 0.0),
     ]
     print(f"| case ({runs} runs, seed 4) | path RMSE [mm] | max [mm] (mean / worst run) | waypoint miss [mm] | "
           "in order | fed pose RMSE [mm] | fed velocity RMSE [m/s] |")

@@ -204,13 +204,14 @@ def test_delayed_truth_is_the_truth_late_and_predicted_at_constant_velocity():
     plant = SSL4Plant(initial_velocity=(0.8, -0.3, 0.0))
     volts = Setpoint([[0.0, 0.0, 0.0, 0.0]], 0.001, [0.0], output="voltage")
     truth = DelayedTruth(0.001, 0.03)
-    late = DelayedTruth(0.001, 0.03, horizon=0.0, pose="late_pose", velocity="late_vel", name="late")
+    late = DelayedTruth(0.001, 0.03, horizon=0.0, pose="late_pose", velocity="late_vel", name="late", capture="late_cap")
     res = Simulator(plant, [volts, truth, late], dt=0.001, duration=0.2, record_period=0.001,
-                    record=["pose_estimate", "late_pose"]).run(1, seed=0)
+                    record=["pose_estimate", "late_pose", "track_capture"]).run(1, seed=0)
     k = 100  # t = 0.1 s
     x = res["state"][0]
     np.testing.assert_allclose(res["late_pose"][0, k], x[k - 30, 0:3], rtol=0, atol=1e-15)
     np.testing.assert_allclose(res["pose_estimate"][0, k], x[k - 30, 0:3] + 0.03 * x[k - 30, 3:6], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(res["track_capture"][0, k], [*x[k - 30, 0:3], res.time[k - 30]], rtol=0, atol=1e-12)
 
 
 def test_composed_yaml_of_the_tracking_loop_validates():

@@ -174,3 +174,32 @@ def test_model_velocity_option_is_eq14_run_on_the_commands_sent():
         vel = model._kstate[:, 3:6].copy()  # the measurement now agrees with the model
     with pytest.raises(ValueError):
         ExactLinearisationController(period, tau, 1.0, 1.0, linearise="tracker")
+
+
+def test_capture_moved_on_by_the_model_velocity():
+    """capture = [pose at t_c, t_c]: the pose fed back is it plus P_m(t) - P_m(t_c) (P_m linear between ticks)."""
+    period = 0.008
+    kw = dict(pose="pose", velocity="vel", linearise="model", damp="model")
+    aided = ExactLinearisationController(period, 0.025, [25.0] * 3, [10.0] * 3, capture="cap", **kw)
+    plain = ExactLinearisationController(period, 0.025, [25.0] * 3, [10.0] * 3, **kw)
+    aided.reset(1)
+    plain.reset(1)
+    ref = np.array([[1.0, 0.5, 0.2, 0.3, -0.1, 0.5, 1.0, 0.5, 0.0]])
+    pose, vel = np.array([[0.9, 0.55, 0.1]]), np.array([[0.2, 0.0, 0.3]])
+    far = np.array([[0.0, 0.0, 0.0, -10.0]])  # older than the kept ticks: the pose input is used
+    p_m = []
+    for k in range(6):
+        p_m.append(aided._kstate[0, 7:10].copy() if k else np.zeros(3))
+        u = aided.update(k * period, None, {"trajectory": ref, "pose": pose, "vel": vel, "cap": far})["velocity_command"]
+        np.testing.assert_array_equal(u, plain.update(k * period, None, {"trajectory": ref, "pose": pose,
+                                                                          "vel": vel})["velocity_command"])
+    k = 6
+    p_now = aided._kstate[0, 7:10].copy()
+    t_c = 3 * period + 0.003
+    w = 0.003 / period
+    expected = np.array([1.0, 0.4, 0.05]) + p_now - ((1 - w) * p_m[3] + w * p_m[4])
+    plain._kstate[:] = aided._kstate
+    u = aided.update(k * period, None, {"trajectory": ref, "pose": pose, "vel": vel,
+                                        "cap": np.array([[1.0, 0.4, 0.05, t_c]])})["velocity_command"]
+    u_ref = plain.update(k * period, None, {"trajectory": ref, "pose": expected[None], "vel": vel})["velocity_command"]
+    np.testing.assert_allclose(u, u_ref, rtol=1e-12, atol=1e-12)

@@ -26,6 +26,7 @@ from numba import njit
 
 from ..sim.kernel_block import KernelBlockMixin
 from ..sim.protocols import KernelSetup, SignalSpec
+from ..sim.views import vector_view
 
 __all__ = ["position_gains", "exact_linearisation_input", "linearising_command_run", "ExactLinearisationController",
            "exact_linearisation_kernel"]
@@ -67,49 +68,102 @@ def linearising_command_run(phi, vx, vy, w, ux, uy, uw, tau, out):
     out[2] = tau * uw + w
 
 
+#: controller ticks of model positions kept for the command-aided pose (1.28 s at 8 ms: past the tracker's 1 s timeout)
+MODEL_HISTORY = 160
+_RING = 12  # state: scratch (3), v_m (3), started, P_m (3), ring head, ring count, then the ring (t, P_m (3)) x N
+
+
 @njit(cache=True, inline="always")
-def exact_linearisation_kernel(tick, t, state, params, noise, table, reference, pose, velocity, command):
+def _model_position_at(state, n, tq, out):
+    """P_m at time tq, linear between the kept ticks, into out (3,); False if tq is older than the ring."""
+    head = int(state[10])
+    count = int(state[11])
+    newer = -1
+    for i in range(count):  # newest first
+        k = (head - i) % n
+        b = _RING + 4 * k
+        if state[b] <= tq:
+            if newer < 0:
+                for j in range(3):
+                    out[j] = state[b + 1 + j]
+            else:
+                nb = _RING + 4 * newer
+                w = (tq - state[b]) / (state[nb] - state[b])
+                for j in range(3):
+                    out[j] = state[b + 1 + j] + w * (state[nb + 1 + j] - state[b + 1 + j])
+            return True
+        newer = k
+    return False
+
+
+@njit(cache=True, inline="always")
+def exact_linearisation_kernel(tick, t, state, params, noise, table, reference, pose, velocity, capture, command):
     """Kernel of :class:`ExactLinearisationController`.
 
     params = [tau, k_p (3), k_d (3), u_max (3), offset, model in eq. 18 (1/0), model in the damping
-    term (1/0), 1 - exp(-period / tau)]; state = [scratch (3), model velocity v_m (3), started].
+    term (1/0), 1 - exp(-period / tau), period, ring size N]; state: see ``_RING``.
     ``reference`` = [p_ref (3), v_ref (3), a_ref (3)], ``pose`` = [x, y, phi], ``velocity`` the global
     velocity [x', y', phi'] from index ``offset`` on (3 when it is the plant state, else 0); writes
     the robot-frame velocity command, clipped per axis to u_max. With the model flags, v_m (eq. 14's
     velocity state run on the commands sent, see the class) replaces the measured velocity in eq. 18
-    and/or in the k_d term.
+    and/or in the k_d term. ``capture`` (optional, [x, y, phi, t_c]: the tracker's pose at its last
+    fused capture): the pose fed back is then capture + P_m(t) - P_m(t_c), P_m the integral of v_m
+    (the ``pose`` input when t_c is older than the kept ticks).
     """
     tau = params[0]
     o = int(params[10])
+    n = int(params[15])
     if state[6] < 0.5:  # first tick: the model starts at the measured velocity
         for j in range(3):
             state[3 + j] = velocity[o + j]
         state[6] = 1.0
+    # this tick's model position into the ring
+    head = (int(state[10]) + 1) % n
+    b = _RING + 4 * head
+    state[b] = t
+    for j in range(3):
+        state[b + 1 + j] = state[7 + j]
+    state[10] = head
+    state[11] = min(state[11] + 1.0, float(n))
+    px = pose[0]
+    py = pose[1]
+    pphi = pose[2]
+    if capture.shape[0] >= 4:
+        if _model_position_at(state, n, capture[3], vector_view(state, 0, 3)):
+            px = capture[0] + state[7] - state[0]
+            py = capture[1] + state[8] - state[1]
+            pphi = capture[2] + state[9] - state[2]
     lin_model = params[11] > 0.5
     damp_model = params[12] > 0.5
     for j in range(3):
-        e = reference[j] - pose[j]
+        e = reference[j] - (px if j == 0 else (py if j == 1 else pphi))
         if j == 2:
             e = np.pi - (np.pi - e) % (2.0 * np.pi)
         vd = state[3 + j] if damp_model else velocity[o + j]
         state[j] = reference[6 + j] + params[1 + j] * e + params[4 + j] * (reference[3 + j] - vd)
     if lin_model:
-        linearising_command_run(pose[2], state[3], state[4], state[5], state[0], state[1], state[2], tau, command)
+        linearising_command_run(pphi, state[3], state[4], state[5], state[0], state[1], state[2], tau, command)
     else:
-        linearising_command_run(pose[2], velocity[o], velocity[o + 1], velocity[o + 2], state[0], state[1], state[2],
+        linearising_command_run(pphi, velocity[o], velocity[o + 1], velocity[o + 2], state[0], state[1], state[2],
                                 tau, command)
     for j in range(3):
         lim = params[7 + j]
         command[j] = min(max(command[j], -lim), lim)
-    # eq. (14) over one period with the command held (exact for A = -I/tau), in the global frame at phi
-    c = np.cos(pose[2])
-    s = np.sin(pose[2])
+    # eq. (14) over one period with the command held (exact for A = -I/tau), in the global frame at phi;
+    # P_m advances by the exact integral of v_m over the period
+    c = np.cos(pphi)
+    s = np.sin(pphi)
     g = params[13]
-    ux = c * command[0] - s * command[1]
-    uy = s * command[0] + c * command[1]
-    state[3] += g * (ux - state[3])
-    state[4] += g * (uy - state[4])
-    state[5] += g * (command[2] - state[5])
+    h = params[14]
+    ug0 = c * command[0] - s * command[1]
+    ug1 = s * command[0] + c * command[1]
+    ug2 = command[2]
+    state[7] += h * ug0 + tau * g * (state[3] - ug0)
+    state[8] += h * ug1 + tau * g * (state[4] - ug1)
+    state[9] += h * ug2 + tau * g * (state[5] - ug2)
+    state[3] += g * (ug0 - state[3])
+    state[4] += g * (ug1 - state[4])
+    state[5] += g * (ug2 - state[5])
 
 
 class ExactLinearisationController(KernelBlockMixin):
@@ -137,6 +191,12 @@ class ExactLinearisationController(KernelBlockMixin):
         the k_d term), so its lag and noise go straight into the command; v_m is the velocity the
         robot's own feed-forward model (eq. 3, the on-board v_d) is at now. Measured in
         docs/seed004_tracking.md.
+    capture
+        Optional bus signal [x, y, phi, t_c], the tracker's pose at its last fused capture
+        (:class:`~wheelsim.estimation.vision_tracker.VisionTrackerBlock`'s ``capture``): the pose fed
+        back is then that pose moved on by the integral of v_m since t_c (command-aided prediction to
+        now, not in the 2012 paper; ER-Force's later tracker predicts with its radio commands),
+        instead of the ``pose`` input (the tracker's constant-velocity prediction).
     """
 
     kernel = staticmethod(exact_linearisation_kernel)
@@ -144,7 +204,7 @@ class ExactLinearisationController(KernelBlockMixin):
     def __init__(self, period: float, tau: float, kp, kd, command_limit=(3.0, 3.0, 10.0), reference: str = "trajectory",
                  pose: str = "pose_estimate", velocity: str = "velocity_global_estimate",
                  output: str = "velocity_command", name: str = "position_controller", linearise: str = "measured",
-                 damp: str = "measured") -> None:
+                 damp: str = "measured", capture: str | None = None) -> None:
         if not tau > 0:
             raise ValueError("tau must be > 0")
         if linearise not in ("measured", "model") or damp not in ("measured", "model"):
@@ -154,9 +214,9 @@ class ExactLinearisationController(KernelBlockMixin):
         self.kp = np.broadcast_to(np.asarray(kp, float), (3,)).copy()
         self.kd = np.broadcast_to(np.asarray(kd, float), (3,)).copy()
         self.limit = np.broadcast_to(np.asarray(command_limit, float), (3,)).copy()
-        self.inputs = tuple(dict.fromkeys((reference, pose, velocity)))
-        self._kernel_inputs = (reference, pose, velocity)
-        self.input_shapes = {reference: (9,)}
+        self.inputs = tuple(dict.fromkeys(n for n in (reference, pose, velocity, capture) if n is not None))
+        self._kernel_inputs = (reference, pose, velocity, capture)
+        self.input_shapes = {reference: (9,)} if capture is None else {reference: (9,), capture: (4,)}
         self.output = output
         self.outputs = {output: SignalSpec((3,), "m/s, m/s, rad/s", ("v_x", "v_y", "omega"))}
 
@@ -167,6 +227,7 @@ class ExactLinearisationController(KernelBlockMixin):
     def kernel_setup(self, batch: int) -> KernelSetup:
         offset = 3.0 if self._kernel_inputs[2] == "state" else 0.0
         flags = [1.0 if self.linearise == "model" else 0.0, 1.0 if self.damp == "model" else 0.0,
-                 -np.expm1(-self.period / self.tau)]
+                 -np.expm1(-self.period / self.tau), self.period, float(MODEL_HISTORY)]
         row = np.concatenate([[self.tau], self.kp, self.kd, self.limit, [offset], flags])
-        return KernelSetup(np.zeros((batch, 7)), np.tile(row, (batch, 1)), {self.output: np.zeros((batch, 3))})
+        size = _RING + 4 * MODEL_HISTORY
+        return KernelSetup(np.zeros((batch, size)), np.tile(row, (batch, 1)), {self.output: np.zeros((batch, 3))})

@@ -342,9 +342,10 @@ class VisionTracker:
 
 
 @njit(cache=True, inline="always")
-def vision_tracker_kernel(tick, t, state, params, noise, table, packets, pose, velocity, valid, raw):
+def vision_tracker_kernel(tick, t, state, params, noise, table, packets, pose, velocity, valid, raw, capture):
     """Kernel of :class:`VisionTrackerBlock`; params = [tracker params (7), default pos var, ang var, capacity K];
-    state = [tracker state, last sequence number fused, last raw detection (3), order scratch (K)]."""
+    state = [tracker state, last sequence number fused, last raw detection (3), order scratch (K)];
+    ``capture`` = the track's pose at its last fused capture and that capture time [x, y, phi, t_c]."""
     k_cap = int(params[10])
     size = state.shape[0] - 4 - k_cap
     tr = vector_view(state, 0, size)
@@ -388,6 +389,8 @@ def vision_tracker_kernel(tick, t, state, params, noise, table, packets, pose, v
         for j in range(3):
             pose[j] = tr[_X + j] + dt * tr[_X + 3 + j]
             velocity[j] = tr[_X + 3 + j]
+            capture[j] = tr[_X + j]
+        capture[3] = tr[_TF]
     valid[0] = 1.0 if ok else 0.0
     raw[0] = state[size + 1]
     raw[1] = state[size + 2]
@@ -405,25 +408,27 @@ class VisionTrackerBlock(KernelBlockMixin):
         The tracking loop's period [s] (the paper: 1/120 s).
     capacity
         Size of the vision outbox it reads (:class:`~wheelsim.sensors.vision.VisionSimulator`).
-    packets, pose, velocity, valid, raw
+    packets, pose, velocity, valid, raw, capture
         Bus signals: the outbox read; the estimated pose and global velocity at now, 1/0 whether a
-        track exists, and the latest arrived raw detection (the baseline the tracker is compared with).
+        track exists, the latest arrived raw detection (the baseline the tracker is compared with),
+        and the track's pose at its last fused capture with that time (held while there is no track).
     """
 
     kernel = staticmethod(vision_tracker_kernel)
 
     def __init__(self, settings: TrackerSettings, period: float, capacity: int = 16, packets: str = "vision_packets",
                  pose: str = "pose_estimate", velocity: str = "velocity_global_estimate", valid: str = "track_valid",
-                 raw: str = "raw_detection", name: str = "tracker") -> None:
+                 raw: str = "raw_detection", name: str = "tracker", capture: str = "track_capture") -> None:
         self.settings, self.capacity = settings, int(capacity)
         self.name, self.period, self.latency = name, float(period), 0.0
         self.inputs = (packets,)
         self.input_shapes = {packets: (self.capacity * PACKET_FIELDS,)}
-        self.pose, self.velocity, self.valid, self.raw = pose, velocity, valid, raw
+        self.pose, self.velocity, self.valid, self.raw, self.capture = pose, velocity, valid, raw, capture
         self.outputs = {pose: SignalSpec((3,), "m, m, rad", ("x", "y", "phi")),
                         velocity: SignalSpec((3,), "m/s, m/s, rad/s", ("x_dot", "y_dot", "phi_dot")),
                         valid: SignalSpec((1,), "", ("valid",)),
-                        raw: SignalSpec((3,), "m, m, rad", ("x", "y", "phi"))}
+                        raw: SignalSpec((3,), "m, m, rad", ("x", "y", "phi")),
+                        capture: SignalSpec((4,), "m, m, rad, s", ("x", "y", "phi", "t_capture"))}
 
     def kernel_setup(self, batch: int) -> KernelSetup:
         s = self.settings
@@ -431,4 +436,5 @@ class VisionTrackerBlock(KernelBlockMixin):
         size = tracker_state_size(s.history) + 4 + self.capacity
         outs = {n: np.zeros((batch, 3)) for n in (self.pose, self.velocity, self.raw)}
         outs[self.valid] = np.zeros((batch, 1))
+        outs[self.capture] = np.zeros((batch, 4))
         return KernelSetup(np.zeros((batch, size)), np.tile(row, (batch, 1)), outs)

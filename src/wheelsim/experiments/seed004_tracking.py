@@ -5,7 +5,9 @@ with the true pose replaced by what the tracker (:mod:`wheelsim.estimation.visio
 of the simulated vision (:mod:`wheelsim.sensors.vision`: unsynchronised cameras, latency with
 jitter, losses, occlusions, out-of-order arrival). Two cases with the same seed (so the same
 packets): ``refilter`` (late packets re-filtered from the kept history) and ``drop`` (late packets
-thrown away).
+thrown away); with ``position.predict: model`` (the controller moves the tracker's last capture on
+by its model velocity, not in the paper) a third, ``paper_prediction``: ``refilter`` with the
+tracker's own constant-velocity prediction to now fed back instead.
 
 Metrics per case (per run), on the tracking loop's ticks:
 
@@ -141,8 +143,12 @@ class Loop(waypoints.Loop):
             problems.append((("tracker", "period"), "the tracker and the position controller share one loop: equal periods"))
         return problems
 
-    def build_tracking(self, cfg: Config, late: str):
-        plant, blocks, plan = self.build(cfg, pose="pose_estimate", velocity="velocity_global_estimate")
+    def build_tracking(self, cfg: Config, late: str, predict: str | None = None):
+        """(plant, blocks, plan); ``predict`` overrides ``position.predict``."""
+        if predict is not None and predict != cfg.position.predict:
+            cfg = cfg.model_copy(update={"position": cfg.position.model_copy(update={"predict": predict})})
+        plant, blocks, plan = self.build(cfg, pose="pose_estimate", velocity="velocity_global_estimate",
+                                         capture="track_capture")
         cams = [Camera(**c.model_dump()) for c in cfg.vision.cameras]
         vision = VisionSimulator(cams, cfg.sim.dt, cfg.vision.occlusions, cfg.vision.capacity)
         tracker = VisionTrackerBlock(cfg.tracker.settings(late), cfg.tracker.period, cfg.vision.capacity)
@@ -152,13 +158,16 @@ class Loop(waypoints.Loop):
         cfg: Config = scenario.config
         results, metrics = {}, {}
         rmse = {}
-        for late in ("refilter", "drop"):
-            plant, blocks, plan = self.build_tracking(cfg, late)
+        cases = [("refilter", "refilter", None), ("drop", "drop", None)]
+        if cfg.position.predict == "model":  # the same loop with the paper's prediction to now, for comparison
+            cases.append(("paper_prediction", "refilter", "tracker"))
+        for case, late, predict in cases:
+            plant, blocks, plan = self.build_tracking(cfg, late, predict)
             sim = Simulator(plant, blocks, dt=cfg.sim.dt, duration=cfg.sim.duration, record_period=cfg.tracker.period,
                             record=["trajectory", "pose_estimate", "track_valid", "raw_detection", "vision_packets",
                                     "velocity_command"])
             res = sim.run(len(run_indices), seed=seed, run_indices=run_indices)
-            results[late] = res
+            results[case] = res
             per_run = []
             for b in range(len(run_indices)):
                 m = waypoints.path_metrics(res.time, res["state"][b], res["trajectory"][b], plan)
@@ -178,8 +187,8 @@ class Loop(waypoints.Loop):
                 m["tracker_to_raw"] = m["tracker_rmse"] / m["raw_rmse"]
                 per_run.append(m)
             for k in per_run[0]:
-                metrics[f"{late}.{k}"] = np.array([m[k] for m in per_run])
-            rmse[late] = metrics[f"{late}.tracker_rmse"]
+                metrics[f"{case}.{k}"] = np.array([m[k] for m in per_run])
+            rmse[case] = metrics[f"{case}.tracker_rmse"]
         metrics["refilter.drop_to_refilter"] = rmse["drop"] / rmse["refilter"]
         # the same packets (the refilter run's), replayed through the stand-alone tracker both ways
         res = results["refilter"]
@@ -212,9 +221,9 @@ class Loop(waypoints.Loop):
         ax.set_aspect("equal")
         ax.legend(fontsize=8)
         ax.set_title("waypoint path closed through vision and the tracker")
-        for late, r in outcome.results.items():
+        for case, r in outcome.results.items():
             err = np.linalg.norm(r["pose_estimate"][0, :, 0:2] - r["state"][0, :, 0:2], axis=1)
-            ax2.plot(r.time, 1e3 * err, lw=0.9, label=f"tracker now-estimate, late packets {late}")
+            ax2.plot(r.time, 1e3 * err, lw=0.9, label=f"tracker now-estimate, case {case}")
         raw = np.linalg.norm(res["raw_detection"][0, :, 0:2] - res["state"][0, :, 0:2], axis=1)
         ax2.plot(res.time, 1e3 * raw, lw=0.6, alpha=0.6, label="latest raw detection")
         for a, e in cfg.vision.occlusions:

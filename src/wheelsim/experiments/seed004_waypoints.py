@@ -68,6 +68,9 @@ class PositionSection(Strict):
                            description="velocity in eq. (18): the measured one, or eq. (14)'s state run on the "
                                        "commands sent (ExactLinearisationController)")
     damp: str = Field("measured", pattern="^(measured|model)$", description="velocity in the k_d term: likewise")
+    predict: str = Field("tracker", pattern="^(tracker|model)$",
+                         description="pose fed back: the tracker's constant-velocity prediction to now, or its pose "
+                                     "at the last capture moved on by the model velocity since (tracking only)")
 
 
 class Config(CommonConfig):
@@ -81,13 +84,14 @@ class Config(CommonConfig):
     def settings(self) -> LoopSettings:
         return loop_settings(self.control, self.sensing, self.sim.dt, self.sensing.fusions[0])
 
-    def controller(self, pose: str = "state", velocity: str = "state") -> ExactLinearisationController:
+    def controller(self, pose: str = "state", velocity: str = "state",
+                   capture: str | None = None) -> ExactLinearisationController:
         p = self.position
         gains = [position_gains(w, p.damping) for w in p.bandwidth]
         tau = p.tau if p.tau is not None else 1.0 / self.control.feedforward_gains[0]
         return ExactLinearisationController(p.period, tau, [g[0] for g in gains], [g[1] for g in gains],
                                             p.command_limit, pose=pose, velocity=velocity, linearise=p.linearise,
-                                            damp=p.damp)
+                                            damp=p.damp, capture=capture if p.predict == "model" else None)
 
 
 def path_metrics(time: np.ndarray, state: np.ndarray, reference: np.ndarray, trajectory: WaypointTrajectory,
@@ -143,15 +147,17 @@ class Loop:
                 problems.append((("sim", "duration"), f"shorter than the planned {plan.duration:.2f} s"))
         except ValueError as exc:
             problems.append((("planner", "waypoints"), str(exc)))
+        if cfg.position.predict == "model" and not hasattr(cfg, "vision"):
+            problems.append((("position", "predict"), "'model' moves the tracker's last capture on: only with vision"))
         return problems
 
-    def build(self, cfg: Config, pose: str = "state", velocity: str = "state"):
+    def build(self, cfg: Config, pose: str = "state", velocity: str = "state", capture: str | None = None):
         """(plant, blocks, trajectory): reference, position controller, then the on-board velocity loop."""
         plan = cfg.planner.plan()
         s = cfg.settings()
         design = design_feedback(ERFORCE_ROBOT, s)
         plant = SSL4Plant(ERFORCE_ROBOT, initial_pose=(*cfg.planner.start, cfg.planner.start_orientation))
-        blocks = [TrajectoryReference(plan, cfg.position.period), cfg.controller(pose, velocity),
+        blocks = [TrajectoryReference(plan, cfg.position.period), cfg.controller(pose, velocity, capture),
                   *velocity_blocks(ERFORCE_ROBOT, ERFORCE_ROBOT, s, design, "two_dof")]
         return plant, blocks, plan
 

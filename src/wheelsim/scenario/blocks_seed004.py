@@ -239,6 +239,7 @@ class ExactLinearisationBlock(BlockBase):
     reference: str = _input("trajectory", "[p, v, a] (9,)")
     pose: str = _input("state", "[x, y, phi] (or the plant state)")
     velocity: str = _input("state", "[x', y', phi'] global (or the plant state)")
+    capture: str | None = _input(None, "the tracker's pose at its last capture [x, y, phi, t_c] (null: feed back `pose`)")
     output: str = _output("velocity_command", "robot-frame velocity command")
 
 
@@ -248,7 +249,8 @@ def build_exact_linearisation(cfg: ExactLinearisationBlock) -> ExactLinearisatio
     gains = [position_gains(w, cfg.damping) for w in cfg.bandwidth]
     return ExactLinearisationController(cfg.period, cfg.tau, [g[0] for g in gains], [g[1] for g in gains],
                                         cfg.command_limit, cfg.reference, cfg.pose, cfg.velocity, cfg.output,
-                                        name=cfg.name or "position_controller", linearise=cfg.linearise, damp=cfg.damp)
+                                        name=cfg.name or "position_controller", linearise=cfg.linearise, damp=cfg.damp,
+                                        capture=cfg.capture)
 
 
 class CameraSpec(Strict):
@@ -297,6 +299,7 @@ class VisionTrackerBlockConfig(BlockBase):
     velocity: str = _output("velocity_global_estimate", "global velocity at now")
     valid: str = _output("track_valid", "1 while a track exists")
     raw: str = _output("raw_detection", "latest arrived detection")
+    capture: str = _output("track_capture", "pose at the last fused capture and its time")
 
 
 @BLOCKS.register("vision_tracker", VisionTrackerBlockConfig)
@@ -305,4 +308,4 @@ def build_vision_tracker(cfg: VisionTrackerBlockConfig) -> VisionTrackerBlock:
     settings = TrackerSettings(cfg.accel_std, cfg.angular_accel_std, cfg.position_std, cfg.angle_std, cfg.timeout,
                                late=cfg.late, history=cfg.history, process_noise=cfg.process_noise)
     return VisionTrackerBlock(settings, cfg.period, cfg.capacity, cfg.packets, cfg.pose, cfg.velocity, cfg.valid,
-                              cfg.raw, name=cfg.name or "tracker")
+                              cfg.raw, name=cfg.name or "tracker", capture=cfg.capture)

@@ -175,8 +175,9 @@ class VisionSimulator(KernelBlockMixin):
 
 
 @njit(cache=True, inline="always")
-def delayed_truth_kernel(tick, t, state, params, noise, table, x, pose, velocity):
-    """Kernel of :class:`DelayedTruth`: pose = p + h v, velocity = v from the TRUE state (x, y, phi, rates).
+def delayed_truth_kernel(tick, t, state, params, noise, table, x, pose, velocity, capture):
+    """Kernel of :class:`DelayedTruth`: pose = p + h v, velocity = v from the TRUE state (x, y, phi, rates),
+    capture = [p, t] (the "last capture" a tracker would report).
 
     params = [h]: the constant-velocity prediction horizon [s]; the block's latency delays what the
     bus sees, so with h = latency the output is the truth of ``latency`` ago predicted to now at
@@ -186,12 +187,14 @@ def delayed_truth_kernel(tick, t, state, params, noise, table, x, pose, velocity
     for j in range(3):
         pose[j] = x[j] + h * x[3 + j]
         velocity[j] = x[3 + j]
+        capture[j] = x[j]
+    capture[3] = t
 
 
 class DelayedTruth(KernelBlockMixin):
     """A diagnostic stand-in for vision + tracker: the true pose and velocity, ``latency`` late, predicted ``horizon``.
 
-    Writes the tracker's signals (``pose_estimate``, ``velocity_global_estimate``); with
+    Writes the tracker's signals (``pose_estimate``, ``velocity_global_estimate``, ``track_capture``); with
     ``horizon = latency`` it is an ideal constant-velocity tracker of perfect but late detections,
     with ``latency = 0`` the true state itself. Not in the paper: the seed 004 tracking experiment
     uses it to split the closed loop's path error into what the latency costs and what the noise,
@@ -202,16 +205,19 @@ class DelayedTruth(KernelBlockMixin):
     inputs = ("state",)
 
     def __init__(self, dt: float, latency: float, horizon: float | None = None, pose: str = "pose_estimate",
-                 velocity: str = "velocity_global_estimate", name: str = "delayed_truth") -> None:
+                 velocity: str = "velocity_global_estimate", name: str = "delayed_truth",
+                 capture: str = "track_capture") -> None:
         if latency < 0:
             raise ValueError("latency must be >= 0")
         self.name, self.period, self.latency = name, float(dt), float(latency)
         self.horizon = float(latency if horizon is None else horizon)
-        self.pose, self.velocity = pose, velocity
+        self.pose, self.velocity, self.capture = pose, velocity, capture
         self.input_shapes = {"state": (6,)}
         self.outputs = {pose: SignalSpec((3,), "m, m, rad", ("x", "y", "phi")),
-                        velocity: SignalSpec((3,), "m/s, m/s, rad/s", ("x_dot", "y_dot", "phi_dot"))}
+                        velocity: SignalSpec((3,), "m/s, m/s, rad/s", ("x_dot", "y_dot", "phi_dot")),
+                        capture: SignalSpec((4,), "m, m, rad, s", ("x", "y", "phi", "t_capture"))}
 
     def kernel_setup(self, batch: int) -> KernelSetup:
         return KernelSetup(np.zeros((batch, 0)), np.full((batch, 1), self.horizon),
-                           {self.pose: np.zeros((batch, 3)), self.velocity: np.zeros((batch, 3))})
+                           {self.pose: np.zeros((batch, 3)), self.velocity: np.zeros((batch, 3)),
+                            self.capture: np.zeros((batch, 4))})
