@@ -7,7 +7,8 @@
 # random; the robot lost by every camera in two windows, 0.3 s and 0.4 s, both in curves at ~2 m/s.
 # That is a stress test, longer than SSL usually sees: overhead cameras do not lose a robot's top
 # marker behind other robots (the paper's occlusion example is the ball); pattern or lighting
-# failures last a few frames. Measured: windows up to 0.2 s cost the path nothing, these two do
+# failures last a few frames. Measured: windows up to 0.2 s cost the path nothing; these two do
+# with the paper's prediction fed back (case paper_prediction), not with the shipped pose (below)
 # (docs/seed004_tracking.md). Kept because the issue asks for tracking through occlusions.
 # The tracker: ER-Force's settings (sigma_a = 4 m/s^2, sigma_phi = 10 rad/s^2, R = diag(0.004^2,
 # 0.004^2, 0.01^2) unless the packet says otherwise, 1 s timeout) in a 125 Hz loop (the paper's
