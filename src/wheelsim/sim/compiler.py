@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
+from numba.core.errors import NumbaError
 
 from .codegen import load_generated, qualified_name, unbound
 from .views import vector_view
@@ -90,7 +91,7 @@ class LoopSizes:
     signals: tuple[int | None, ...]
 
 
-def _source(st: LoopStructure, sz: LoopSizes) -> tuple[str, list]:
+def _source(st: LoopStructure, sz: LoopSizes, nrt: bool = False) -> tuple[str, list]:
     """The generated module's source and the kernels it imports.
 
     The function is compiled without numba's reference counting (``_nrt=False``): it allocates
@@ -99,6 +100,9 @@ def _source(st: LoopStructure, sz: LoopSizes) -> tuple[str, list]:
     (about 14 per block tick, and 8 per call of a non-inlined right-hand side) is left in the loop.
     The bus signals kernels read are borrowed views (:mod:`wheelsim.sim.views`) of literal length
     (:class:`LoopSizes`), so the loop counts kernels derive from them are constants.
+
+    ``nrt=True`` compiles it with reference counting: the fallback for a kernel that allocates
+    (which the block contract forbids, but a user's kernel may do; :meth:`FusedLoop.run`).
     """
     sig = {name: f"sig_{i}" for i, name in enumerate(st.signals)}
     sig["state"] = "x"
@@ -231,7 +235,7 @@ def _source(st: LoopStructure, sz: LoopSizes) -> tuple[str, list]:
             "EMPTY = np.empty(0)",
             "",
             "",
-            "@njit(cache=True, nogil=True, _nrt=False)",
+            "@njit(cache=True, nogil=True)" if nrt else "@njit(cache=True, nogil=True, _nrt=False)",
             f"def fused({', '.join(args)}):",
             f"    k1 = vector_view(work, 0, {n})",
             f"    k2 = vector_view(work, {n}, {n})",
@@ -279,18 +283,18 @@ class FusedLoop:
     :meth:`run` (the array sizes, part of the generated source, are known then) and kept per
     (structure, sizes) in :attr:`_loaded`."""
 
-    _loaded: dict[tuple[LoopStructure, LoopSizes], object] = {}
+    _loaded: dict[tuple[LoopStructure, LoopSizes, bool], object] = {}
 
     def __init__(self, structure: LoopStructure) -> None:
         self.structure = structure
         self.module = None
         self.function = None
 
-    def load(self, sizes: LoopSizes):
+    def load(self, sizes: LoopSizes, nrt: bool = False):
         """The generated module for these sizes (written, imported and compiled once per process)."""
-        key = (self.structure, sizes)
+        key = (self.structure, sizes, nrt)
         if key not in self._loaded:
-            source, kernels = _source(self.structure, sizes)
+            source, kernels = _source(self.structure, sizes, nrt)
             self._loaded[key] = load_generated("loop", source, [*kernels, vector_view])
         self.module = self._loaded[key]
         self.function = self.module.fused
@@ -323,7 +327,7 @@ class FusedLoop:
         batch, n = x0.shape
         read = {name for blk in st.blocks for name in blk[1] if name is not None} | {st.input_signal}
         sizes = LoopSizes(int(n), tuple(int(initial[name].shape[1]) if name in read else None for name in st.signals))
-        fn = self.load(sizes)
+        fn = self.load(sizes, nrt=(self.structure, sizes, True) in self._loaded)
         fail = np.full(batch, -1, dtype=np.int64)
         x_end = np.array(x0, dtype=float, order="C")  # advanced in place: the final states
         per = np.asarray(periods, dtype=np.int64)
@@ -334,9 +338,9 @@ class FusedLoop:
         # slots of each latent block's delay line: the outputs of its last lat // per + 1 ticks
         slots = [int(lat[i]) // int(per[i]) + 1 if blk[5] else 0 for i, blk in enumerate(st.blocks)]
 
-        def call(sl: slice) -> None:
-            # every per-run array is sliced on its leading (run) axis: contiguous views; a signal of
-            # literal length is passed flat (run b's values at b * size)
+        def call(sl: slice) -> list:
+            # the arguments for the runs of sl: every per-run array is sliced on its leading (run)
+            # axis, contiguous views; a signal of literal length is passed flat (run b's at b * size)
             args = [np.int64(n_steps), float(dt), np.int64(every), bound, x_end[sl], params[sl], fail[sl],
                     state_record[sl], per, lat, np.empty(5 * n)]
             for i, ((_, prm, noise, table), blk) in enumerate(zip(block_arrays, st.blocks)):
@@ -345,17 +349,30 @@ class FusedLoop:
                     args += [np.empty((slots[i], widths[o])) for o in blk[2]]
             args += [v[sl] if w is None else v[sl].reshape(-1) for v, w in zip(bus, sizes.signals)]
             args += [records[name][sl] for name in st.recorded]
-            fn(*args)
+            return args
 
         workers = max(1, min(numba.get_num_threads(), batch))
-        if workers == 1:
-            call(slice(0, batch))
+        # a few chunks per thread, so runs that stop early (diverged) do not leave a thread idle
+        n_chunks = 1 if workers == 1 else min(batch, 4 * workers)
+        edges = np.linspace(0, batch, n_chunks + 1).round().astype(int)
+        chunks = [slice(a, b) for a, b in zip(edges[:-1], edges[1:])]
+        if not fn.signatures:  # first call in this process: compiles (or loads) it, here, before the pool
+            first = call(chunks[0])
+            try:
+                fn(*first)
+            except NumbaError:
+                # a kernel that allocates cannot compile without NRT (numba says so in several ways):
+                # the same loop with it; a kernel that is broken fails there too, with numba's usual error
+                self._loaded.pop((self.structure, sizes, False), None)
+                fn = self.load(sizes, nrt=True)  # later runs of this loop go straight to it
+                fn(*call(chunks[0]))
+            chunks = chunks[1:]
+        if len(chunks) == 1 or workers == 1:
+            for sl in chunks:
+                fn(*call(sl))
         else:
-            # a few chunks per thread, so runs that stop early (diverged) do not leave a thread idle
-            n_chunks = min(batch, 4 * workers)
-            edges = np.linspace(0, batch, n_chunks + 1).round().astype(int)
             with ThreadPoolExecutor(workers) as pool:
-                list(pool.map(call, [slice(a, b) for a, b in zip(edges[:-1], edges[1:])]))
+                list(pool.map(lambda sl: fn(*call(sl)), chunks))
         return fail, x_end
 
 
