@@ -26,11 +26,12 @@ def test_every_exported_name_is_its_modules_own_public_name(name):
         assert attr in dir(package)
         if attr == "__version__":
             continue
-        if inspect.isclass(value) or inspect.isfunction(value):
-            homes = [value.__module__]
-        else:  # a constant, a layout, a preset: the module that lists it
-            homes = [m for m in list(sys.modules) if m.startswith("wheelsim.") and attr in getattr(sys.modules[m], "__all__", ())
-                     and m != name]
+        home = getattr(value, "__module__", None) if (inspect.isclass(value) or callable(value)) else None
+        if isinstance(home, str) and home.startswith("wheelsim."):
+            homes = [home]  # classes, functions and numba dispatchers know where they are defined
+        else:  # a constant, a layout, a preset: a module that lists it and holds this very object
+            homes = [m for m in list(sys.modules) if m.startswith("wheelsim.") and m != name
+                     and attr in getattr(sys.modules[m], "__all__", ()) and getattr(sys.modules[m], attr, None) is value]
         assert homes, f"{name}.{attr}: no module of wheelsim lists it in its __all__"
         module = importlib.import_module(homes[0])
         assert getattr(module, attr, None) is value, f"{name}.{attr} is not {homes[0]}.{attr}"
