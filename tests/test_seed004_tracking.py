@@ -35,10 +35,15 @@ def _packets(n=120, seed=1, noise=(0.004, 0.01)):
 def _filterpy_reference(packets, settings: TrackerSettings):
     kf = KalmanFilter(dim_x=6, dim_z=3)
     kf.H = np.hstack([np.eye(3), np.zeros((3, 3))])
-    kf.R = np.diag([settings.position_std**2, settings.position_std**2, settings.angle_std**2])
+    def r_of(p):  # the packet's own noise where it carries one, else the settings'
+        ps = settings.position_std if p.position_std is None else p.position_std
+        an = settings.angle_std if p.angle_std is None else p.angle_std
+        return np.diag([ps**2, ps**2, an**2])
+
     p0 = packets[0]
+    r0 = r_of(p0)
     kf.x = np.array([[p0.x], [p0.y], [p0.phi], [0.0], [0.0], [0.0]])
-    kf.P = np.diag([settings.position_std**2, settings.position_std**2, settings.angle_std**2,
+    kf.P = np.diag([r0[0, 0], r0[1, 1], r0[2, 2],
                     settings.initial_velocity_std**2, settings.initial_velocity_std**2,
                     settings.initial_angular_velocity_std**2])
     t_prev = p0.t_capture
@@ -57,7 +62,7 @@ def _filterpy_reference(packets, settings: TrackerSettings):
         z = np.array([[p.x], [p.y], [p.phi]])
         # wrap the angle measurement next to the prediction (the innovation in (-pi, pi])
         z[2, 0] = kf.x[2, 0] + np.angle(np.exp(1j * (z[2, 0] - kf.x[2, 0])))
-        kf.update(z)
+        kf.update(z, R=r_of(p))
         t_prev = p.t_capture
     return kf.x.ravel(), kf.P
 
@@ -73,6 +78,26 @@ def test_in_order_fusion_equals_filterpy(process_noise):
     x_ref, p_ref = _filterpy_reference(packets, settings)
     np.testing.assert_allclose(mean, x_ref, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(cov, p_ref, rtol=1e-8, atol=1e-14)
+
+
+def test_in_order_fusion_with_per_camera_and_per_packet_noise_equals_filterpy():
+    """R per packet: camera 1's packets carry 6 mm / 0.015 rad, every fifth packet 20 mm / 0.05 rad, the rest the default."""
+    packets = []
+    for i, p in enumerate(_packets(90, seed=6)):
+        ps, an = (0.006, 0.015) if p.camera == 1 else (None, None)
+        if i % 5 == 3:
+            ps, an = 0.02, 0.05
+        packets.append(VisionPacket(p.t_capture, p.x, p.y, p.phi, p.camera, ps, an))
+    tr = VisionTracker(S)
+    for p in packets:
+        tr.feed(p)
+    mean, cov = tr.estimate(packets[-1].t_capture)
+    x_ref, p_ref = _filterpy_reference(packets, S)
+    np.testing.assert_allclose(mean, x_ref, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(cov, p_ref, rtol=1e-8, atol=1e-14)
+    # and it matters: the settings' R everywhere gives another covariance
+    _, p_default = _filterpy_reference([VisionPacket(p.t_capture, p.x, p.y, p.phi, p.camera) for p in packets], S)
+    assert not np.allclose(cov, p_default, rtol=1e-3)
 
 
 def test_estimate_does_not_change_the_filter():
@@ -91,7 +116,6 @@ def test_estimate_does_not_change_the_filter():
 def test_late_packets_refiltered_equal_in_order_fusion():
     """Out-of-order arrival within the history: re-filtering gives what in-order fusion gives, to rounding."""
     packets = _packets(80, seed=3)
-    rng = np.random.default_rng(4)
     order = np.arange(len(packets))
     for i in range(2, len(order) - 3, 4):  # swap neighbours: every fourth packet arrives late
         order[i], order[i + 1] = order[i + 1], order[i]
@@ -103,11 +127,12 @@ def test_late_packets_refiltered_equal_in_order_fusion():
     assert codes.count("refiltered") >= 15
     t_end = max(p.t_capture for p in packets)
     np.testing.assert_allclose(tr.estimate(t_end)[0], ref.estimate(t_end)[0], rtol=1e-9, atol=1e-12)
-    # dropping them instead loses information: further from the in-order estimate and from the truth
+    # dropping them instead: the same packets are the late ones, and the result is not the in-order one
+    # (what that costs against the truth is measured in the closed loop: seed004_tracking's replay.*)
     drop = VisionTracker(TrackerSettings(late="drop"))
     assert [drop.feed(p) for p in shuffled].count("dropped") == codes.count("refiltered")
     assert drop.dropped > 0 and tr.late_refiltered == codes.count("refiltered")
-    del rng
+    assert not np.allclose(drop.estimate(t_end)[1], ref.estimate(t_end)[1], rtol=1e-3)
 
 
 def test_late_packet_older_than_the_history_is_dropped():

@@ -71,6 +71,28 @@ def test_velocity_direction_rule_at_every_waypoint(plan):
         assert np.dot(vel, u_in + u_out) > 0  # forwards along the path
 
 
+def test_speed_rules_hold_at_every_waypoint(plan):
+    """Step 3 at every waypoint: |v_i| <= v_max sin^2(theta_i / 2) (the turn), and the forward and backward
+    passes |v_i|^2 <= |v_(i-1)|^2 + 2 a_max L_i, |v_i|^2 <= |v_(i+1)|^2 + 2 a_max L_(i+1) (neighbours close by);
+    at rest at the start and the end."""
+    pts = plan.points
+    speed = np.linalg.norm(plan.waypoint_velocities, axis=1)
+    _, theta = waypoint_directions(pts)
+    lengths = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    assert speed[0] == 0.0 and speed[-1] == 0.0
+    for i in range(1, len(pts) - 1):
+        assert speed[i] > 0.1
+        assert speed[i] <= LIMITS.max_speed * np.sin(theta[i] / 2) ** 2 + 1e-12
+        assert speed[i] ** 2 <= speed[i - 1] ** 2 + 2 * LIMITS.max_accel * lengths[i - 1] + 1e-12
+        assert speed[i] ** 2 <= speed[i + 1] ** 2 + 2 * LIMITS.max_accel * lengths[i] + 1e-12
+    # the sampled plan has these speeds at the waypoint times
+    _, v, _ = plan.sample(plan.waypoint_times[:-1])
+    np.testing.assert_allclose(np.hypot(v[:, 0], v[:, 1]), speed[1:-1], rtol=1e-9)
+    # a waypoint next to the last one is limited by the stop: 2 a_max L from rest
+    short = plan_waypoints([0.0, 0.0], [[5.0, 0.0], [5.05, 0.0]], 0.0, LIMITS)
+    assert np.linalg.norm(short.waypoint_velocities[1]) <= np.sqrt(2 * LIMITS.max_accel * 0.05) + 1e-12
+
+
 def test_speed_smaller_at_sharper_turns():
     """Turn factor: a straight-on waypoint gets more speed than a 90 deg corner, a hairpin nearly none."""
     long = 10.0
