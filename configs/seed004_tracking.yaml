@@ -85,6 +85,13 @@ expect:
     compare: at_most
     statistic: max
     source: "issue 11: tracker RMSE at most half that of the latest raw detection"
+    note: "the tracker's own constant-velocity prediction to now (the paper's), not the command-aided pose fed back"
+  - metric: refilter.tracker_to_raw_visible
+    value: 0.5
+    compare: at_most
+    statistic: max
+    source: "issue 11: the same outside the occlusion windows (where the raw detection is not just stale)"
+    note: "the paper's prediction, as above"
   - metric: refilter.tracking_max
     value: 0.089
     compare: at_most

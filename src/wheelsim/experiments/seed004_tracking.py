@@ -14,7 +14,11 @@ Metrics per case (per run), on the tracking loop's ticks:
 - ``valid_fraction``: share of control cycles with an estimate (from the first detection on);
 - ``tracker_rmse`` / ``raw_rmse``: position RMSE against the truth of the tracker's estimate
   predicted to "now" and of the latest raw detection to have arrived; ``tracker_to_raw`` their ratio
-  (the issue: <= 0.5);
+  (the issue: <= 0.5). The tracker's estimate is ALWAYS its own constant-velocity prediction to now
+  (the paper's), in every case: with ``position.predict: model`` the controller feeds back another
+  pose (moved on by its model velocity), but these metrics do not use it;
+- ``tracker_rmse_visible`` / ``raw_rmse_visible`` / ``tracker_to_raw_visible``: the same outside
+  the occlusion windows (inside them the raw detection is stale and the ratio flatters the tracker);
 - ``occlusion_error_max``: the tracker's largest position error inside the occlusion windows;
 - ``late_fraction``: share of packets that arrived after a packet captured later (reconstructed
   from the recorded outbox);
@@ -130,7 +134,8 @@ class Loop(waypoints.Loop):
 
     metric_units = {**waypoints.Loop.metric_units, "valid_fraction": "", "tracker_rmse": "m", "raw_rmse": "m",
                     "tracker_to_raw": "", "occlusion_error_max": "m", "late_fraction": "", "drop_to_refilter": "",
-                    "in_order": "", "refiltered": "", "dropped": "", "tracker_rmse_visible": "m"}
+                    "in_order": "", "refiltered": "", "dropped": "", "tracker_rmse_visible": "m",
+                    "raw_rmse_visible": "m", "tracker_to_raw_visible": ""}
 
     def check(self, cfg: Config, comps: dict) -> list[tuple[tuple, str]]:
         problems = super().check(cfg, comps)
@@ -185,6 +190,11 @@ class Loop(waypoints.Loop):
                          occlusion_error_max=float(est_err[occl].max()) if occl.any() else 0.0,
                          late_fraction=late_fraction(res.time, res["vision_packets"][b], cfg.vision.capacity))
                 m["tracker_to_raw"] = m["tracker_rmse"] / m["raw_rmse"]
+                # outside the occlusion windows (where the latest raw detection is not simply stale)
+                vis = ~occl
+                m.update(tracker_rmse_visible=float(np.sqrt(np.mean(est_err[vis] ** 2))),
+                         raw_rmse_visible=float(np.sqrt(np.mean(raw_err[vis] ** 2))))
+                m["tracker_to_raw_visible"] = m["tracker_rmse_visible"] / m["raw_rmse_visible"]
                 per_run.append(m)
             for k in per_run[0]:
                 metrics[f"{case}.{k}"] = np.array([m[k] for m in per_run])
