@@ -87,7 +87,7 @@ def main(runs: int = 16) -> None:
         ("paper prediction, but k_d on the tracker's velocity", variant(paper, position={"damp": "measured"}), None, 0.0),
     ]
     print(f"| case ({runs} runs, seed 4) | path RMSE [mm] | max [mm] (mean / worst run) | waypoint miss [mm] | "
-          "in order | fed pose RMSE [mm] | fed velocity RMSE [m/s] |")
+          "in order | tracker pose RMSE [mm] | tracker velocity RMSE [m/s] |")
     print("|---|---|---|---|---|---|---|")
     for label, cfg, stand_in, lat in cases:
         r = run_case(cfg, runs, stand_in, lat)
