@@ -101,7 +101,7 @@ def exact_linearisation_kernel(tick, t, state, params, noise, table, reference, 
     """Kernel of :class:`ExactLinearisationController`.
 
     params = [tau, k_p (3), k_d (3), u_max (3), offset, model in eq. 18 (1/0), model in the damping
-    term (1/0), 1 - exp(-period / tau), period, ring size N]; state: see ``_RING``.
+    term (1/0), 1 - exp(-period / tau), period, ring size N, use ``capture`` (1/0)]; state: see ``_RING``.
     ``reference`` = [p_ref (3), v_ref (3), a_ref (3)], ``pose`` = [x, y, phi], ``velocity`` the global
     velocity [x', y', phi'] from index ``offset`` on (3 when it is the plant state, else 0); writes
     the robot-frame velocity command, clipped per axis to u_max. With the model flags, v_m (eq. 14's
@@ -128,7 +128,7 @@ def exact_linearisation_kernel(tick, t, state, params, noise, table, reference, 
     px = pose[0]
     py = pose[1]
     pphi = pose[2]
-    if capture.shape[0] >= 4:
+    if capture.shape[0] >= 4 and params[16] > 0.5:
         if _model_position_at(state, n, capture[3], vector_view(state, 0, 3)):
             px = capture[0] + state[7] - state[0]
             py = capture[1] + state[8] - state[1]
@@ -197,6 +197,9 @@ class ExactLinearisationController(KernelBlockMixin):
         back is then that pose moved on by the integral of v_m since t_c (command-aided prediction to
         now, not in the 2012 paper; ER-Force's later tracker predicts with its radio commands),
         instead of the ``pose`` input (the tracker's constant-velocity prediction).
+    use_capture
+        Whether ``capture``, when wired, replaces ``pose`` (a parameter, not a wiring: a loop that
+        wires it but feeds back ``pose`` shares its compiled code with one that uses it).
     """
 
     kernel = staticmethod(exact_linearisation_kernel)
@@ -204,12 +207,12 @@ class ExactLinearisationController(KernelBlockMixin):
     def __init__(self, period: float, tau: float, kp, kd, command_limit=(3.0, 3.0, 10.0), reference: str = "trajectory",
                  pose: str = "pose_estimate", velocity: str = "velocity_global_estimate",
                  output: str = "velocity_command", name: str = "position_controller", linearise: str = "measured",
-                 damp: str = "measured", capture: str | None = None) -> None:
+                 damp: str = "measured", capture: str | None = None, use_capture: bool = True) -> None:
         if not tau > 0:
             raise ValueError("tau must be > 0")
         if linearise not in ("measured", "model") or damp not in ("measured", "model"):
             raise ValueError("linearise and damp must be 'measured' or 'model'")
-        self.linearise, self.damp = linearise, damp
+        self.linearise, self.damp, self.use_capture = linearise, damp, bool(use_capture)
         self.name, self.period, self.latency, self.tau = name, float(period), 0.0, float(tau)
         self.kp = np.broadcast_to(np.asarray(kp, float), (3,)).copy()
         self.kd = np.broadcast_to(np.asarray(kd, float), (3,)).copy()
@@ -227,7 +230,7 @@ class ExactLinearisationController(KernelBlockMixin):
     def kernel_setup(self, batch: int) -> KernelSetup:
         offset = 3.0 if self._kernel_inputs[2] == "state" else 0.0
         flags = [1.0 if self.linearise == "model" else 0.0, 1.0 if self.damp == "model" else 0.0,
-                 -np.expm1(-self.period / self.tau), self.period, float(MODEL_HISTORY)]
+                 -np.expm1(-self.period / self.tau), self.period, float(MODEL_HISTORY), 1.0 if self.use_capture else 0.0]
         row = np.concatenate([[self.tau], self.kp, self.kd, self.limit, [offset], flags])
         size = _RING + 4 * MODEL_HISTORY
         return KernelSetup(np.zeros((batch, size)), np.tile(row, (batch, 1)), {self.output: np.zeros((batch, 3))})

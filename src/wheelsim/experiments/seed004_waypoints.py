@@ -91,7 +91,7 @@ class Config(CommonConfig):
         tau = p.tau if p.tau is not None else 1.0 / self.control.feedforward_gains[0]
         return ExactLinearisationController(p.period, tau, [g[0] for g in gains], [g[1] for g in gains],
                                             p.command_limit, pose=pose, velocity=velocity, linearise=p.linearise,
-                                            damp=p.damp, capture=capture if p.predict == "model" else None)
+                                            damp=p.damp, capture=capture, use_capture=p.predict == "model")
 
 
 def path_metrics(time: np.ndarray, state: np.ndarray, reference: np.ndarray, trajectory: WaypointTrajectory,
