@@ -32,6 +32,8 @@ pooled. The claims of the issue are computed as metrics, not assumed:
   feedback-only RMSE, summed over the axes;
 - ``claims.<fusion>.worst_corner_ratio``: the largest over the axes of RMSE_2DOF / RMSE_FB against
   the command at that corner (the issue: <= 1, feed-forward no worse there on any axis);
+- ``<fusion>.corner_ratio.<corner>.<axis>``: RMSE_2DOF / RMSE_FB against the command, pooled, for
+  every robot and axis (the two ratios above and below are read off these);
 - ``claims.<fusion>.max_corner_ratio``: the same ratio's largest value over every corner (no claim:
   where a corner makes the robot STRONGER than modelled, the feedback-only loop turns the extra
   strength into more acceleration than the budget, while the 2DOF keeps to its planned reference;
@@ -253,6 +255,8 @@ class Loop:
                 for j, axis in enumerate(AXES):
                     put(f"{fusion}.{structure}.pooled.nominal.rmse_command_{axis}", pooled[structure][0][0, j])
                     put(f"{fusion}.{structure}.pooled.nominal.rmse_rate_limited_{axis}", pooled[structure][1][0, j])
+                    put(f"{fusion}.{structure}.pooled.worst.rmse_command_{axis}", pooled[structure][0][1:, j].max())
+                    put(f"{fusion}.{structure}.pooled.worst.rmse_rate_limited_{axis}", pooled[structure][1][1:, j].max())
             two, fb = pooled["two_dof"], pooled["feedback_only"]
             put(f"claims.{fusion}.rotation_rmse_reduction", 1 - two[0][0, 2] / fb[0][0, 2])
             put(f"claims.{fusion}.translation_rmse_reduction", min(1 - two[1][0, j] / fb[1][0, j] for j in (0, 1)))
@@ -263,6 +267,10 @@ class Loop:
             put(f"claims.{fusion}.worst_corner", worst + 1)
             put(f"claims.{fusion}.worst_corner_ratio", (two[0][1 + worst] / fb[0][1 + worst]).max())
             put(f"claims.{fusion}.max_corner_ratio", (two[0][1:] / fb[0][1:]).max())
+            # every corner's and axis's ratio (the two claims above are read off these)
+            for c, corner in enumerate(CORNERS):
+                for j, axis in enumerate(AXES):
+                    put(f"{fusion}.corner_ratio.{corner}.{axis}", two[0][c, j] / fb[0][c, j])
         return results, metrics
 
     # ------------------------------------------------------------------ output
@@ -276,10 +284,12 @@ class Loop:
                 for corner in ("nominal", "worst"):
                     for axis in AXES:
                         key = f"{fusion}.{structure}"
-                        rows.append([structure, corner, axis,
+                        rows.append([structure, "nominal" if corner == "nominal" else "max of 4 corners", axis,
                                      f"{m[f'{key}.steps.{corner}.rise_time_{axis}'] * 1e3:.0f}",
                                      f"{m[f'{key}.steps.{corner}.overshoot_pct_{axis}']:.1f}",
                                      f"{max(m[f'{key}.{p}.{corner}.peak_voltage'] for p in PROFILES):.1f}",
+                                     f"{m[f'{key}.pooled.{corner}.rmse_command_{axis}']:.4f}",
+                                     f"{m[f'{key}.pooled.{corner}.rmse_rate_limited_{axis}']:.4f}",
                                      f"{m[f'{key}.random.{corner}.rmse_command_{axis}']:.4f}",
                                      f"{m[f'{key}.random.{corner}.rmse_rate_limited_{axis}']:.4f}",
                                      f"{m[f'{key}.ramp_turn.{corner}.rmse_rate_limited_{axis}']:.4f}"])
@@ -289,10 +299,14 @@ class Loop:
                     f"{m[f'claims.{fusion}.translation_rmse_reduction']:+.2f}, worst-corner ratio "
                     f"{m[f'claims.{fusion}.worst_corner_ratio']:.2f} at corner "
                     f"{CORNERS[int(m[f'claims.{fusion}.worst_corner'])]} (largest over all corners "
-                    f"{m[f'claims.{fusion}.max_corner_ratio']:.2f})")
+                    f"{m[f'claims.{fusion}.max_corner_ratio']:.2f}). Pooled = ramp-turn and random together (the "
+                    f"claims' basis); 'max of 4 corners' is each entry's largest over the four corners (not one corner). "
+                    f"2DOF/FB pooled RMSE against the command per corner (x, y, omega): "
+                    + "; ".join(f"{c} " + ", ".join(f"{m[f'{fusion}.corner_ratio.{c}.{a}']:.2f}" for a in AXES)
+                                for c in CORNERS))
             out.append(head + "\n\n" + table(
-                ["structure", "robot", "axis", "rise [ms]", "overshoot [%]", "peak U [V]", "random RMSE cmd",
-                 "random RMSE rate-lim.", "ramp-turn RMSE rate-lim."], rows))
+                ["structure", "robot", "axis", "rise [ms]", "overshoot [%]", "peak U [V]", "pooled RMSE cmd",
+                 "pooled RMSE rate-lim.", "random RMSE cmd", "random RMSE rate-lim.", "ramp-turn RMSE rate-lim."], rows))
         return out
 
     def figures(self, outcome, folder: Path) -> list[Path]:
