@@ -18,6 +18,10 @@
 # the controllers keep the nominal model. Choices that are ours (not in the paper): K_ff = 40 1/s,
 # the budget (4 m/s^2, 40 rad/s^2), IMU noise (MPU-class: 2e-3 rad/s, 0.1 m/s^2 per 1 kHz sample,
 # 98 Hz low-pass), the 10 A current limit, the yaw inertia (uniform disc).
+# Caveat (measured, docs/seed004_velocity_control.md): the voltage budget is NOT the same for both:
+# the 2DOF plans v_d within voltage_fraction x U_max (19.2 V), the feedback-only loop drives up to
+# 24 V. Seed 4's random sequence stays inside 19.2 V; of seeds 1-12, the three whose commands leave
+# that envelope (7, 8, 11) fail the Hall-sensing claims below.
 name: seed004_velocity_control
 description: >
   ER-Force SSL robot, velocity control: two-degree-of-freedom (feed-forward + state controller) against
