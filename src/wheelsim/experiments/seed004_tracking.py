@@ -36,7 +36,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 from pydantic import Field
 
@@ -224,6 +223,8 @@ class Loop(waypoints.Loop):
     def figures(self, outcome, folder: Path) -> list[Path]:
         cfg: Config = outcome.scenario.config
         res: Result = outcome.results["refilter"]
+        import matplotlib.pyplot as plt  # here for speed: validating a config imports this module (issue 12)
+
         fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 5))
         ax.plot(res["trajectory"][0, :, 0], res["trajectory"][0, :, 1], color="0.5", lw=1.5, label="planned")
         ax.plot(res["state"][0, :, 0], res["state"][0, :, 1], lw=1.0, label="robot (true)")

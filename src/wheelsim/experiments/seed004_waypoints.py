@@ -21,7 +21,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 from pydantic import Field
 
@@ -185,6 +184,8 @@ class Loop:
         cfg: Config = outcome.scenario.config
         res: Result = outcome.results["path"]
         plan = cfg.planner.plan()
+        import matplotlib.pyplot as plt  # here for speed: validating a config imports this module (issue 12)
+
         fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 5))
         pts = plan.points
         ax.plot(pts[:, 0], pts[:, 1], "k:", lw=0.8, label="linear intercepts")
