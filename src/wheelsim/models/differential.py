@@ -37,11 +37,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import cfunc, njit
+from numba import njit
 
 from ._params import Column, ParameterLayout, batch_size_of
 from .motor import MOTOR_LAYOUT, SEED001_LEFT_MOTOR, DCMotorParams
-from .signature import DERIV_SIGNATURE
+from .signature import LazyDeriv, deriv_getattr
 
 __all__ = [
     "DIFFDRIVE_LAYOUT",
@@ -60,9 +60,9 @@ __all__ = [
     "body_velocity_run",
     "wheel_speeds_run",
     "diffdrive_rhs",
-    "diffdrive_deriv",
+    "diffdrive_deriv",  # noqa: F822  (built on first use: __getattr__ below)
     "unicycle_rhs",
-    "unicycle_deriv",
+    "unicycle_deriv",  # noqa: F822  (built on first use: __getattr__ below)
 ]
 
 STATE_NAMES = ("x", "y", "theta", "v", "omega", "phi_right", "phi_left")
@@ -359,10 +359,13 @@ def diffdrive_rhs(t, x, u, p, out):
     out[6] = w_l
 
 
-@cfunc(DERIV_SIGNATURE, cache=True)
-def diffdrive_deriv(t, x, u, p, out):
+def _diffdrive_deriv(t, x, u, p, out):
     """:func:`diffdrive_rhs` as the engine's compiled-function plant derivative."""
     diffdrive_rhs(t, x, u, p, out)
+
+
+#: The engine's cfunc of :func:`_diffdrive_deriv`, built on first use (``diffdrive_deriv``, ``Plant.deriv``).
+_DIFFDRIVE_DERIV = LazyDeriv(_diffdrive_deriv)
 
 
 class DifferentialDrivePlant:
@@ -382,7 +385,7 @@ class DifferentialDrivePlant:
     state_names = STATE_NAMES
     state_units = STATE_UNITS
     input_size = 2
-    deriv = diffdrive_deriv
+    deriv = _DIFFDRIVE_DERIV
     rhs = staticmethod(diffdrive_rhs)
 
     def __init__(self, params: DifferentialDriveParams, initial_pose=(0.0, 0.0, 0.0), input_signal: str = "voltage"):
@@ -410,10 +413,13 @@ def unicycle_rhs(t, x, u, p, out):
     out[2] = u[1]
 
 
-@cfunc(DERIV_SIGNATURE, cache=True)
-def unicycle_deriv(t, x, u, p, out):
+def _unicycle_deriv(t, x, u, p, out):
     """:func:`unicycle_rhs` as the engine's compiled-function plant derivative."""
     unicycle_rhs(t, x, u, p, out)
+
+
+#: The engine's cfunc of :func:`_unicycle_deriv`, built on first use (``unicycle_deriv``, ``Plant.deriv``).
+_UNICYCLE_DERIV = LazyDeriv(_unicycle_deriv)
 
 
 class UnicyclePlant:
@@ -426,7 +432,7 @@ class UnicyclePlant:
     state_names = ("x", "y", "theta")
     state_units = ("m", "m", "rad")
     input_size = 2
-    deriv = unicycle_deriv
+    deriv = _UNICYCLE_DERIV
     rhs = staticmethod(unicycle_rhs)
 
     def __init__(self, initial_pose=(0.0, 0.0, 0.0), input_signal: str = "velocity_command"):
@@ -438,3 +444,6 @@ class UnicyclePlant:
 
     def initial_state(self, batch: int) -> np.ndarray:
         return np.array(np.broadcast_to(self.initial_pose, (batch, 3)), dtype=float)
+
+
+__getattr__ = deriv_getattr(__name__, diffdrive_deriv=_DIFFDRIVE_DERIV, unicycle_deriv=_UNICYCLE_DERIV)

@@ -23,10 +23,10 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 import numpy as np
-from numba import cfunc, njit
+from numba import njit
 
 from ._params import Column, ParameterLayout, as_batch, batch_size_of
-from .signature import DERIV_SIGNATURE
+from .signature import LazyDeriv, deriv_getattr
 
 __all__ = [
     "MOTOR_LAYOUT",
@@ -36,9 +36,9 @@ __all__ = [
     "BenchMotorPlant",
     "SEED001_LEFT_MOTOR",
     "motor_rhs",
-    "motor_deriv",
+    "motor_deriv",  # noqa: F822  (built on first use: __getattr__ below)
     "bench_motor_rhs",
-    "bench_motor_deriv",
+    "bench_motor_deriv",  # noqa: F822  (built on first use: __getattr__ below)
 ]
 
 
@@ -197,10 +197,13 @@ def motor_rhs(t, x, u, p, out):
     out[1] = x[0]
 
 
-@cfunc(DERIV_SIGNATURE, cache=True)
-def motor_deriv(t, x, u, p, out):
+def _motor_deriv(t, x, u, p, out):
     """:func:`motor_rhs` as the engine's compiled-function plant derivative."""
     motor_rhs(t, x, u, p, out)
+
+
+#: The engine's cfunc of :func:`_motor_deriv`, built on first use (``motor_deriv``, ``Plant.deriv``).
+_MOTOR_DERIV = LazyDeriv(_motor_deriv)
 
 
 class MotorPlant:
@@ -225,7 +228,7 @@ class MotorPlant:
     state_names = ("speed", "angle")
     state_units = ("rad/s", "rad")
     input_size = 1
-    deriv = motor_deriv
+    deriv = _MOTOR_DERIV
     rhs = staticmethod(motor_rhs)
 
     def __init__(
@@ -266,10 +269,13 @@ def bench_motor_rhs(t, x, u, p, out):
     out[1] = x[0]
 
 
-@cfunc(DERIV_SIGNATURE, cache=True)
-def bench_motor_deriv(t, x, u, p, out):
+def _bench_motor_deriv(t, x, u, p, out):
     """:func:`bench_motor_rhs` as the engine's compiled-function plant derivative."""
     bench_motor_rhs(t, x, u, p, out)
+
+
+#: The engine's cfunc of :func:`_bench_motor_deriv`, built on first use (``bench_motor_deriv``, ``Plant.deriv``).
+_BENCH_MOTOR_DERIV = LazyDeriv(_bench_motor_deriv)
 
 
 class BenchMotorPlant(MotorPlant):
@@ -286,7 +292,7 @@ class BenchMotorPlant(MotorPlant):
 
     name = "bench_motor"
     input_size = 2
-    deriv = bench_motor_deriv
+    deriv = _BENCH_MOTOR_DERIV
     rhs = staticmethod(bench_motor_rhs)
 
     def __init__(
@@ -297,3 +303,6 @@ class BenchMotorPlant(MotorPlant):
         input_signal: str = "bench_command",
     ) -> None:
         super().__init__(params, load_torque=load_torque, initial_speed=initial_speed, input_signal=input_signal)
+
+
+__getattr__ = deriv_getattr(__name__, motor_deriv=_MOTOR_DERIV, bench_motor_deriv=_BENCH_MOTOR_DERIV)

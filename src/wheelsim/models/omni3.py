@@ -104,7 +104,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numba import cfunc, njit
+from numba import njit
 
 from .omni3_matrices import (
     _HALF_PI,
@@ -121,20 +121,20 @@ from .omni3_params import (
     Omni3Disturbance,
     Omni3Params,
 )
-from .signature import DERIV_SIGNATURE
+from .signature import LazyDeriv, deriv_getattr
 
 __all__ = [
     "Omni3Plant",
     "WHEEL_PLACEMENT_ANGLES",
     "STATE_NAMES",
     "STATE_UNITS",
-    "omni3_deriv",
+    "omni3_deriv",  # noqa: F822  (built on first use: __getattr__ below)
     "omni3_plant_rhs",
     "omni3_rhs",
     "MAX_EVENTS",
     "DisturbanceEvent",
     "omni3_event_rhs",
-    "omni3_event_deriv",
+    "omni3_event_deriv",  # noqa: F822  (built on first use: __getattr__ below)
     "Omni3EventPlant",
 ]
 
@@ -307,10 +307,13 @@ def omni3_plant_rhs(t, x, u, p, out):
     omni3_rhs(t, x, u, p, p[_CONST_X], p[_CONST_Y], p[_CONST_Z], out)
 
 
-@cfunc(DERIV_SIGNATURE, cache=True)
-def omni3_deriv(t, x, u, p, out):
+def _omni3_deriv(t, x, u, p, out):
     """The engine's kernel (DERIV_SIGNATURE) around :func:`omni3_plant_rhs`."""
     omni3_plant_rhs(t, x, u, p, out)
+
+
+#: The engine's cfunc of :func:`_omni3_deriv`, built on first use (``omni3_deriv``, ``Plant.deriv``).
+_OMNI3_DERIV = LazyDeriv(_omni3_deriv)
 
 
 class Omni3Plant:
@@ -336,7 +339,7 @@ class Omni3Plant:
     state_names = STATE_NAMES
     state_units = STATE_UNITS
     input_size = 3
-    deriv = omni3_deriv
+    deriv = _OMNI3_DERIV
     rhs = omni3_plant_rhs
 
     def __init__(
@@ -436,10 +439,13 @@ def omni3_event_rhs(t, x, u, p, out):
     omni3_rhs(t, x, u, p, dx, dy, dz, out)
 
 
-@cfunc(DERIV_SIGNATURE, cache=True)
-def omni3_event_deriv(t, x, u, p, out):
+def _omni3_event_deriv(t, x, u, p, out):
     """The engine's kernel (DERIV_SIGNATURE) for :func:`omni3_event_rhs`; disk-cached like omni3's."""
     omni3_event_rhs(t, x, u, p, out)
+
+
+#: The engine's cfunc of :func:`_omni3_event_deriv`, built on first use (``omni3_event_deriv``, ``Plant.deriv``).
+_OMNI3_EVENT_DERIV = LazyDeriv(_omni3_event_deriv)
 
 
 class Omni3EventPlant(Omni3Plant):
@@ -460,7 +466,7 @@ class Omni3EventPlant(Omni3Plant):
     # With no events the event kernel computes exactly the plain model (the constant disturbance
     # is copied, no pulse is added: tests/test_seed000_loop.py), so the plant always uses it and a
     # case with pulses and one without share one fused loop.
-    deriv = omni3_event_deriv
+    deriv = _OMNI3_EVENT_DERIV
     rhs = omni3_event_rhs
 
     def parameter_matrix(self, batch: int) -> np.ndarray:
@@ -496,3 +502,6 @@ class Omni3EventPlant(Omni3Plant):
         for ev in self.events:
             out |= ev.active(t)
         return out
+
+
+__getattr__ = deriv_getattr(__name__, omni3_deriv=_OMNI3_DERIV, omni3_event_deriv=_OMNI3_EVENT_DERIV)

@@ -12,20 +12,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import cfunc, njit
+from numba import njit
 
 from ._params import Column, ParameterLayout
 from .omni3 import STATE_NAMES, STATE_UNITS, Omni3Plant
 from .omni3_matrices import SQRT3_2
 from .omni3_params import REFERENCE_OMNI3, Omni3Params
-from .signature import DERIV_SIGNATURE
+from .signature import LazyDeriv, deriv_getattr
 
 __all__ = [
     "OMNI3_LUMPED_LAYOUT",
     "LumpedCoefficients",
     "lumped_coefficients",
     "omni3_lumped_rhs",
-    "omni3_lumped_deriv",
+    "omni3_lumped_deriv",  # noqa: F822  (built on first use: __getattr__ below)
     "Omni3LumpedPlant",
 ]
 
@@ -128,10 +128,13 @@ def omni3_lumped_rhs(t, x, u, p, out):
     out[8] = (vx + ell * w) / r
 
 
-@cfunc(DERIV_SIGNATURE, cache=True)
-def omni3_lumped_deriv(t, x, u, p, out):
+def _omni3_lumped_deriv(t, x, u, p, out):
     """:func:`omni3_lumped_rhs` as the engine's compiled-function plant derivative."""
     omni3_lumped_rhs(t, x, u, p, out)
+
+
+#: The engine's cfunc of :func:`_omni3_lumped_deriv`, built on first use (``omni3_lumped_deriv``, ``Plant.deriv``).
+_OMNI3_LUMPED_DERIV = LazyDeriv(_omni3_lumped_deriv)
 
 
 class Omni3LumpedPlant:
@@ -146,7 +149,7 @@ class Omni3LumpedPlant:
     state_names = STATE_NAMES
     state_units = STATE_UNITS
     input_size = 3
-    deriv = omni3_lumped_deriv
+    deriv = _OMNI3_LUMPED_DERIV
     rhs = staticmethod(omni3_lumped_rhs)
 
     def __init__(
@@ -170,3 +173,6 @@ class Omni3LumpedPlant:
 
     def initial_state(self, batch: int) -> np.ndarray:
         return Omni3Plant.initial_state(self, batch)  # same layout
+
+
+__getattr__ = deriv_getattr(__name__, omni3_lumped_deriv=_OMNI3_LUMPED_DERIV)

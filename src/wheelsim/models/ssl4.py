@@ -25,12 +25,12 @@ accelerations follow from d/dt (T^T v_R) = T^T (v_R' + omega [-v_y, v_x, 0]). Tr
 from __future__ import annotations
 
 import numpy as np
-from numba import cfunc, njit
+from numba import njit
 
-from .signature import DERIV_SIGNATURE
+from .signature import LazyDeriv, deriv_getattr
 from .ssl4_params import ERFORCE_ROBOT, SSL4_LAYOUT, SSL4Params
 
-__all__ = ["STATE_NAMES", "STATE_UNITS", "SSL4Plant", "ssl4_rhs", "ssl4_deriv", "ssl4_body_acceleration_run"]
+__all__ = ["STATE_NAMES", "STATE_UNITS", "SSL4Plant", "ssl4_rhs", "ssl4_deriv", "ssl4_body_acceleration_run"]  # noqa: F822  (ssl4_deriv: built on first use, __getattr__ below)
 
 STATE_NAMES = ("x", "y", "phi", "x_dot", "y_dot", "phi_dot", "i_1", "i_2", "i_3", "i_4",
                "theta_1", "theta_2", "theta_3", "theta_4")
@@ -132,10 +132,13 @@ def ssl4_rhs(t, x, u, p, out):
     out[4] = s * ax + c * ay
 
 
-@cfunc(DERIV_SIGNATURE, cache=True)
-def ssl4_deriv(t, x, u, p, out):
+def _ssl4_deriv(t, x, u, p, out):
     """The engine's kernel (DERIV_SIGNATURE) around :func:`ssl4_rhs`."""
     ssl4_rhs(t, x, u, p, out)
+
+
+#: The engine's cfunc of :func:`_ssl4_deriv`, built on first use (``ssl4_deriv``, ``Plant.deriv``).
+_SSL4_DERIV = LazyDeriv(_ssl4_deriv)
 
 
 class SSL4Plant:
@@ -157,7 +160,7 @@ class SSL4Plant:
     state_names = STATE_NAMES
     state_units = STATE_UNITS
     input_size = 4
-    deriv = ssl4_deriv
+    deriv = _SSL4_DERIV
     rhs = ssl4_rhs
 
     def __init__(self, params: SSL4Params = ERFORCE_ROBOT, initial_pose=(0.0, 0.0, 0.0),
@@ -175,3 +178,6 @@ class SSL4Plant:
         x0[:, 0:3] = np.broadcast_to(self.initial_pose, (batch, 3))
         x0[:, 3:6] = np.broadcast_to(self.initial_velocity, (batch, 3))
         return x0
+
+
+__getattr__ = deriv_getattr(__name__, ssl4_deriv=_SSL4_DERIV)
