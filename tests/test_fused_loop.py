@@ -206,7 +206,7 @@ def test_the_cache_key_follows_every_kernel_and_intrinsic_it_inlines():
         text = original_getsource(obj)
         return text + "# edited\n" if obj in (target,) else text
 
-    for target in (eso_step_run.py_func, views.matrix_view._defn):
+    for target in (eso_step_run.py_func, views.matrix_view._defn):  # noqa: B007  (read by edited())
         codegen.inspect.getsource = edited
         try:
             assert codegen.kernel_fingerprint(eso_block_kernel) != base

@@ -56,7 +56,6 @@ from ..scenario.registry import registry
 from ..scenario.schema import CommonConfig, Strict, step_problems
 from ..sim import Result, Simulator
 from .seed004_velocity_loop import (
-    FUSIONS,
     STRUCTURES,
     LoopSettings,
     build_velocity_loop,

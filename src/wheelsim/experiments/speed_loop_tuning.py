@@ -444,7 +444,7 @@ class Loop:
         m = step_response_metrics(res.time, res["state.speed"], res["voltage.motor"], ref.speed, ref.step_time,
                                   np.tile(tcs, n))
         m["kp"], m["ti"] = kp, ti
-        for i, (name, tc, a) in enumerate(cases):
+        for i, (name, _tc, a) in enumerate(cases):
             for key in _CASE_METRICS:
                 if key == "time_constant" and np.isfinite(a):
                     continue  # a ramp's 63 % time is not a time constant
@@ -534,7 +534,7 @@ class Loop:
         limit = float(cfg.motor.voltage_limit)
         for j, tc in enumerate(tcs):
             ax_w, ax_v = axes[0, j], axes[1, j]
-            for i, (name, tc_i, a) in enumerate(cases):
+            for i, (_name, tc_i, a) in enumerate(cases):
                 if tc_i != tc:
                     continue
                 style = "-" if not np.isfinite(a) else "--"

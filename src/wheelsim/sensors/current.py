@@ -29,7 +29,6 @@ with an envelope that beats at 2 (f_s/2 - f_a) = 0.392 Hz.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np

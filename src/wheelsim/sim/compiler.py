@@ -142,7 +142,7 @@ def _source(st: LoopStructure, sz: LoopSizes, nrt: bool = False) -> tuple[str, l
     L.append("k = 0")
     L.append("while True:")
     W = []  # inside the while loop
-    for i, (_, ins, outs, noise, table, latent) in enumerate(st.blocks):
+    for i, (_, _ins, outs, _noise, _table, latent) in enumerate(st.blocks):
         if latent:
             W.append(f"while dl_{i} < tk_{i} and dl_{i} * per_{i} + lat_{i} <= k:")
             W.append(f"    slot = dl_{i} % ns_{i}")
@@ -192,7 +192,7 @@ def _source(st: LoopStructure, sz: LoopSizes, nrt: bool = False) -> tuple[str, l
             "    elif s == 3:",
             "        ts = t + dt",
             f"        for i in range({n}):",
-            f"            tmp[i] = x[i] + dt * k3[i]",
+            "            tmp[i] = x[i] + dt * k3[i]",
             "    else:",
             "        ts = t + 0.5 * dt",
             f"        for i in range({n}):",
