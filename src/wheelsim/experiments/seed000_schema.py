@@ -16,7 +16,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from ..scenario.blocks import DisturbanceSection, TargetSection
+from ..scenario.blocks_seed000 import DisturbanceSection, TargetSection
 from ..scenario.component_spec import ComponentSpec
 from ..scenario.schema import CommonConfig, Strict
 from .seed000_closed_loop import bryson_weights

@@ -5,44 +5,32 @@ Each ``*Block`` model is the schema of one block type's keys: its timing (``peri
 reads and writes. A field that names a signal is marked ``signal="input"`` or ``"output"`` (and
 an output prefix ``"output_prefix"``) in its schema, so the loop can check the wiring key by key.
 The builders construct the library's own blocks; nothing here computes anything.
+
+This module holds the shared machinery (:class:`BlockBase`, the signal-field markers) and the
+generic plants and blocks; the paper-specific ones register from ``blocks_seed000`` ... ``blocks_seed004``.
 """
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Any
 
-from pydantic import Field, NonNegativeFloat, PositiveFloat, field_validator, model_validator
+from pydantic import Field, NonNegativeFloat, PositiveFloat
 
 from ..control.disturbance_rejection import DisturbanceRejectionController
-from ..control.kinematic import MartinsTanhController, WheelSpeedReference
-from ..control.open_loop import OpenLoopVelocity
 from ..control.pi import PIController
 from ..control.static_gain import StaticGain
-from ..errors import ConfigError
 from ..estimation.cv_kalman import ConstantVelocityKalmanBlock
 from ..estimation.eso import ExtendedStateObserver
-from ..estimation.odometry import Odometry, PoseSensor
 from ..models.differential import DifferentialDrivePlant, UnicyclePlant
-from ..models.omni3 import MAX_EVENTS, DisturbanceEvent, Omni3EventPlant
-from ..models.omni3_params import Omni3Disturbance
-from ..planning.delayed import Delayed
-from ..planning.paths import Path as ReferencePath
 from ..planning.setpoints import Setpoint
-from ..planning.target_reference import TargetReference
-from ..planning.targets import SEED000_START_POSE, WaypointTarget, ten_targets
 from ..sensors.encoder import HallEncoder
-from ..sensors.pose import NoisyPoseSensor, TargetSensor
-from .component_spec import ComponentSpec
-from .components import DifferentialDriveConfig, Omni3RobotConfig, UnicycleConfig
+from ..sensors.pose import NoisyPoseSensor
+from .components import DifferentialDriveConfig, UnicycleConfig
 from .registry import registry
-from .schema import Strict, validate_section
+from .schema import Strict
 
 __all__ = [
-    "EventSection",
-    "DisturbanceSection",
-    "Omni3PlantConfig",
-    "TargetSection",
-    "BlockBase",
+        "BlockBase",
     "SetpointBlock",
     "StaticGainBlock",
     "HallEncoderBlock",
@@ -51,13 +39,6 @@ __all__ = [
     "ConstantVelocityKalmanBlockConfig",
     "PIBlock",
     "DisturbanceRejectionBlock",
-    "TargetSensorBlock",
-    "TargetReferenceBlock",
-    "PoseSensorBlock",
-    "OdometryBlock",
-    "MartinsTanhBlock",
-    "OpenLoopVelocityBlock",
-    "WheelSpeedReferenceBlock",
     "signal_fields",
 ]
 
@@ -67,6 +48,8 @@ BLOCKS = registry("block")
 Matrix = float | list[float] | list[list[float]]
 Positive = PositiveFloat  # > 0 (infinity allowed: an unbounded limit)
 NonNegative = NonNegativeFloat
+Vec2 = tuple[float, float]
+Vec3 = tuple[float, float, float]
 #: a gain per channel: one for all, (C,) or per run and channel (B, C) (a tuner's population)
 PerRun = float | list[float] | list[list[float]]
 
@@ -90,58 +73,8 @@ def signal_fields(model: type[Strict]) -> dict[str, str]:
     return out
 
 
+
 # ---------------------------------------------------------------------------------------- plants
-Vec2 = tuple[float, float]
-Vec3 = tuple[float, float, float]
-
-
-class EventSection(Strict):
-    """One force/torque pulse on the robot (:class:`~wheelsim.models.omni3.DisturbanceEvent`)."""
-
-    start: float = Field(..., ge=0, description="[s]")
-    duration: float = Field(..., gt=0, description="[s]")
-    force: Vec2 = Field((0.0, 0.0), description="(F_X, F_Y) world frame [N]")
-    torque: float = Field(0.0, description="tau_z [N m]")
-
-
-class DisturbanceSection(Strict):
-    """``disturbance:``: external force/torque on the omni robot, world frame [N, N, N m].
-
-    d(t) = constant + step [t >= step_time] + sine_amplitude sin(2 pi sine_frequency t + sine_phase)
-    + the pulses of ``events`` that are on at t (:class:`~wheelsim.models.omni3_params.Omni3Disturbance` and
-    :class:`~wheelsim.models.omni3.DisturbanceEvent`).
-    """
-
-    constant: Vec3 = (0.0, 0.0, 0.0)
-    step: Vec3 = Field((0.0, 0.0, 0.0), description="added from step_time on")
-    step_time: float = Field(0.0, ge=0, description="[s]")
-    sine_amplitude: Vec3 = (0.0, 0.0, 0.0)
-    sine_frequency: Vec3 = Field((0.0, 0.0, 0.0), description="[Hz]")
-    sine_phase: Vec3 = Field((0.0, 0.0, 0.0), description="[rad]")
-    events: list[EventSection] = Field(default_factory=list, max_length=MAX_EVENTS,
-                                       description=f"force/torque pulses, at most {MAX_EVENTS}")
-
-    def build(self) -> tuple[Omni3Disturbance, tuple[DisturbanceEvent, ...]]:
-        dist = Omni3Disturbance(constant=self.constant, step=self.step, step_time=self.step_time,
-                                sine_amplitude=self.sine_amplitude, sine_frequency=self.sine_frequency,
-                                sine_phase=self.sine_phase)
-        return dist, tuple(DisturbanceEvent(e.start, e.duration, tuple(e.force), e.torque) for e in self.events)
-
-
-class Omni3PlantConfig(Omni3RobotConfig):
-    """``plant: {type: omni3}``: the seed 000 robot (the keys of ``robot: {type: omni3}``) and the
-    external disturbance acting on it (``disturbance:``, pulses included)."""
-
-    disturbance: DisturbanceSection = Field(default_factory=DisturbanceSection)
-
-
-@PLANTS.register("omni3", Omni3PlantConfig)
-def build_omni3_plant(cfg: Omni3PlantConfig) -> Omni3EventPlant:
-    """Seed 000's three-wheel omni robot (Ren & Ma model) under force/torque pulses; input: the three motor voltages."""
-    dist, events = cfg.disturbance.build()
-    return Omni3EventPlant(cfg.params(), dist, events, initial_pose=cfg.initial_pose)
-
-
 @PLANTS.register("differential_drive", DifferentialDriveConfig)
 def build_differential_drive_plant(cfg: DifferentialDriveConfig) -> DifferentialDrivePlant:
     """Seed 001's motor-driven differential drive; input: the two motor voltages."""
@@ -325,201 +258,3 @@ def build_disturbance_rejection(cfg: DisturbanceRejectionBlock) -> DisturbanceRe
                                           reference_acceleration=cfg.reference_acceleration,
                                           measurement=cfg.measurement, measurement_velocity=cfg.measurement_velocity,
                                           output=cfg.output, name=cfg.name or "disturbance_rejection")
-
-
-# ---------------------------------------------------------------------------------------- targets (seed 000)
-class TargetSection(Strict):
-    """``target:``: a target through waypoints, one every ``leg_time``, on a closed periodic cubic spline
-    (:class:`~wheelsim.planning.targets.WaypointTarget`).
-
-    The waypoints are either given (``waypoints:``) or laid on a zig-zag
-    (:func:`~wheelsim.planning.targets.ten_targets`): the even ones ``radius`` from ``center``, the
-    odd ones ``zigzag`` closer, spread evenly in angle from ``start_angle``.
-    """
-
-    waypoints: list[Vec2] | None = Field(None, min_length=3, description="explicit waypoints [m]; "
-                                         "then leave center, radius, zigzag, start_angle and count out")
-
-    center: Vec2 = Field((0.0, 0.0), description="[m]")
-    radius: float = Field(1.0, gt=0, description="distance of the even waypoints from the centre [m]")
-    zigzag: float = Field(0.2, ge=0, description="odd waypoints sit this much closer to the centre [m]")
-    leg_time: float = Field(2.0, gt=0, description="time between consecutive waypoints [s]")
-    start_angle: float = Field(0.0, description="polar angle of waypoint 0 [rad]")
-    count: int = Field(10, ge=4, description="number of waypoints (even); seed 000: 10")
-
-    @model_validator(mode="after")
-    def _one_way(self):
-        zigzag = {"center", "radius", "zigzag", "start_angle", "count"} & self.model_fields_set
-        if self.waypoints is not None and zigzag:
-            raise ValueError(f"give waypoints or the zig-zag ({', '.join(sorted(zigzag))}), not both")
-        return self
-
-    def build(self) -> WaypointTarget:
-        if self.waypoints is not None:
-            return WaypointTarget(tuple(tuple(p) for p in self.waypoints), self.leg_time)
-        return ten_targets(tuple(self.center), self.radius, self.zigzag, self.leg_time, self.start_angle, self.count)
-
-
-class TargetSensorBlock(BlockBase):
-    """``type: target_sensor``: the target's true position p_T(t) + N(0, sigma_T^2 I) (:class:`~wheelsim.sensors.pose.TargetSensor`)."""
-
-    target: TargetSection = Field(default_factory=TargetSection, description="the target's motion")
-    position_std: float = Field(0.002, ge=0, description="sigma_T [m]; 0: exact (the stream is drawn all the same)")
-    output: str = _output("target_measured", "[x, y] [m]")
-
-
-@BLOCKS.register("target_sensor", TargetSensorBlock)
-def build_target_sensor(cfg: TargetSensorBlock) -> TargetSensor:
-    """Noisy measurement of a moving target's position (seed 000 sec. 4)."""
-    return TargetSensor(cfg.target.build(), cfg.period, cfg.position_std, output=cfg.output, name=cfg.name or "target_sensor")
-
-
-class TargetReferenceBlock(BlockBase):
-    """``type: target_reference``: q_d, q_d', q_d'' from a target (:class:`~wheelsim.planning.target_reference.TargetReference`).
-
-    ``mode: filtered``: a constant-velocity Kalman filter on the target measurements, predicted
-    every ``period`` and corrected every ``measurement_period``: q_d = [p^_T, theta_d],
-    q_d' = [v^_T, 0], q_d'' = 0. ``mode: exact``: p_T, p_T', p_T'' of ``target`` itself (reads no
-    signal). Writes ``reference``, ``reference_velocity``, ``reference_acceleration`` (3 each).
-    """
-
-    target: TargetSection = Field(default_factory=TargetSection, description="the target's motion (mode exact)")
-    heading: float = Field(SEED000_START_POSE[2], description="theta_d, held [rad]")
-    mode: Literal["filtered", "exact"] = "filtered"
-    measurement_period: float = Field(0.02, gt=0, description="correction period of the filter [s], a whole number of periods")
-    acceleration_noise: float = Field(0.5, gt=0, description="sigma_a of the white-acceleration model")
-    measurement_std: float = Field(0.005, gt=0, description="sigma_z the filter assumes [m]")
-    noise_model: Literal["continuous", "discrete"] = "continuous"
-    initial_velocity_std: float = Field(1.0, gt=0, description="prior std of the target velocity [m/s]")
-    measurement: str = _input("target_measured", "the target measurements [x, y] (mode filtered)")
-
-
-@BLOCKS.register("target_reference", TargetReferenceBlock)
-def build_target_reference(cfg: TargetReferenceBlock) -> TargetReference:
-    """Reference q_d, q_d', q_d'' from a target: Kalman-filtered or exact (seed 000 sec. 4)."""
-    block = TargetReference(cfg.target.build(), cfg.period, cfg.heading, cfg.mode, measurement=cfg.measurement,
-                            measurement_period=cfg.measurement_period, acceleration_noise=cfg.acceleration_noise,
-                            measurement_std=cfg.measurement_std, noise_model=cfg.noise_model,
-                            initial_velocity_std=cfg.initial_velocity_std, name=cfg.name or "target_filter")
-    # the filter reads [x, y]; the class (kernel code, planning/target_reference.py) does not declare it yet
-    block.input_shapes = {name: (2,) for name in block.inputs}
-    return block
-
-
-# ---------------------------------------------------------------------------------------- pose, odometry (seed 001)
-class PoseSensorBlock(BlockBase):
-    """``type: pose_sensor``: the plant's true pose, exactly (:class:`~wheelsim.estimation.odometry.PoseSensor`)."""
-
-    pose_states: list[int] = Field([0, 1, 2], min_length=3, max_length=3, description="indices of x, y, theta in the plant state")
-    output: str = _output("pose_estimate", "[x, y, theta] [m, m, rad]")
-
-
-@BLOCKS.register("pose_sensor", PoseSensorBlock)
-def build_pose_sensor(cfg: PoseSensorBlock) -> PoseSensor:
-    """Ideal pose measurement (the controller sees the true pose)."""
-    return PoseSensor(cfg.period, output=cfg.output, name=cfg.name or "pose_sensor", pose_states=tuple(cfg.pose_states))
-
-
-class OdometryBlock(BlockBase):
-    """``type: odometry``: dead reckoning from the measured wheel speeds (:class:`~wheelsim.estimation.odometry.Odometry`).
-
-    With the speeds w_R, w_L held over a period T: v = r (w_R + w_L) / 2, Omega = r (w_R - w_L) / d
-    (seed 001 eq. 18), the pose advanced by the midpoint rule. ``wheel_radius`` and ``track`` are
-    the robot's firmware numbers (the nominal ones, not the plant's true ones).
-    """
-
-    wheel_radius: float = Field(..., gt=0, description="r the firmware assumes [m]")
-    track: float = Field(..., gt=0, description="d, distance between the wheels [m]")
-    initial_pose: Vec3 = Field((0.0, 0.0, 0.0), description="pose the estimate starts from [m, m, rad]")
-    measurement: str = _input("wheel_speed_measured", "[w_R, w_L] [rad/s]")
-    output: str = _output("pose_estimate", "[x, y, theta] [m, m, rad]")
-
-
-@BLOCKS.register("odometry", OdometryBlock)
-def build_odometry(cfg: OdometryBlock) -> Odometry:
-    """Odometry of a differential drive from its wheel speeds (seed 001 Fig. 5, blocks 5-8)."""
-    return Odometry(cfg.wheel_radius, cfg.track, cfg.period, initial_pose=cfg.initial_pose, measurement=cfg.measurement,
-                    output=cfg.output, name=cfg.name or "odometry")
-
-
-# ---------------------------------------------------------------------------------------- along a path (seed 001)
-class _PathBlock(BlockBase):
-    """A block following a registered reference path (``path: {type: line | circle | figure_eight, ...}``)."""
-
-    path: ComponentSpec = Field(..., description="the reference path: a registered path type and its keys")
-    start_delay: float = Field(0.0, ge=0, description="the path starts this late, held at its start point before [s]")
-
-    @model_validator(mode="after")
-    def _check_path(self):
-        try:
-            entry = registry("path").get(self.path.type, key_path=("path", "type"))
-            validate_section(entry.params, self.path.model_extra or {}, path=("path",))
-        except ConfigError as exc:  # reported under this block's key
-            raise ValueError(f"{'.'.join(map(str, exc.key_path))}: {exc.message}") from None
-        return self
-
-    def reference_path(self) -> ReferencePath:
-        """The path object, delayed by ``start_delay`` when that is not 0."""
-        entry = registry("path").get(self.path.type)
-        path = entry.build(validate_section(entry.params, self.path.model_extra or {}, path=("path",)))
-        return Delayed(path, self.start_delay) if self.start_delay else path
-
-
-class MartinsTanhBlock(_PathBlock):
-    """``type: martins_tanh``: the tanh-saturated kinematic controller of the point h (:class:`~wheelsim.control.kinematic.MartinsTanhController`).
-
-    seed 001 eq. (20): [v, Omega] = A^-1 (p_d' + [l_x tanh(k_x e_x / l_x), l_y tanh(k_y e_y / l_y)]),
-    e = p_d - h, h = [x + a cos theta, y + a sin theta]. Also writes ``handle_reference`` p_d(t).
-    """
-
-    handle_distance: float = Field(0.1, description="a, h ahead of the axle [m]; non-zero (eq. 19 is singular at a = 0)")
-    gains: tuple[Positive, Positive] = Field((1.0, 1.0), description="(k_x, k_y) [1/s]")
-    saturation: tuple[Positive, Positive] = Field((0.1, 0.1), description="(l_x, l_y) [m/s]")
-    pose: str = _input("pose_estimate", "[x, y, theta] the controller believes")
-    output: str = _output("velocity_command", "[v, Omega] [m/s, rad/s]")
-
-    @field_validator("handle_distance")
-    @classmethod
-    def _non_zero(cls, value: float) -> float:
-        if value == 0:
-            raise ValueError("must be non-zero: eq. (19) is singular at a = 0")
-        return value
-
-
-@BLOCKS.register("martins_tanh", MartinsTanhBlock)
-def build_martins_tanh(cfg: MartinsTanhBlock) -> MartinsTanhController:
-    """Martins et al. tanh-saturated trajectory controller of the point h (seed 001 eq. 20)."""
-    return MartinsTanhController(cfg.reference_path(), cfg.handle_distance, cfg.gains, cfg.saturation, cfg.period,
-                                 pose=cfg.pose, output=cfg.output, name=cfg.name or "trajectory_controller")
-
-
-class OpenLoopVelocityBlock(_PathBlock):
-    """``type: open_loop_velocity``: [v, Omega] = [|p_d'(t)|, 0] along the path, no feedback (:class:`~wheelsim.control.open_loop.OpenLoopVelocity`)."""
-
-    output: str = _output("velocity_command", "[v, Omega] [m/s, rad/s]")
-
-
-@BLOCKS.register("open_loop_velocity", OpenLoopVelocityBlock)
-def build_open_loop_velocity(cfg: OpenLoopVelocityBlock) -> OpenLoopVelocity:
-    """The path's speed as a straight-ahead command, no position feedback (seed 001 Table 3, mode 2)."""
-    return OpenLoopVelocity(cfg.reference_path(), cfg.period, output=cfg.output, name=cfg.name or "open_loop_command")
-
-
-class WheelSpeedReferenceBlock(BlockBase):
-    """``type: wheel_speed_reference``: [v, Omega] -> wheel speeds (:class:`~wheelsim.control.kinematic.WheelSpeedReference`).
-
-    Inverse of seed 001 eq. (18): w_R = (v + Omega d / 2) / r, w_L = (v - Omega d / 2) / r, with
-    the controller's nominal r and d.
-    """
-
-    wheel_radius: float = Field(..., gt=0, description="r the controller assumes [m]")
-    track: float = Field(..., gt=0, description="d the controller assumes [m]")
-    command: str = _input("velocity_command", "[v, Omega] [m/s, rad/s]")
-    output: str = _output("wheel_speed_reference", "[w_R, w_L] [rad/s]")
-
-
-@BLOCKS.register("wheel_speed_reference", WheelSpeedReferenceBlock)
-def build_wheel_speed_reference(cfg: WheelSpeedReferenceBlock) -> WheelSpeedReference:
-    """Body velocity command to wheel-speed references (inverse seed 001 eq. 18)."""
-    return WheelSpeedReference(cfg.wheel_radius, cfg.track, cfg.period, command=cfg.command, output=cfg.output,
-                               name=cfg.name or "wheel_reference")

@@ -21,6 +21,8 @@ from ..sim import Result, run_generators
 from . import components  # noqa: F401  (registers the components)
 from . import tracking  # noqa: F401  (registers the tracking loop)
 from . import closed_loop  # noqa: F401  (registers the closed_loop loop, its plants and blocks)
+from . import blocks_seed000  # noqa: F401  (registers seed 000's plant and blocks)
+from . import blocks_seed001  # noqa: F401  (registers seed 001's blocks)
 from . import blocks_seed002  # noqa: F401  (registers seed 002's plant and blocks)
 from . import blocks_seed004  # noqa: F401  (registers seed 004's plant and blocks)
 from .registry import did_you_mean, registry
