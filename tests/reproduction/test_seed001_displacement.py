@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from conftest import failed_expectations, metric, run_shipped
-from wheelsim.experiments.displacement_tests import SEED001_TABLE3
+from wheelsim.experiments.displacement_report import SEED001_TABLE3
 
 TESTS = ("test1", "test2", "test3", "test4")
 
