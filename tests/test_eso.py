@@ -11,13 +11,8 @@ from numpy.polynomial import Polynomial
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
-from wheelsim.estimation.eso import (
-    ExtendedStateObserver,
-    continuous_matrices,
-    discrete_matrices,
-    observer_gains,
-    state_names,
-)
+from wheelsim.estimation.eso import ExtendedStateObserver
+from wheelsim.estimation.eso_design import continuous_matrices, discrete_matrices, observer_gains, state_names
 
 ORDERS = [1, 2, 3, 4]
 
