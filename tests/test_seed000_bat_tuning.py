@@ -10,11 +10,11 @@ import numpy as np
 from wheelsim.control.lqr import double_integrator_gains
 import pytest
 
-from wheelsim.experiments.seed000_bat_tuning import (
+from wheelsim.experiments.seed000_bat_tuning import load_base
+from wheelsim.experiments.seed000_tuning_problem import (
     TuningProblem,
     gains_from_z,
     hand_chosen_gains,
-    load_base,
     table_from_z,
     z_from_gains,
 )
