@@ -9,13 +9,10 @@ import numpy as np
 import pytest
 
 from wheelsim.control.pi import direct_synthesis
-from wheelsim.experiments.speed_loop_tuning import (
-    first_order_plant,
-    simulate_speed_loop,
-    step_response_metrics,
-)
+from wheelsim.experiments.speed_loop_tuning import first_order_plant, simulate_speed_loop
 from wheelsim.models.motor import SEED001_LEFT_MOTOR, DCMotorParams
 from wheelsim.planning.speed_reference import SpeedReference
+from wheelsim.step_response import step_response_metrics
 
 OTHER = DCMotorParams(resistance=0.8, torque_constant=0.05, back_emf_constant=0.045, viscous_friction=4e-3,
                       inertia=2e-3, gear_ratio=20.0, voltage_limit=np.inf)
