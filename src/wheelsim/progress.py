@@ -61,6 +61,7 @@ class Task:
         self.leave = leave
         self.counts_simulations = counts_simulations
         self.n = 0.0
+        self.note = ""
         self.start = time.monotonic()
         self._last_line = self.start
         self._bar: Any = None
@@ -85,10 +86,18 @@ class Task:
             self._last_line = now
             self.reporter.write(self._line(now))
 
+    def status(self, text: str) -> None:
+        """Show ``text`` beside the count (a bar's postfix; in line mode, at the end of the next line)."""
+        self.note = text
+        if self._bar is not None:
+            self._bar.set_postfix_str(text, refresh=False)
+
     def _line(self, now: float, done: bool = False) -> str:
         elapsed = now - self.start
         count = f"{self.n:g}/{self.total:g}" if self.total else f"{self.n:g}"
         text = f"{self.desc}: {count} {self.unit}{'s' if self.n != 1 and not self.unit.endswith('s') else ''}"
+        if self.note:
+            text += f" [{self.note}]"
         if done:
             return f"{text} in {_duration(elapsed)}"
         if elapsed > 0 and self.n > 0:

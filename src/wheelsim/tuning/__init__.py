@@ -1,8 +1,11 @@
-"""Tuning: batched metaheuristics that score a whole population in one simulation run.
+"""Tuning: batched population optimisers that score a whole generation in one simulation run.
 
 - :mod:`wheelsim.tuning.bat` -- the bat algorithm (Yang 2010), sign-corrected.
+- :mod:`wheelsim.tuning.optimisers` -- :func:`minimise`, one interface to the bat algorithm,
+  scipy's differential evolution and CMA-ES (optional ``cma`` package) at equal budgets.
 """
 
 from .bat import BatResult, bat_optimize
+from .optimisers import METHODS, Generation, OptimiseResult, cma_available, minimise
 
-__all__ = ["BatResult", "bat_optimize"]
+__all__ = ["BatResult", "bat_optimize", "METHODS", "Generation", "OptimiseResult", "cma_available", "minimise"]

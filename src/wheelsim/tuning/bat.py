@@ -307,6 +307,7 @@ def bat_optimize(
     walk_scale: float = 0.01,
     bounds: str = "clip",
     initial_positions: np.ndarray | None = None,
+    show_progress: bool = True,
 ) -> BatResult:
     """Minimise a batched objective over a box with the bat algorithm (Yang 2010; module docstring).
 
@@ -346,6 +347,9 @@ def bat_optimize(
     initial_positions
         Optional (n_bats, dim) starting population (e.g. a hand-tuned gain set among random
         ones); by default uniform in the box.
+    show_progress
+        Open a progress task per iteration (default); :func:`wheelsim.tuning.optimisers.minimise`
+        reports progress itself and turns this off.
 
     Returns
     -------
@@ -395,7 +399,7 @@ def bat_optimize(
     hist_accepted = np.zeros(n_iterations + 1, dtype=int)
     hist_best[0], hist_loud[0], hist_rate[0] = best_cost, loudness.mean(), pulse_rate.mean()
 
-    bar = progress.task("bat tuning", total=n_iterations, unit="generation")
+    bar = progress.task("bat tuning", total=n_iterations, unit="generation") if show_progress else progress.Task(None, "")
     for t in range(1, n_iterations + 1):
         # fixed draw order per iteration, whatever the branch taken: beta, walk test, eps, accept
         freq = draw_frequencies(gen, n_bats, f_min, f_max)
