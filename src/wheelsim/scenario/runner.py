@@ -8,7 +8,10 @@
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import copy
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -30,6 +33,8 @@ from .schema import CommonConfig, Expectation, Perturbation, expectation_problem
 from .yamlio import LineMap, apply_override, load_yaml, parse_override
 
 __all__ = [
+    "external_writes_allowed",
+    "allow_external_writes",
     "Scenario",
     "Outcome",
     "CheckRow",
@@ -125,6 +130,29 @@ class CheckRow:
     @property
     def error(self) -> float:
         return self.ours - self.expectation.value
+
+
+_EXTERNAL_WRITES: contextvars.ContextVar[bool] = contextvars.ContextVar("wheelsim_external_writes", default=False)
+
+
+def external_writes_allowed() -> bool:
+    """True only inside :func:`allow_external_writes`: may a run write outside its run folder?
+
+    No run rewrites a tracked file (``configs/tuned/*.yaml``) unless asked to: a loop with a
+    file to write outside its run folder writes it only when this says so (the command line's
+    ``--write-tuned``), and always keeps its own copy in the run folder.
+    """
+    return _EXTERNAL_WRITES.get()
+
+
+@contextlib.contextmanager
+def allow_external_writes(allowed: bool = True) -> Iterator[None]:
+    """Within the block, :func:`external_writes_allowed` is ``allowed``."""
+    token = _EXTERNAL_WRITES.set(bool(allowed))
+    try:
+        yield
+    finally:
+        _EXTERNAL_WRITES.reset(token)
 
 
 def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scenario:

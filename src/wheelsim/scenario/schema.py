@@ -222,6 +222,9 @@ class Expectation(Strict):
     compare: Literal["within", "at_most", "at_least"] = Field("within", description="how ours must relate to value")
     statistic: Literal["mean", "std", "min", "max"] = Field("mean", description="statistic over the Monte Carlo runs")
     source: str = Field("", description="where the value comes from (paper, table, figure)")
+    basis: Literal["paper", "closed_form", "second_method", "invariant", "consistency"] | None = Field(
+        None, description="what the model's number is compared WITH: a paper's number, a closed form, a second "
+                          "method, an invariant, or (consistency) a check of the implementation against itself")
     note: str = Field("", description="free text")
 
     @model_validator(mode="after")
@@ -229,6 +232,35 @@ class Expectation(Strict):
         if self.compare == "within" and self.tolerance is None and self.rel_tolerance is None:
             raise ValueError("compare: within needs tolerance or rel_tolerance")
         return self
+
+
+class TunedParameter(Strict):
+    """One tuned config key of ``tuning.parameters``: its box and how the optimiser sees it."""
+
+    low: float | list[float] = Field(..., description="lower bound (a list: one per element of a list-valued key)")
+    high: float | list[float] = Field(..., description="upper bound, above low")
+    scale: Literal["linear", "log"] = Field("linear", description="log: the optimiser searches log10 of the value (bounds > 0)")
+
+
+class TuningRobustness(Strict):
+    """``tuning.robustness``: score each candidate on several perturbed robots with common random numbers."""
+
+    robots: int = Field(1, ge=1, description="the first N Monte Carlo runs (the same robots and noise for every candidate)")
+    k: float = Field(0.0, ge=0, description="cost = mean + k * std of the per-robot costs")
+
+
+class TuningSpec(Strict):
+    """``tuning:``: what ``wheelsim tune`` tunes, the cost, the budget and the optimiser (issue 9)."""
+
+    parameters: dict[str, TunedParameter] = Field(..., min_length=1, description="config key path -> box and scale")
+    cost: dict[str, float] = Field(..., min_length=1, description="metric -> weight; cost per run = sum of weight x metric")
+    robustness: TuningRobustness = Field(default_factory=TuningRobustness, description="robots per candidate, k")
+    optimiser: Literal["bat", "differential_evolution", "cmaes"] = Field("bat", description="the search method")
+    budget: int = Field(..., ge=1, description="objective evaluations (candidate scores) in all")
+    population: int = Field(20, ge=1, description="candidates per generation, scored in one batched run")
+    seed: int = Field(0, ge=0, description="the optimiser's seed (the scenario's own seed keeps fixing the noise)")
+    start: Literal["config", "random"] = Field("config", description="config: the file's own values are one starting candidate")
+    options: dict[str, Any] = Field(default_factory=dict, description="optimiser settings passed through (alpha, mutation, sigma0, ...)")
 
 
 class OutputSettings(Strict):
@@ -255,6 +287,7 @@ class CommonConfig(Strict):
     expect: list[Expectation] = Field(default_factory=list, description="published values checked by `run --check`")
     output: OutputSettings = Field(default_factory=OutputSettings, description="how much of the time series is saved")
     notes: str = Field("", description="free text: assumptions, sources")
+    tuning: TuningSpec | None = Field(None, description="what `wheelsim tune` tunes (ignored by `wheelsim run`)")
 
 
 def step_problems(dt: float, durations=(), periods=()) -> list[tuple[tuple, str]]:
