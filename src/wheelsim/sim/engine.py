@@ -332,25 +332,22 @@ class Simulator:
             k = k_next
         return state_rec, bus_rec
 
-    def _run_fused(self, batch: int, seed: int, run_indices: list[int], task: progress.Task):
-        """The loop compiler's path: one generated numba call per chunk of runs."""
-        dt, n_steps, every = self.dt, self.n_steps, self.record_every
+    def fused_setup(self, batch: int, seed: int, run_indices: list[int]) -> dict:
+        """A fused call's inputs but the noise (:mod:`wheelsim.sim.stacking` joins several): structure,
+        plant x0, params, per block (state, params, table), flat initial bus (B, size), setup_rngs, ticks."""
+        dt, n_steps = self.dt, self.n_steps
         plant = self.plant
         x0, params = self._plant_arrays(batch)
-        n_rec = n_steps // every + 1
-        signals = tuple(self.specs)
         latent = [lat > 0 for lat in self.latencies]
         structure = LoopStructure(
             plant_rhs=unbound(plant.rhs),
             method=self.integrator,
             blocks=tuple((unbound(b.kernel), tuple(b.kernel_inputs), tuple(b.outputs), bool(b.noise_size), bool(b.table_width), lat)
                          for b, lat in zip(self.blocks, latent)),
-            signals=signals,
+            signals=tuple(self.specs),
             input_signal=plant.input_signal,
             recorded=self.record,
         )
-        loop = FusedLoop(structure)
-
         initial: dict[str, np.ndarray] = {}
         per_block = []
         ticks = [n_steps // per + 1 for per in self.periods]
@@ -370,25 +367,40 @@ class Simulator:
                                        f"expected ({n_ticks}, {block.table_width})")
             per_block.append((np.array(setup.state, dtype=float, order="C"), writable(setup.params), table))
         flat = {n: writable(v.reshape(batch, -1)) for n, v in initial.items()}
+        return dict(structure=structure, x0=x0, params=params, per_block=per_block, flat=flat,
+                    setup_rngs=setup_rngs, ticks=ticks, seed=seed, run_indices=run_indices)
 
+    def fused_noise(self, setup: dict, sl: slice) -> list[np.ndarray]:
+        """Each block's noise (runs of ``sl``, ticks, size); once per slice, in order (set-up streams continue)."""
+        out = []
+        for i, (block, n_ticks) in enumerate(zip(self.blocks, setup["ticks"])):
+            noise = np.zeros((1, 1, 0))
+            if block.noise_size and i in setup["setup_rngs"]:  # continue the streams its set-up drew from
+                noise = np.stack([g.standard_normal((n_ticks, block.noise_size)) for g in setup["setup_rngs"][i][sl]])
+            elif block.noise_size:
+                noise = draw_normals(setup["seed"], setup["run_indices"][sl], block.name, (n_ticks, block.noise_size))
+            out.append(noise)
+        return out
+
+    def _run_fused(self, batch: int, seed: int, run_indices: list[int], task: progress.Task):
+        """The loop compiler's path: one generated numba call per chunk of runs."""
+        n_steps, every = self.n_steps, self.record_every
+        setup = self.fused_setup(batch, seed, run_indices)
+        x0, params, per_block, flat = setup["x0"], setup["params"], setup["per_block"], setup["flat"]
+        loop = FusedLoop(setup["structure"])
+        n_rec = n_steps // every + 1
         state_rec = np.full((batch, n_rec, x0.shape[1]), np.nan)
         bus_rec = {n: np.full((batch, n_rec, self.specs[n].size), np.nan) for n in self.record}
-        noise_bytes = sum(8 * n_ticks * b.noise_size for b, n_ticks in zip(self.blocks, ticks))
+        noise_bytes = sum(8 * n_ticks * b.noise_size for b, n_ticks in zip(self.blocks, setup["ticks"]))
         chunk = max(1, min(batch, NOISE_BUDGET // max(noise_bytes, 1)))
         if task.reporter is not None:  # shown progress: about 20 chunks (runs are independent: same bits)
             chunk = min(chunk, max(PROGRESS_CHUNK, -(-batch // 20)))
         for lo in range(0, batch, chunk):
             sl = slice(lo, min(batch, lo + chunk))
-            arrays = []
-            for i, (block, n_ticks, (st, pa, table)) in enumerate(zip(self.blocks, ticks, per_block)):
-                noise = np.zeros((1, 1, 0))
-                if block.noise_size and i in setup_rngs:  # continue the streams its set-up drew from
-                    noise = np.stack([g.standard_normal((n_ticks, block.noise_size)) for g in setup_rngs[i][sl]])
-                elif block.noise_size:
-                    noise = draw_normals(seed, run_indices[sl], block.name, (n_ticks, block.noise_size))
-                arrays.append((st[sl], pa[sl], noise, table))
+            arrays = [(st[sl], pa[sl], noise, table)
+                      for (st, pa, table), noise in zip(per_block, self.fused_noise(setup, sl))]
             fail, x_end = loop.run(
-                n_steps=n_steps, dt=dt, every=every, bound=self.bound, x0=x0[sl], params=params[sl],
+                n_steps=n_steps, dt=self.dt, every=every, bound=self.bound, x0=x0[sl], params=params[sl],
                 periods=self.periods, latencies=self.latencies, block_arrays=arrays,
                 initial={n: v[sl] for n, v in flat.items()}, records={n: v[sl] for n, v in bus_rec.items()},
                 state_record=state_rec[sl],
