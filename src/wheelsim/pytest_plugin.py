@@ -7,7 +7,9 @@ Every YAML file under a ``--wheelsim-configs`` folder that holds an ``expect:`` 
 test file, and each of its expectations one test item (``file.yaml::expect[0] line.rmse``). The
 scenario runs once per file, the first time one of its items runs (as ``wheelsim run --check``
 would: one batch of all its Monte Carlo runs), and each item passes or fails on its own
-expectation; a failure shows the paper | ours | error row of ``--check``. A file that does not
+expectation; a failure shows the paper | ours | error | basis row of ``--check``. An item's name
+ends with its row's ``basis`` (``[paper]``, ``[closed form]``, ``[second method]``, ``[invariant]``,
+``[consistency check]``), so a self-check is never read as a reproduction. A file that does not
 validate is one failing item with the one-line error. Files without ``expect:`` are not tests.
 
 The plugin is registered through the ``pytest11`` entry point of wheelsim, so it is there in any
@@ -88,7 +90,10 @@ class ScenarioFile(pytest.File):
             return
         for i, exp in enumerate(self.scenario.config.expect):
             statistic = "" if exp.statistic == "mean" else f" ({exp.statistic})"
-            yield ExpectationItem.from_parent(self, name=f"expect[{i}] {exp.metric}{statistic}", index=i)
+            basis = getattr(exp, "basis", None)
+            # what the row compares WITH, in the item's name: [paper], [closed form], ..., [consistency check]
+            tag = "" if basis is None else f" [{'consistency check' if basis == 'consistency' else basis.replace('_', ' ')}]"
+            yield ExpectationItem.from_parent(self, name=f"expect[{i}] {exp.metric}{statistic}{tag}", index=i)
 
     def rows(self):
         """The evaluated expectations, running the scenario the first time they are asked for."""

@@ -6,7 +6,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-__all__ = ["table", "metric_unit", "metrics_table", "check_table"]
+__all__ = ["table", "metric_unit", "metrics_table", "check_table", "BASIS_LABELS"]
 
 
 def metric_unit(name: str, units: Mapping[str, str]) -> str:
@@ -48,9 +48,30 @@ def metrics_table(metrics: Mapping[str, np.ndarray], units: Mapping[str, str]) -
     return table(header, rows)
 
 
+BASIS_LABELS = {
+    "paper": "paper",
+    "closed_form": "closed form",
+    "second_method": "second method",
+    "invariant": "invariant",
+    "consistency": "consistency*",
+    None: "none given",
+}
+"""How the ``basis`` column names what each row compares the model's output WITH (issue 9)."""
+
+CONSISTENCY_NOTE = ("* consistency: the implementation checked against itself (or against numbers derived from the "
+                    "same data), not against an independent paper number, closed form, second method or invariant")
+
+
 def check_table(rows) -> str:
-    """paper | ours | error | verdict for each evaluated expectation."""
+    """paper | ours | error | verdict | basis | source for each evaluated expectation.
+
+    The ``basis`` column says what the model's number is compared with (``Expectation.basis``: a
+    paper's number, a closed form, a second method, an invariant); consistency rows are marked
+    ``consistency*`` and the table ends with a line saying what that means, so a self-check is never
+    read as a reproduction.
+    """
     out = []
+    consistency = False
     for r in rows:
         e = r.expectation
         if e.compare == "within":
@@ -60,5 +81,9 @@ def check_table(rows) -> str:
             want = ("≤ " if e.compare == "at_most" else "≥ ") + _fmt(e.value)
         rel = f" ({100 * r.error / e.value:+.2f} %)" if e.value else ""
         name = e.metric if e.statistic == "mean" else f"{e.metric} ({e.statistic})"
-        out.append([name, want, _fmt(r.ours), _fmt(r.error) + rel, "ok" if r.passed else "FAIL", e.source])
-    return table(["metric", "paper / required", "ours", "error", "check", "source"], out)
+        basis = getattr(e, "basis", None)
+        consistency = consistency or basis == "consistency"
+        out.append([name, want, _fmt(r.ours), _fmt(r.error) + rel, "ok" if r.passed else "FAIL",
+                    BASIS_LABELS.get(basis, str(basis)), e.source])
+    text = table(["metric", "paper / required", "ours", "error", "check", "basis", "source"], out)
+    return text + "\n" + CONSISTENCY_NOTE if consistency else text

@@ -198,7 +198,7 @@ def _metric_units() -> dict[str, str]:
         units.update({f"{who}.monitoring_error_x": "%", f"{who}.monitoring_error_y": "m", f"{who}.monitoring_error_speed": "%"})
     for who in ("with_controller", "open_loop"):
         units.update({f"{who}.tracking_error_x": "%", f"{who}.tracking_error_y": "m", f"{who}.tracking_error_speed": "%"})
-    units["open_loop.ratio_x"] = "1"
+    units["open_loop.ratio_x"] = units["with_controller.ratio_x"] = units["with_controller.tracking_ratio_x"] = "1"
     return units
 
 
@@ -385,7 +385,11 @@ class Loop:
             out[f"{mode}.tracking_error_x"] = tracking_error(out[f"{truth}.x"], out["intended.x"])
             out[f"{mode}.tracking_error_y"] = np.abs(out[f"{truth}.y"] - out["intended.y"])
             out[f"{mode}.tracking_error_speed"] = tracking_error(out[f"{truth}.speed"], out["intended.speed"])
+        # signed ratios (the errors above are absolute values): odometry over truth in both modes, and the
+        # truth over the intended displacement with the controller; their closed forms are in the config
         out["open_loop.ratio_x"] = out["open_loop.x"] / out["open_loop.truth.x"]
+        out["with_controller.ratio_x"] = out["with_controller.x"] / out["truth.x"]
+        out["with_controller.tracking_ratio_x"] = out["truth.x"] / out["intended.x"]
         return out
 
     def artifacts(self, outcome, folder: Path) -> list[Path]:
