@@ -88,55 +88,55 @@ table1:
   run_down: 4.0
 table2_duration: 10.0       # [s], 16 T
 expect:
-  # ---- the identification routine on simulated raw records: the real test
-  - metric: identification.B_recovery_error_pct
-    value: 0.0
-    tolerance: 2.0
-    source: REFERENCES.md (seed 001)
-    note: mean B over the 41 levels identified from noisy, quantised records vs the model's true B [%]
-  - metric: identification.J_recovery_error_pct
-    value: 0.0
-    tolerance: 2.0
-    source: REFERENCES.md (seed 001)
-    note: mean J = t_m B over the 41 run-downs vs the model's true J [%]
-  # ---- Table 1, B column: eq. (6) on the printed V and sensor speed (a consistency check)
-  - {metric: table1.B.pwm25, value: 3.4070e-3, rel_tolerance: 0.01, source: seed 001 Table 1}
-  - {metric: table1.B.pwm75, value: 2.5172e-3, rel_tolerance: 0.005, source: seed 001 Table 1}
-  - {metric: table1.B.pwm150, value: 2.4264e-3, rel_tolerance: 0.005, source: seed 001 Table 1}
-  - {metric: table1.B.pwm225, value: 2.4687e-3, rel_tolerance: 0.005, source: seed 001 Table 1}
-  # ---- Table 1, sensor vs tachometer column, 100 (tacho - sensor) / tacho
-  - {metric: table1.sensor_error_pct.pwm25, value: -23.24, tolerance: 0.01, source: seed 001 Table 1}
-  - {metric: table1.sensor_error_pct.pwm75, value: 1.08, tolerance: 0.01, source: seed 001 Table 1,
-     note: "1.087 printed truncated"}
-  - {metric: table1.sensor_error_pct.pwm150, value: 3.40, tolerance: 0.02, source: seed 001 Table 1,
-     note: "the table's own speeds give 3.415: a rounding slip of 0.015 points in the seed"}
-  - {metric: table1.sensor_error_pct.pwm225, value: 3.51, tolerance: 0.01, source: seed 001 Table 1}
-  # ---- Table 1, J column: identified back from run-downs simulated with the implied t_m
-  - {metric: table1.J.pwm25, value: 0.2380e-3, rel_tolerance: 0.5, source: seed 001 Table 1,
-     note: "4.7 Hall pulses in the whole run-down: not identifiable with this sensor, a sanity bound only"}
-  - {metric: table1.run_down_pulses.pwm25, value: 10, compare: at_most, source: seed 001 Table 1,
-     note: "w t_m x 384 pulses/(2 pi rad) from the table's own numbers: why J at PWM 25 is unreliable"}
-  - {metric: table1.J.pwm75, value: 1.1050e-3, rel_tolerance: 0.03, source: seed 001 Table 1}
-  - {metric: table1.J.pwm150, value: 1.6990e-3, rel_tolerance: 0.03, source: seed 001 Table 1}
-  - {metric: table1.J.pwm225, value: 1.9000e-3, rel_tolerance: 0.03, source: seed 001 Table 1}
-  # ---- Table 2: the average-B, average-J motor in open loop
-  - {metric: table2.speed.pwm25, value: 1.525, rel_tolerance: 0.01, source: seed 001 Table 2}
-  - {metric: table2.speed.pwm75, value: 9.116, rel_tolerance: 0.01, source: seed 001 Table 2}
-  - {metric: table2.speed.pwm100, value: 12.140, rel_tolerance: 0.01, source: seed 001 Table 2}
-  - {metric: table2.speed.pwm200, value: 18.450, rel_tolerance: 0.01, source: seed 001 Table 2}
-  - {metric: table2.dc_gain, value: 1.8827, rel_tolerance: 0.01, source: REFERENCES.md (seed 001),
+  # Issue 9 audit (docs/seed001_motor_identification.md, "What the expect rows check"). Removed:
+  #  - table1.sensor_error_pct.pwm25/75/150/225 and table2.paper_error_pct.pwm25/75/100/200: arithmetic on
+  #    the seed's own printed columns, no model output in them: no model or config can fail them. They
+  #    stay metrics (and in the tables); tests/reproduction/test_seed001_motor_identification.py pins them.
+  #  - table1.run_down_pulses.pwm25 <= 10: the table's speed x t_m x pulses/rad, again no model output.
+  #  - table1.J.pwm25 within 50 %: J is not identifiable there (4.7 pulses); over seeds 0-29 the round
+  #    trip spans -46..+41 %, so the bound neither confirms nor catches anything. Kept as a metric.
+  # ---- the identification routine on simulated raw records, against the simulated motor's own B and J:
+  #      eq. (6) inverts the steady state and eqs. (7)-(9) the exponential run-down (closed forms of the
+  #      motor model) on noisy, quantised records of the RK4 simulation
+  - {metric: identification.B_recovery_error_pct, value: 0.0, tolerance: 2.0, basis: closed_form,
+     source: "eq. (6) on the simulated steady states vs the model's B",
+     note: "mean B over the 41 levels identified from noisy, quantised records vs the model's true B [%]"}
+  - {metric: identification.J_recovery_error_pct, value: 0.0, tolerance: 2.0, basis: closed_form,
+     source: "eqs. (7)-(9) on the simulated run-downs vs the model's J",
+     note: "mean J = t_m B over the 41 run-downs vs the model's true J [%]"}
+  # ---- Table 1, B column: eq. (6) on the printed V and sensor speed. A CONSISTENCY CHECK: the effective
+  #      constants were inferred from these four rows (one pair fits them to 0.003 %), so agreeing proves
+  #      the arithmetic and the constants' provenance, not the physics (notes). Tolerance 0.01 %: the
+  #      printed five digits and the fit (was 0.5-1 %, 150 times what the fit leaves).
+  - {metric: table1.B.pwm25, value: 3.4070e-3, rel_tolerance: 1.0e-4, basis: consistency, source: seed 001 Table 1,
+     note: "constants inferred from this table"}
+  - {metric: table1.B.pwm75, value: 2.5172e-3, rel_tolerance: 1.0e-4, basis: consistency, source: seed 001 Table 1}
+  - {metric: table1.B.pwm150, value: 2.4264e-3, rel_tolerance: 1.0e-4, basis: consistency, source: seed 001 Table 1}
+  - {metric: table1.B.pwm225, value: 2.4687e-3, rel_tolerance: 1.0e-4, basis: consistency, source: seed 001 Table 1}
+  # ---- Table 1, J column: a ROUND TRIP, not a reproduction: each row is simulated with the table's own J
+  #      (t_m = J/B) and identified back; what is checked is the run-down closed form, eqs. (7)-(9), at
+  #      each level's speed and pulse count
+  - {metric: table1.J.pwm75, value: 1.1050e-3, rel_tolerance: 0.03, basis: closed_form,
+     source: "eqs. (7)-(9), simulated with seed 001 Table 1's J", note: "round trip: the table's J is the input"}
+  - {metric: table1.J.pwm150, value: 1.6990e-3, rel_tolerance: 0.03, basis: closed_form,
+     source: "eqs. (7)-(9), simulated with seed 001 Table 1's J"}
+  - {metric: table1.J.pwm225, value: 1.9000e-3, rel_tolerance: 0.03, basis: closed_form,
+     source: "eqs. (7)-(9), simulated with seed 001 Table 1's J"}
+  # ---- Table 2: the average-B, average-J motor in open loop against the seed's simulated column (an
+  #      independent table: the constants came from Table 1); ours 0.7 % low, explained in the notes
+  - {metric: table2.speed.pwm25, value: 1.525, rel_tolerance: 0.01, basis: paper, source: seed 001 Table 2}
+  - {metric: table2.speed.pwm75, value: 9.116, rel_tolerance: 0.01, basis: paper, source: seed 001 Table 2}
+  - {metric: table2.speed.pwm100, value: 12.140, rel_tolerance: 0.01, basis: paper, source: seed 001 Table 2}
+  - {metric: table2.speed.pwm200, value: 18.450, rel_tolerance: 0.01, basis: paper, source: seed 001 Table 2}
+  - {metric: table2.dc_gain, value: 1.8827, rel_tolerance: 0.01, basis: paper, source: "seed 001 Table 2 (speed / V, REFERENCES.md)",
      note: "the paper's speeds are all 1.8827 V; ours 0.7 % lower, reported, not tuned"}
-  - {metric: table2.gain_without_back_emf, value: 1.8827, rel_tolerance: 0.002, source: seed 001 Table 2,
+  - {metric: table2.gain_without_back_emf, value: 1.8827, rel_tolerance: 0.002, basis: paper, source: seed 001 Table 2,
      note: "a/B with K_t K_e/R_a left out: the likely model behind the paper's simulated column"}
-  - {metric: table2.paper_error_pct.pwm25, value: 39.14, tolerance: 0.01, source: seed 001 Table 2}
-  - {metric: table2.paper_error_pct.pwm75, value: 2.86, tolerance: 0.01, source: seed 001 Table 2,
-     note: "printed -2.86: the seed's sign is inconsistent with row 1 (every simulated speed is above the measured)"}
-  - {metric: table2.paper_error_pct.pwm100, value: 0.30, tolerance: 0.01, source: seed 001 Table 2,
-     note: "printed -2.97 %: a typo, the row's own numbers give 0.30 %"}
-  - {metric: table2.paper_error_pct.pwm200, value: 1.29, tolerance: 0.01, source: seed 001 Table 2,
-     note: "printed -1.29 (1.296 truncated)"}
-  - {metric: table2.speed_error_pct.pwm25, value: 39.14, tolerance: 1.5, source: seed 001 Table 2,
+  # ---- Table 2: our simulated speed against the MEASURED one, beside the seed's own error (the measured
+  #      column is the seed's; 0.30 at PWM 100 is its own columns' value, printed -2.97 % by a typo)
+  - {metric: table2.speed_error_pct.pwm25, value: 39.14, tolerance: 1.5, basis: paper, source: seed 001 Table 2,
      note: "the 39 % miss at PWM 25 reproduces (the average B is far from this level's B)"}
-  - {metric: table2.speed_error_pct.pwm75, value: 2.86, tolerance: 1.5, source: seed 001 Table 2}
-  - {metric: table2.speed_error_pct.pwm100, value: 0.30, tolerance: 1.5, source: seed 001 Table 2}
-  - {metric: table2.speed_error_pct.pwm200, value: 1.29, tolerance: 1.5, source: seed 001 Table 2}
+  - {metric: table2.speed_error_pct.pwm75, value: 2.86, tolerance: 1.5, basis: paper, source: seed 001 Table 2}
+  - {metric: table2.speed_error_pct.pwm100, value: 0.30, tolerance: 1.5, basis: paper, source: seed 001 Table 2,
+     note: "printed -2.97 %: a typo, the row's own numbers give 0.30 %"}
+  - {metric: table2.speed_error_pct.pwm200, value: 1.29, tolerance: 1.5, basis: paper, source: seed 001 Table 2}

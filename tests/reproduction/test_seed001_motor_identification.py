@@ -27,7 +27,7 @@ m = metric
 
 
 def test_every_expectation_passes(outcome):
-    assert not failed_expectations(outcome, at_least=25)
+    assert not failed_expectations(outcome, at_least=19)
 
 
 def test_one_constant_pair_reproduces_table1_B_far_inside_the_tolerance(outcome):
@@ -64,3 +64,17 @@ def test_table2_is_one_gain_and_ours_is_a_constant_fraction_below(outcome):
     assert np.ptp(ratios) < 1e-3  # ours sits a constant factor below ...
     assert ratios.mean() == pytest.approx(m(outcome, "table2.dc_gain") / m(outcome, "table2.paper_dc_gain"), rel=1e-3)
     assert 0.99 < ratios.mean() < 0.995  # ... of about 0.7 %
+
+
+# The seed's printed percentages against its own printed columns: no model output, so these are not
+# expect: rows (issue 9 audit: no model or config could fail them); they pin our reading of the columns.
+SENSOR_PCT = {"pwm25": (-23.24, 0.01), "pwm75": (1.08, 0.01), "pwm150": (3.40, 0.02), "pwm225": (3.51, 0.01)}
+PAPER_PCT = {"pwm25": 39.14, "pwm75": 2.86, "pwm100": 0.30, "pwm200": 1.29}
+
+
+def test_the_seeds_percentages_follow_from_its_own_columns(outcome):
+    for tag, (printed, tol) in SENSOR_PCT.items():  # 100 (tacho - sensor) / tacho; pwm150 printed 3.40 for 3.415
+        assert m(outcome, f"table1.sensor_error_pct.{tag}") == pytest.approx(printed, abs=tol)
+    for tag, value in PAPER_PCT.items():  # 100 (sim - measured) / measured; printed signs are the seed's slips
+        assert m(outcome, f"table2.paper_error_pct.{tag}") == pytest.approx(value, abs=0.01)
+    assert m(outcome, "table1.run_down_pulses.pwm25") < 10  # why J at PWM 25 is not identifiable
