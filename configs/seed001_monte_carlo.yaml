@@ -28,12 +28,17 @@ monte_carlo:
     robot.motor_right.inertia: {dist: normal, std: 0.1, relative: true}
     robot.motor_left.inertia: {dist: normal, std: 0.1, relative: true}
 expect:
+  # Issue 9 audit: was "mean <= 0.04 m (2 % of 2 m, seed 001 Table 3)", which the +-1 % radius
+  # perturbation chosen here guarantees; rewritten as the closed form of what the odometry cannot see.
   - metric: line.final_displacement_error
     statistic: mean
-    value: 0.04
-    compare: at_most
-    source: seed 001 Table 3
+    value: 0.0258
+    tolerance: 0.006
+    basis: closed_form
+    source: "E over the radius draws of |h displacement on the unseen arc - 2 m| (docs/seed001_displacement_tests.md)"
     note: >
-      On average the perturbed robots end within 2 % of the intended 2 m displacement. The worst
-      ones do not (about 3 %): the odometry assumes the nominal wheel radius, so a 1 % radius error
-      becomes a distance and heading error no feedback on odometry can see.
+      Odometry assumes the nominal radius, so a robot straight in odometry runs an arc of length
+      L (1 + (dR + dL)/2) and curvature (dR - dL)/d (d = 0.63 m); h (a = 0.1 m ahead) then misses the
+      intended 2 m displacement by e(dR, dL). With dR, dL uniform within +-1 % the expectation of e is
+      0.0258 m (std 0.0146 m; mass, friction and inertia change only the transient). Tolerance: 3.3
+      standard errors of a 64-run mean (0.0018 m). The worst robots miss by about 3 %.

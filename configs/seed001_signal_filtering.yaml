@@ -84,58 +84,89 @@ analysis:
 monte_carlo:
   runs: 32                  # independent noise only; no parameter is perturbed
 expect:
+  # Issue 9 audit (docs/seed001_signal_filtering.md, "What the expect rows check"). Rewritten:
+  #  - current.steady_raw_mean_error within one ADC count (0.074 A): 15 standard errors wide, so no
+  #    plausible sensor fault of less than a count could fail it; now 0 +- 0.015 A, three standard errors
+  #    of the mean of 80 samples x 32 runs of 0.25 A noise (the mid-step ADC is unbiased).
+  #  - speed.lowpass_lag <= 0.1 s: now the closed form (1 - alpha)/alpha T_s + T_s/2 = 0.0704 s.
+  # Added: the steady-state current RMSE ratio against its closed form (two exponential smoothers of gain
+  # K_inf = 0.2339 and alpha = 0.5238 on white noise plus the 9.804 Hz alias).
   - metric: current.kf_rmse_over_lowpass_rmse
     value: 1.0
     compare: at_most
+    basis: paper
     source: seed 001 sec. 3.4, Fig. 6
     note: On current the scalar Kalman filter is better than the first-order filter (RMS error against the true current, whole record).
   - metric: current.steady_kf_rmse_over_lowpass_rmse
     value: 1.0
     compare: at_most
+    basis: paper
     source: seed 001 sec. 3.4, Fig. 6
     note: >
       Also in steady state, not only thanks to the fast start. Holds because K_inf < alpha at
-      T_s = 50 ms; see notes (4).
+      T_s = 50 ms (notes (4)); at T_s = 10 ms it would not, so the row can fail.
   - metric: current.steady_kf_rmse_over_lowpass_rmse
     value: 1.0
     compare: at_most
     statistic: max
+    basis: paper
     source: seed 001 sec. 3.4, Fig. 6
     note: The steady-state ordering holds in every one of the 32 noise realisations, not only on average.
+  - metric: current.steady_kf_rmse_over_lowpass_rmse
+    value: 0.4479
+    tolerance: 0.02
+    basis: closed_form
+    source: "exponential smoothers: var = g/(2-g) s^2 + A^2/2 |H_g(e^{i w T})|^2, g = K_inf, alpha"
+    note: >
+      s = 0.25 A white noise (plus q^2/12 of the ADC), A = 1 A ripple aliased to w = 2 pi 9.804 Hz,
+      |H_g|^2 = g^2 / (1 - 2 (1 - g) cos wT + (1 - g)^2): sqrt(0.017117 / 0.085329) = 0.4479. Tolerance
+      four standard errors of the 32-run mean (per-run std 0.027).
   - metric: current.lowpass_lag_minus_kf_lag
     value: 0.0
     compare: at_least
+    basis: paper
     source: seed 001 sec. 3.4 ("for P = 100 the filter showed a fast learning")
     note: The Kalman filter reaches the current step sooner than the first-order filter.
   - metric: current.steady_raw_mean_error
     value: 0.0
-    tolerance: 0.074
-    source: seed 001 sec. 3.4 (the clamp meter "coincided with the average value of the current in steady state")
-    note: The mean of the raw current in steady state is the true current within one ADC count (0.074 A).
+    tolerance: 0.015
+    basis: closed_form
+    source: "unbiased mid-step ADC: mean error 0 +- 3 x 0.25 A / sqrt(80 x 32)"
+    note: >
+      The seed's clamp meter "coincided with the average value of the current in steady state"; the
+      bound is three standard errors of the mean of the steady window's 80 samples over 32 runs
+      (was one ADC count, 0.074 A: 15 standard errors).
   - metric: current.ripple_alias_measured
     value: 9.804
     tolerance: 0.125
+    basis: closed_form
     source: aliasing of the 490.196 Hz ripple at f_s = 20 Hz (closed form)
     note: The periodogram peak of the raw steady-state current is at the predicted alias, within half a bin of the 80-sample window (0.125 Hz).
   - metric: speed.kf_rmse_over_lowpass_rmse
     value: 1.0
     tolerance: 0.3
+    basis: paper
     source: seed 001 sec. 3.4, Fig. 7
     note: On speed both filters are good ("close" read as RMS errors within 30 % of each other, a bound we set before running).
   - metric: speed.lowpass_lag_minus_kf_lag
     value: 0.0
     compare: at_least
+    basis: paper
     source: seed 001 sec. 3.4, Fig. 7 ("a good result but with a small amplitude offset")
     note: The first-order filter trails the Kalman filter on the rising speed; the seed's offset is this lag.
   - metric: speed.lowpass_lag
-    value: 0.1
-    compare: at_most
-    source: seed 001 sec. 3.4, Fig. 7
-    note: The lag is small, below 0.1 s (theory for the first-order filter alone, (1 - alpha) / alpha * T_s = 45 ms, plus the raw signal's own 25 ms).
+    value: 0.0704
+    tolerance: 0.01
+    basis: closed_form
+    source: "(1 - alpha)/alpha T_s + T_s/2, alpha = 1 - exp(-T_s/tau) = 0.5238"
+    note: >
+      The first-order filter's ramp lag, 45.4 ms, plus the Hall count's half window, 25 ms (was "below
+      0.1 s"); tolerance 10 ms, a fifth of a sample.
   - metric: speed.steady_lowpass_mean_error
     value: 0.0
     tolerance: 0.05
-    source: seed 001 sec. 3.4, Fig. 7
+    basis: invariant
+    source: unit DC gain of the first-order filter
     note: >
       No steady-state offset (within 0.05 rad/s, 0.3 % of the speed): a first-order filter of unit DC
       gain cannot have one. The seed's "offset" is the lag while the speed rises.

@@ -65,34 +65,45 @@ verification:
   speed: 1.0
   duration: 3.0
 expect:
-  # ---- the identified plant is the model's (the bench recovers B and J)
-  - {metric: design.dc_gain_error_pct, value: 0.0, tolerance: 1.0, source: REFERENCES.md (seed 001),
+  # Issue 9 audit. Rewritten:
+  #  - tc100ms_step.time_constant_ratio >= 1.5 -> the closed form of the full-voltage response: the loop
+  #    stays clipped at U_max = 11.44 V up to 63 %, so t63 = -T ln(1 - 0.632 w_ref/(k U_max)) = 0.1678 s.
+  #  - tc100ms_step.voltage_kick_ratio <= 0.5 -> U_max / (K_p w_ref (1 + T_s/T_I)) = 0.4164, labelled a
+  #    consistency check (the limiter against the limit it was given).
+  #  - the three voltage_kick_ratio = 1 rows are the PI's first output against its own law, eq. (12): consistency.
+  # ---- the identified plant against the model's k = K_t/(R_a B + K_t K_e), T = J/(B + K_t K_e/R_a)
+  - {metric: design.dc_gain_error_pct, value: 0.0, tolerance: 1.0, basis: closed_form, source: "eq. (10) from the model's constants",
      note: "k = K_t/(R_a B + K_t K_e) from the identified B vs the model's"}
-  - {metric: design.time_constant_error_pct, value: 0.0, tolerance: 2.0, source: REFERENCES.md (seed 001),
+  - {metric: design.time_constant_error_pct, value: 0.0, tolerance: 2.0, basis: closed_form, source: "eq. (10) from the model's constants",
      note: "T = J/(B + K_t K_e/R_a) from the identified B, J vs the model's 0.622 s"}
   # ---- ideal sensor, fast sampling: the direct-synthesis loop is first order with T_c
-  - {metric: ideal_tc100ms.time_constant_ratio, value: 1.0, tolerance: 0.02, source: seed 001 eqs. 14-15}
-  - {metric: ideal_tc300ms.time_constant_ratio, value: 1.0, tolerance: 0.02, source: seed 001 eqs. 14-15}
-  - {metric: ideal_tc1000ms.time_constant_ratio, value: 1.0, tolerance: 0.02, source: seed 001 eqs. 14-15}
-  - {metric: ideal_tc100ms.first_order_deviation, value: 0.02, compare: at_most, source: seed 001 eqs. 14-15}
-  - {metric: ideal_tc300ms.first_order_deviation, value: 0.02, compare: at_most, source: seed 001 eqs. 14-15}
-  - {metric: ideal_tc1000ms.first_order_deviation, value: 0.02, compare: at_most, source: seed 001 eqs. 14-15}
-  - {metric: ideal_tc100ms.voltage_kick_ratio, value: 1.0, tolerance: 1.0e-6, source: seed 001 sec. 2.4,
-     note: "the voltage at the step is K_p e plus the first integral update, K_p R (1 + T_s/T_I)"}
-  - {metric: ideal_tc300ms.voltage_kick_ratio, value: 1.0, tolerance: 1.0e-6, source: seed 001 sec. 2.4}
-  - {metric: tc300ms_step.voltage_kick_ratio, value: 1.0, tolerance: 1.0e-6, source: seed 001 sec. 2.4,
+  - {metric: ideal_tc100ms.time_constant_ratio, value: 1.0, tolerance: 0.02, basis: closed_form, source: seed 001 eqs. 14-15}
+  - {metric: ideal_tc300ms.time_constant_ratio, value: 1.0, tolerance: 0.02, basis: closed_form, source: seed 001 eqs. 14-15}
+  - {metric: ideal_tc1000ms.time_constant_ratio, value: 1.0, tolerance: 0.02, basis: closed_form, source: seed 001 eqs. 14-15}
+  - {metric: ideal_tc100ms.first_order_deviation, value: 0.02, compare: at_most, basis: closed_form,
+     source: "seed 001 eqs. 14-15: 1 - exp(-t/T_c)"}
+  - {metric: ideal_tc300ms.first_order_deviation, value: 0.02, compare: at_most, basis: closed_form,
+     source: "seed 001 eqs. 14-15: 1 - exp(-t/T_c)"}
+  - {metric: ideal_tc1000ms.first_order_deviation, value: 0.02, compare: at_most, basis: closed_form,
+     source: "seed 001 eqs. 14-15: 1 - exp(-t/T_c)"}
+  - {metric: ideal_tc100ms.voltage_kick_ratio, value: 1.0, tolerance: 1.0e-6, basis: consistency, source: seed 001 eq. 12,
+     note: "the PI's first output against its own law K_p e (1 + T_s/T_I)"}
+  - {metric: ideal_tc300ms.voltage_kick_ratio, value: 1.0, tolerance: 1.0e-6, basis: consistency, source: seed 001 eq. 12}
+  - {metric: tc300ms_step.voltage_kick_ratio, value: 1.0, tolerance: 1.0e-6, basis: consistency, source: seed 001 eq. 12,
      note: "9.2 V at the step against 4.3 V final: the voltage overshoot the seed warns about"}
   # ---- Hall encoder at 20 ms: the unclipped designs keep their time constant
-  - {metric: tc300ms_step.time_constant_ratio, value: 1.0, tolerance: 0.1, source: seed 001 eqs. 14-15,
+  - {metric: tc300ms_step.time_constant_ratio, value: 1.0, tolerance: 0.1, basis: closed_form, source: seed 001 eqs. 14-15,
      note: "sampling (T_c - T_s/2) and the encoder's half-window lag make it about 8 % faster"}
-  - {metric: tc1000ms_step.time_constant_ratio, value: 1.0, tolerance: 0.1, source: seed 001 eqs. 14-15}
-  - {metric: tc100ms_step.time_constant_ratio, value: 1.5, compare: at_least, source: seed 001 sec. 2.4,
-     note: "K_p R = 26.6 V is clipped to 11.44 V: the response is voltage-limited, not first order"}
-  - {metric: tc100ms_step.voltage_kick_ratio, value: 0.5, compare: at_most, source: seed 001 sec. 2.4,
-     note: "the limit clips the kick to 11.44 V of the 27.4 V asked"}
+  - {metric: tc1000ms_step.time_constant_ratio, value: 1.0, tolerance: 0.1, basis: closed_form, source: seed 001 eqs. 14-15}
+  - {metric: tc100ms_step.time_constant_ratio, value: 1.678, tolerance: 0.02, basis: closed_form,
+     source: "full-voltage response: -T ln(1 - 0.632 w_ref/(k U_max)) / T_c",
+     note: "K_p R = 26.6 V is clipped to 11.44 V up to 63 %: the response is the open-loop one at U_max (was '>= 1.5')"}
+  - {metric: tc100ms_step.voltage_kick_ratio, value: 0.4164, rel_tolerance: 0.005, basis: consistency,
+     source: "U_max / (K_p w_ref (1 + T_s/T_I))", note: "the limiter clips the 27.5 V asked at 11.44 V (was '<= 0.5')"}
   # ---- the acceleration ramp removes the voltage overshoot (seed 001 sec. 2.4)
-  - {metric: tc100ms.peak_voltage_ramp_to_step, value: 0.9, compare: at_most, source: seed 001 sec. 2.4,
+  - {metric: tc100ms.peak_voltage_ramp_to_step, value: 0.9, compare: at_most, basis: paper, source: seed 001 sec. 2.4,
      note: "the ramp removes the 26.6 V demand; much of the peak left is quantisation chatter K_p q = 2.7 V"}
-  - {metric: tc300ms.peak_voltage_ramp_to_step, value: 0.8, compare: at_most, source: seed 001 sec. 2.4}
-  - {metric: tc1000ms.peak_voltage_ramp_to_step, value: 1.0, tolerance: 0.05, source: seed 001 sec. 2.4,
+  - {metric: tc300ms.peak_voltage_ramp_to_step, value: 0.8, compare: at_most, basis: paper, source: seed 001 sec. 2.4,
+     note: "closed form of the ramp's end (w + a (T - T_c))/k over the kick: 0.655, plus chatter; without the ramp 1"}
+  - {metric: tc1000ms.peak_voltage_ramp_to_step, value: 1.0, tolerance: 0.05, basis: closed_form, source: seed 001 sec. 2.4,
      note: "T_c > T: the step never overshoots in voltage, the ramp has nothing to remove"}
