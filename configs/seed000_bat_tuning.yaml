@@ -1,6 +1,8 @@
 # Seed 000 sec. 4: the bat tuning of the proposed controller (bat algorithm, Yang 2010; docs/bat_algorithm.md),
-# 30 bats x 60 iterations over the LQR weights and the GPI observer bandwidth. Writes the tuned gains where
-# configs/seed000_comparison.yaml can read them (controllers.proposed.gains_file). docs/seed000_bat_tuning.md.
+# 30 bats x 60 iterations over the LQR weights and the GPI observer bandwidth: the seed's single-point tuning of
+# its own method. The FAIR comparison (every method tuned alike, accuracy against power) is the fronts: section of
+# configs/seed000_comparison.yaml. The tuned gains go to the run folder (tuned_gains.yaml) and, with
+# --write-tuned only, to tuning.gains_output. docs/seed000_bat_tuning.md.
 name: seed000_bat_tuning
 loop: seed000_bat_tuning
 description: >
@@ -34,10 +36,14 @@ tuning:
   omega0: [10.0, 300.0]         # rad/s
   seed_hand_chosen: true
   bounds: clip
-  gains_output: tuned/seed000_gains.yaml
+  gains_output: tuned/seed000_gains.yaml   # rewritten only with --write-tuned; always tuned_gains.yaml in the run folder
 expect:
-  - metric: tuned_over_hand.cost_ratio
+  # The tuning's own 'tuned <= hand' on the tuning robot holds by construction (bat 0 starts at the hand gains)
+  # and is not checked. What can fail: the same two gain sets on robots and noise the tuner never saw (the base
+  # config's own Monte Carlo runs 0-7, seed 2024, and noise seed 7, over the tuning's 10 s horizon).
+  - metric: heldout_tuned_over_hand.cost_ratio
     value: 1.0
     compare: at_most
-    source: the tuning's purpose (ours)
-    note: the tuned gains cost no more than the hand-chosen ones on the same robot and noise (bat 0 starts there).
+    basis: paper
+    source: seed 000 sec. 4 (bat tuning improves the LQR + observer controller); held-out robots and noise (ours)
+    note: the tuned gains cost less than the hand-chosen ones on 8 perturbed robots and noise the tuner did not see.

@@ -21,6 +21,7 @@ from wheelsim.experiments.seed000_tuning_problem import (
 from wheelsim.experiments.seed000_closed_loop import lqr_from_weights
 from wheelsim.experiments.seed000_target_tracking import load_gains_file
 from wheelsim.scenario import load_scenario, run_scenario
+from wheelsim.scenario.runner import allow_external_writes
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "seed000_bat_tuning.yaml"
 TINY = ["tuning.n_bats=4", "tuning.n_iterations=3", "base.overrides=[sim.duration=1, monte_carlo.seed=1000, seed=1000]"]
@@ -33,7 +34,8 @@ def tiny(tmp_path, *extra):
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("bat")
-    return tmp, run_scenario(tiny(tmp))
+    with allow_external_writes():
+        return tmp, run_scenario(tiny(tmp))
 
 
 def test_parameterisation_round_trips_and_closed_form_lqr_matches_python_control():
@@ -94,14 +96,29 @@ def test_tuned_gains_file_round_trips(tiny_run):
 def test_gains_file_left_alone_and_said_so_when_the_gains_are_the_same(tmp_path):
     scenario = tiny(tmp_path)
     loop = scenario.loop
-    first = run_scenario(scenario)
+    with allow_external_writes():
+        first = run_scenario(scenario)
     text = (tmp_path / "gains.yaml").read_text()
     assert first.results["tuning"].meta["gains_file_changed"] is True
     assert "tuned gains written to" in loop.tables(first)[-1]
-    second = run_scenario(tiny(tmp_path))
+    with allow_external_writes():
+        second = run_scenario(tiny(tmp_path))
     assert second.results["tuning"].meta["gains_file_changed"] is False
     assert "left unchanged" in loop.tables(second)[-1]
     assert (tmp_path / "gains.yaml").read_text() == text  # header (date, command) not rewritten
+
+
+def test_gains_output_not_written_unless_external_writes_are_allowed(tmp_path):
+    """No run rewrites a tracked file unless asked (issue 9): without allow_external_writes the
+    gains_output file is neither created nor changed, and the table says so."""
+    outcome = run_scenario(tiny(tmp_path))
+    assert not (tmp_path / "gains.yaml").exists()
+    meta = outcome.results["tuning"].meta
+    assert meta["gains_file"] is None and meta["gains_file_not_written"] == str(tmp_path / "gains.yaml")
+    assert "NOT rewritten" in outcome.scenario.loop.tables(outcome)[-1]
+    (tmp_path / "gains.yaml").write_text("sentinel")
+    run_scenario(tiny(tmp_path))
+    assert (tmp_path / "gains.yaml").read_text() == "sentinel"
 
 
 def test_tuned_cost_not_above_hand_chosen_on_same_robots(tmp_path, tiny_run):
@@ -133,4 +150,5 @@ def test_cli_writes_convergence_plot_and_gains_in_run_folder(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert "87.03" in printed and "wall time" in printed
     assert (out / "figures" / "convergence.png").stat().st_size > 5000
-    np.testing.assert_array_equal(load_gains_file(out / "tuned_gains.yaml")["q_p"], load_gains_file(tmp_path / "g.yaml")["q_p"])
+    assert load_gains_file(out / "tuned_gains.yaml")["q_p"].shape == (3,)
+    assert not (tmp_path / "g.yaml").exists()  # without --write-tuned the run folder only

@@ -46,6 +46,11 @@ def _comparison_dict(cases=("proposed", "leso", "lkf"), runs=8, duration=6.0):
     data["monte_carlo"]["runs"] = runs
     data["sim"]["duration"] = duration
     data["disturbance"]["events"] = [e for e in data["disturbance"]["events"] if e["start"] + e["duration"] <= duration]
+    # no tuning here: the tuned controllers read the shipped store's points at the reference lambda
+    fronts = data.pop("fronts", None)
+    for ctrl in data["controllers"].values():
+        if "tuned" in ctrl and fronts is not None:
+            ctrl["tuned"] = {**ctrl["tuned"], "store": fronts["store"], "power_weight": fronts["reference_power_weight"]}
     return data
 
 

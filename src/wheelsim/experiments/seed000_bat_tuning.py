@@ -53,7 +53,7 @@ from ..errors import ConfigError
 from ..plotting import save
 from ..report import table
 from ..scenario.registry import registry
-from ..scenario.runner import load_scenario
+from ..scenario.runner import external_writes_allowed, load_scenario
 from ..scenario.schema import CommonConfig, Strict
 from ..sensors.pose import POSE_CHANNELS
 from ..sim import Result
@@ -106,7 +106,8 @@ class TuningSection(Strict):
     alpha: float = Field(0.9, gt=0, le=1)
     gamma: float = Field(0.9, ge=0)
     walk_scale: float = Field(0.01, gt=0)
-    gains_output: str | None = Field("tuned/seed000_gains.yaml", description="where the tuned gains go; relative to this file's folder; null: run folder only")
+    gains_output: str | None = Field("tuned/seed000_gains.yaml", description="tracked file the tuned gains go to, only with "
+                                     "--write-tuned (always also tuned_gains.yaml in the run folder); relative to this file's folder")
 
     @model_validator(mode="after")
     def _check(self):
@@ -169,6 +170,22 @@ def run_tuning(cfg: Config, config_file: str | None, seed: int):
     return problem, res, hand, x0, wall
 
 
+#: Robots of the held-out check (the base config's own Monte Carlo runs 0..N-1).
+HELDOUT_ROBOTS = 8
+
+
+def heldout_problem(cfg: Config, config_file: str | None, problem: TuningProblem) -> TuningProblem:
+    """The tuning's objective on the base config's OWN robots and noise (its seeds, not the overrides'), the
+    tuning's horizon, :data:`HELDOUT_ROBOTS` perturbed robots: a check the tuner cannot have fitted."""
+    keep = [o for o in cfg.base.overrides if o.split("=", 1)[0].strip() not in ("seed", "monte_carlo.seed")]
+    base = load_scenario(_resolve(cfg.base.config, config_file), keep)
+    if base.config.seed == problem.seed:
+        raise ConfigError("the held-out check needs the base config's own noise seed to differ from the tuning's",
+                          file=config_file, key_path=("base", "overrides"))
+    t = cfg.tuning
+    return TuningProblem(base, cfg.base.case, HELDOUT_ROBOTS, t.kappa, t.effort_weights)
+
+
 def _command(config_file: str | None) -> str:
     if sys.argv and Path(sys.argv[0]).name == "wheelsim":
         return " ".join(["wheelsim", *sys.argv[1:]])
@@ -202,7 +219,7 @@ class Loop:
     def __init__(self) -> None:
         self.metric_units = {"cost": "mm", "best_cost": "mm", "tracking_rmse_mean": "mm", "tracking_rmse_std": "mm", "mean_power": "W",
                              "saturation": "%", "effort_penalty": "mm", "cost_ratio": "1", "tracking_rmse_ratio": "1",
-                             "evaluations": "1", "objective_calls": "1", "simulated_runs": "1", "wall_time": "s",
+                             "evaluations": "1", "objective_calls": "1", "hand_cost": "mm", "tuned_cost": "mm", "simulated_runs": "1", "wall_time": "s",
                              "simulation_time": "s", "per_run_step": "us", "iterations": "1", "n_bats": "1",
                              "robots_per_bat": "1", "matlab_wall_time": "s", "speedup_vs_matlab": "1",
                              "kp_xy": "1/s^2", "kd_xy": "1/s", "kp_theta": "1/s^2", "kd_theta": "1/s",
@@ -242,6 +259,14 @@ class Loop:
                             f"{name}.kd_theta": float(kd[2]), f"{name}.omega0_xy": float(g["omega0"][0]),
                             f"{name}.omega0_theta": float(g["omega0"][2])})
         metrics["tuned_over_hand.cost_ratio"] = metrics["tuned.cost"] / metrics["hand.cost"]
+        # held out: the same two gain sets on robots and noise the tuner never saw (the base config's own
+        # Monte Carlo runs 0..7 and noise seed, the tuning's horizon): bat 0 started at the hand gains, so
+        # on the tuning robot tuned <= hand holds by construction; here it can fail
+        held = heldout_problem(cfg, scenario.file, problem)
+        hp = held.components(np.vstack([z_from_gains(**hand), tuned_z]), python_control=True)
+        metrics["heldout.hand_cost"], metrics["heldout.tuned_cost"] = float(hp["cost"][0]), float(hp["cost"][1])
+        metrics["heldout_tuned_over_hand.cost_ratio"] = float(hp["cost"][1] / hp["cost"][0])
+        metrics["heldout_tuned_over_hand.tracking_rmse_ratio"] = float(np.mean(hp["tracking_rmse"][1]) / np.mean(hp["tracking_rmse"][0]))
         metrics["tuned_over_hand.tracking_rmse_ratio"] = metrics["tuned.tracking_rmse_mean"] / metrics["hand.tracking_rmse_mean"]
         n_steps = round(problem.setup.duration / problem.setup.dt)
         runs_simulated = int(sum(problem.run_counts[: res.n_calls]))
@@ -263,9 +288,14 @@ class Loop:
                   f"{metrics['tuned.tracking_rmse_mean']:.4g} mm, power {metrics['tuned.mean_power']:.4g} W "
                   f"on case {cfg.base.case!r} of {cfg.base.config} with {list(cfg.base.overrides)}\n"
                   f"date {date.today().isoformat()}; command: {_command(scenario.file)}")
+        gains_refused = None
         if cfg.tuning.gains_output is not None:
-            gains_written = _resolve(cfg.tuning.gains_output, scenario.file)
-            gains_changed = write_tuned_gains(gains_written, tuned, header)
+            target = _resolve(cfg.tuning.gains_output, scenario.file)
+            if external_writes_allowed():  # a tracked file is rewritten only when asked (--write-tuned)
+                gains_written = target
+                gains_changed = write_tuned_gains(gains_written, tuned, header)
+            else:
+                gains_refused = str(target)
         T = res.n_calls
         result = Result(
             time=np.arange(T, dtype=float),
@@ -277,7 +307,7 @@ class Loop:
                   "initial_positions": x0.tolist(), "tuned_gains": {k: v.tolist() for k, v in tuned.items()},
                   "hand_gains": {k: np.asarray(v).tolist() for k, v in hand.items()},
                   "gains_header": header, "gains_file": None if gains_written is None else str(gains_written),
-                  "gains_file_changed": gains_changed,
+                  "gains_file_changed": gains_changed, "gains_file_not_written": gains_refused,
                   "channels": list(POSE_CHANNELS)},
         )
         return {"tuning": result}, {k: np.array([v]) for k, v in metrics.items()}
@@ -304,6 +334,9 @@ class Loop:
         if gfile:
             gfile = (f"\n\ntuned gains written to {gfile}" if meta.get("gains_file_changed", True)
                      else f"\n\n{gfile} already holds these gains: left unchanged")
+        elif meta.get("gains_file_not_written"):
+            gfile = (f"\n\n{meta['gains_file_not_written']} NOT rewritten (tuned_gains.yaml in the run folder); "
+                     "--write-tuned updates it")
         return [f"Tuned against hand-chosen gains (same robots, same noise)\n{t1}",
                 f"Wall time of the tuning beside the seed's MATLAB run (ours / MATLAB = {wall / SEED_MATLAB_WALL_TIME:.3g})\n{t2}"
                 + (gfile or "")]

@@ -262,7 +262,7 @@ def tracking_composition(setup: TrackingSetup, settings: ControllerSettings, rob
             law.update(error_source="observer", observer="eso", reference_acceleration="reference_acceleration")
     else:
         observer = {"type": "cv_kalman", "name": "observer", "period": T, "measurement": "pose_measured",
-                    "acceleration_noise": _plain_list(settings.acceleration_noise),
+                    "acceleration_noise": _plain_list(_first_row(settings.acceleration_noise)),
                     "measurement_std": _plain_list(settings.measurement_std), "axes": list(POSE_CHANNELS),
                     "measurement_period": setup.pose_period, "noise_model": settings.noise_model, "output": "lkf"}
         law.update(error_source="measured", observer=None, measurement="lkf_position", measurement_velocity="lkf_velocity")
@@ -315,6 +315,10 @@ def simulate_tracking(robot: Omni3Params, settings: ControllerSettings, setup: T
     run_indices = [int(r) for r in run_indices]
     composition = tracking_composition(setup, settings, robot, path=path, record=record)
     sim = composition.simulator(plant=PerturbedComponent(composition.components[("plant",)], {}, robot))
+    if settings.kind == "lkf" and np.ndim(settings.acceleration_noise) == 2:
+        # per-run sigma_a (a tuner's population): the cv_kalman YAML block takes one value per axis,
+        # the filter itself any (B, A) array; the composition shows run 0's, the filter gets every run's
+        _lkf_block(sim).filter.acceleration_noise = np.asarray(settings.acceleration_noise, dtype=float)
     result = sim.run(batch=len(run_indices), seed=seed, run_indices=run_indices)
     B = len(run_indices)
     t = result.time
@@ -342,6 +346,21 @@ def tracking_costs(robot: Omni3Params, settings: ControllerSettings, setup: Trac
     """
     result = simulate_tracking(robot, settings, setup, run_indices, seed, record=("reference",))
     return tracking_rmse(result, cost)
+
+
+def _first_row(value):
+    """A per-run (B, A) parameter's first row (the value a per-axis YAML field can hold); others unchanged."""
+    arr = np.asarray(value, dtype=float)
+    return arr[0] if arr.ndim == 2 else arr
+
+
+def _lkf_block(sim):
+    from ..estimation.cv_kalman import ConstantVelocityKalmanBlock
+
+    blocks = [b for b in sim.blocks if isinstance(b, ConstantVelocityKalmanBlock) and b.name == "observer"]
+    if len(blocks) != 1:
+        raise RuntimeError("the LKF loop has no cv_kalman block named 'observer'")
+    return blocks[0]
 
 
 def _rows(value) -> int | None:

@@ -306,8 +306,25 @@ def _cell(values, scale: float = 1.0, digits: int = 3) -> str:
     return f"{np.nanmean(v):.{digits}g} ± {np.nanstd(v):.2g}"
 
 
+#: Seed 000 Table 2 as printed: LITERATURE (other authors' methods on their own experiments), not simulated here.
+SEED_TABLE2 = (("Hujic, Damir, et al., 1998 [16]", 87.00), ("Wang, Zhiyuan, et al., 2018 [15]", 92.00),
+               ("Proposed Method (seed 000)", 96.00))
+
+
+def literature_table(outcome) -> str:
+    """Seed 000 Table 2 as printed (literature), beside our accuracy per case, each row labelled by its origin."""
+    cfg = outcome.scenario.config
+    rows = [[ref, f"{acc:.2f}", "literature (seed 000 Table 2, as printed; undefined metric, other experiments)"]
+            for ref, acc in SEED_TABLE2]
+    rows += [[f"ours: case {name}", _cell(outcome.metrics[f"{name}.accuracy"]),
+              f"this run (share of samples within {cfg.metrics.accuracy_threshold * 1e3:g} mm of the target)"]
+             for name in cfg.cases]
+    return ("Seed 000 Table 2 (LITERATURE rows as the seed prints them: not reproduced, not comparable with ours; "
+            "our accuracy below them for orientation only)\n" + table(["method", "accuracy [%]", "origin"], rows))
+
+
 def comparison_table(outcome) -> str:
-    """Table 2 (per case: controller, uncertainties, tracking errors) and Table 1 (the seed's metrics)."""
+    """The per-case tracking table (controller, uncertainties, errors), the Table 1 metrics and the per-run ratios."""
 
     cfg = outcome.scenario.config
     m = outcome.metrics

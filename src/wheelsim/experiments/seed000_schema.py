@@ -11,7 +11,7 @@ configs/seed000_target_tracking.yaml, configs/seed000_comparison.yaml : the ship
 """
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -30,7 +30,11 @@ __all__ = [
     "LQRSection",
     "ObserverSection",
     "KalmanSection",
+    "TunedGainsSection",
     "ControllerSection",
+    "FrontMethodSection",
+    "FrontBoundsSection",
+    "FrontsSection",
     "CaseSection",
     "DetectionSection",
     "MetricsSection",
@@ -119,9 +123,19 @@ class ObserverSection(Strict):
 class KalmanSection(Strict):
     """``kalman:``: the LKF baseline's constant-velocity filter on the measured pose."""
 
-    acceleration_noise: Vec3 = Field(..., description="sigma_a per channel (discrete model: std of the acceleration)")
+    acceleration_noise: Vec3 | None = Field(None, description="sigma_a per channel (discrete model: std of the acceleration); "
+                                             "required unless the controller's gains are ``tuned``")
     noise_model: Literal["continuous", "discrete"] = "discrete"
     measurement_std: Vec3 | None = Field(None, description="sigma_z per channel; null: the pose sensor's stds")
+
+
+class TunedGainsSection(Strict):
+    """``tuned:``: take a controller's gains from a fronts store (seed000_fronts), one method at one power weight."""
+
+    method: str = Field(..., description="a method of the store (a key of fronts.methods)")
+    power_weight: float | None = Field(None, ge=0, description="lambda [mm/W] of the point; null: fronts.reference_power_weight")
+    store: str | None = Field(None, description="the store YAML, relative to this config's folder; null: this config's "
+                                                "fronts (tuned or loaded by this run)")
 
 
 class ControllerSection(Strict):
@@ -134,6 +148,7 @@ class ControllerSection(Strict):
     gains_file: str | None = Field(
         None, description="YAML with q_p, q_d, r, omega0 per channel (e.g. written by the bat tuning), given INSTEAD "
         "of lqr and observer.bandwidth. Relative paths: beside this config, then in the shipped configs folder")
+    tuned: TunedGainsSection | None = Field(None, description="gains of a fronts store (LQR weights and omega_0 or sigma_a)")
     note: str = ""
 
     @model_validator(mode="after")
@@ -142,6 +157,16 @@ class ControllerSection(Strict):
             raise ValueError("kind: observer needs an observer section (and no kalman section)")
         if self.kind == "lkf" and (self.kalman is None or self.observer is not None or self.gains_file is not None):
             raise ValueError("kind: lkf needs a kalman section (and no observer section or gains_file)")
+        if self.tuned is not None:
+            if self.gains_file is not None or self.lqr is not None:
+                raise ValueError("tuned gives the LQR weights: drop lqr and gains_file (nothing is overridden silently)")
+            if self.kind == "observer" and (self.observer.bandwidth is not None or self.observer.bandwidth_factor is not None):
+                raise ValueError("tuned gives omega0: drop observer.bandwidth / bandwidth_factor")
+            if self.kind == "lkf" and self.kalman.acceleration_noise is not None:
+                raise ValueError("tuned gives sigma_a: drop kalman.acceleration_noise")
+            return self
+        if self.kind == "lkf" and self.kalman.acceleration_noise is None:
+            raise ValueError("kalman.acceleration_noise is required (or take the gains from a fronts store: tuned)")
         if self.gains_file is not None:
             if self.lqr is not None:
                 raise ValueError("gains_file gives the LQR weights: drop lqr (nothing is overridden silently)")
@@ -196,6 +221,76 @@ class RatioSection(Strict):
     metric: str = "tracking_rmse"
 
 
+class FrontMethodSection(Strict):
+    """One method of ``fronts.methods``: what is tuned (six log10 numbers, x/y shared, theta apart)."""
+
+    kind: Literal["observer", "lkf"] = "observer"
+    order: int | None = Field(None, ge=1, le=6, description="observer order p (1 LESO, 2 GPI); observer only")
+    input: Literal["pose", "error"] = Field("pose", description="what the observer watches (eq. 28: error)")
+    noise_model: Literal["continuous", "discrete"] = Field("discrete", description="the LKF's white-acceleration model")
+    label: str = ""
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.kind == "observer" and self.order is None:
+            raise ValueError("an observer method needs its order p")
+        if self.kind == "lkf" and (self.order is not None or self.input != "pose"):
+            raise ValueError("the lkf method has no order and watches the pose")
+        return self
+
+
+Range = tuple[float, float]
+
+
+class FrontBoundsSection(Strict):
+    """``fronts.bounds``: the search box in natural units (searched in log10; r = 1)."""
+
+    q_p: Range = Field((1.0e3, 1.0e7), description="q_p / r (omega_n = q_p^(1/4): 5.6 - 56 rad/s)")
+    q_d: Range = Field((1.0, 1.0e4), description="q_d / r")
+    omega0: Range = Field((10.0, 300.0), description="observer bandwidth [rad/s]")
+    acceleration_noise: Range = Field((0.1, 1000.0), description="the LKF's sigma_a [m/s^2, rad/s^2]")
+
+    @model_validator(mode="after")
+    def _check(self):
+        for name in type(self).model_fields:
+            lo, hi = getattr(self, name)
+            if not 0 < lo < hi:
+                raise ValueError(f"{name}: need 0 < low < high")
+        return self
+
+
+class FrontsSection(Strict):
+    """``fronts:``: every method tuned alike for several power weights, then evaluated (seed000_fronts)."""
+
+    store: str = Field("tuned/seed000_fronts.yaml", description="tracked store of the tuned gains; relative to this file")
+    methods: dict[str, FrontMethodSection] = Field(..., min_length=1)
+    reference_method: str = Field(..., description="the method the matched pairs compare the others with")
+    power_weights: list[float] = Field(..., min_length=2, description="lambda [mm/W], increasing, >= 0")
+    reference_power_weight: float = Field(..., ge=0, description="one of power_weights: the table's reference point")
+    case: str = Field(..., description="the case whose uncertainty switches the tuning and the evaluation use")
+    optimiser: Literal["bat", "differential_evolution", "cmaes"] = "bat"
+    population: int = Field(30, ge=1)
+    budget: int = Field(1830, ge=1, description="objective evaluations per tuning (bat: population x (iterations + 1))")
+    seed: int = Field(0, ge=0, description="the optimiser's seed, the same for every method and lambda")
+    options: dict[str, Any] = Field(default_factory=dict, description="optimiser settings (minimise's options)")
+    tuning_overrides: list[str] = Field(default_factory=lambda: ["sim.duration=10", "monte_carlo.seed=1000", "seed=1000"],
+                                        description="--set overrides that make the tuning scenario (horizon, robots, noise)")
+    robots_per_candidate: int = Field(1, ge=1, description="1: the nominal robot; S > 1: Monte Carlo runs 0..S-1 of the tuning scenario")
+    kappa: float = Field(1.0, ge=0, description="cost = mean + kappa * std over the robots (S > 1)")
+    bounds: FrontBoundsSection = Field(default_factory=FrontBoundsSection)
+
+    @model_validator(mode="after")
+    def _check(self):
+        w = self.power_weights
+        if min(w) < 0 or any(b <= a for a, b in zip(w, w[1:])):
+            raise ValueError("power_weights must be >= 0 and strictly increasing")
+        if self.reference_power_weight not in w:
+            raise ValueError("reference_power_weight must be one of power_weights")
+        if self.reference_method not in self.methods:
+            raise ValueError(f"reference_method must be one of {', '.join(self.methods)}")
+        return self
+
+
 class Config(CommonConfig):
     """Schema of a ``loop: seed000_target_tracking`` scenario."""
 
@@ -213,3 +308,4 @@ class Config(CommonConfig):
     metrics: MetricsSection = Field(default_factory=MetricsSection)
     ratios: list[RatioSection] = Field(default_factory=list)
     figures: FiguresSection = Field(default_factory=FiguresSection)
+    fronts: FrontsSection | None = Field(None, description="tune or load every method alike per power weight; fronts and matched pairs")

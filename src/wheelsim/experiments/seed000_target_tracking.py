@@ -94,6 +94,7 @@ from .seed000_metrics import (
     case_figures,
     comparison_figure,
     comparison_table,
+    literature_table,
     tracking_metrics,
 )
 from .seed000_schema import CaseSection, Config, ControllerSection
@@ -102,6 +103,7 @@ __all__ = [
     "load_gains_file",
     "write_gains_file",
     "case_inputs",
+    "case_robot_setup",
     "controller_settings",
     "tracking_setup",
     "Loop",
@@ -174,8 +176,13 @@ def _resolve_gains_path(name: str, config_file: str | None) -> Path:
     return next((c for c in candidates if c.exists()), candidates[0])
 
 
-def controller_settings(spec: ControllerSection, cfg: Config, config_file: str | None = None, label: str = "") -> ControllerSettings:
+def controller_settings(spec: ControllerSection, cfg: Config, config_file: str | None = None, label: str = "",
+                        store: dict | None = None) -> ControllerSettings:
     """:class:`ControllerSettings` of one ``controllers:`` entry (LQR via python-control)."""
+    if spec.tuned is not None:  # gains of a fronts store (seed000_fronts)
+        from .seed000_fronts import tuned_settings
+
+        return tuned_settings(spec, cfg, config_file, label, store)
     if spec.gains_file is not None:
         gains = load_gains_file(_resolve_gains_path(spec.gains_file, config_file))
         q_p, q_d, r = gains["q_p"], gains["q_d"], gains["r"]
@@ -220,12 +227,8 @@ def tracking_setup(cfg: Config, case: CaseSection, nominal: Omni3Params, initial
     )
 
 
-def case_inputs(scenario, case: str, run_indices: Sequence[int] | None = None):
-    """(robot, setup, settings) of one case of a loaded scenario, for :func:`simulate` (e.g. a tuner).
-
-    ``robot`` carries the Monte Carlo perturbation of ``run_indices`` when the case has parametric
-    uncertainty (the same draws the scenario run uses), else the nominal robot.
-    """
+def case_robot_setup(scenario, case: str, run_indices: Sequence[int] | None = None):
+    """(robot, setup) of one case of a loaded scenario: :func:`case_inputs` without the controller."""
     cfg: Config = scenario.config
     c = cfg.cases[case]
     nominal_cfg = scenario.components[("robot",)]
@@ -235,7 +238,18 @@ def case_inputs(scenario, case: str, run_indices: Sequence[int] | None = None):
     robot = perturbed_components(scenario, runs)[("robot",)].params() if c.parametric_uncertainty else nominal
     if c.contact_switching is not None:
         robot = dataclasses.replace(robot, contact_switching=c.contact_switching)
-    setup = tracking_setup(cfg, c, nominal, nominal_cfg.initial_pose)
+    return robot, tracking_setup(cfg, c, nominal, nominal_cfg.initial_pose)
+
+
+def case_inputs(scenario, case: str, run_indices: Sequence[int] | None = None):
+    """(robot, setup, settings) of one case of a loaded scenario, for :func:`simulate` (e.g. a tuner).
+
+    ``robot`` carries the Monte Carlo perturbation of ``run_indices`` when the case has parametric
+    uncertainty (the same draws the scenario run uses), else the nominal robot.
+    """
+    cfg: Config = scenario.config
+    c = cfg.cases[case]
+    robot, setup = case_robot_setup(scenario, case, run_indices)
     settings = controller_settings(cfg.controllers[c.controller], cfg, scenario.file, c.controller)
     return robot, setup, settings
 
@@ -256,7 +270,8 @@ class Loop:
     def __init__(self) -> None:
 
         self.metric_units = {**METRIC_UNITS, "tracking_rmse_ratio": "1", "reference_rmse_ratio": "1",
-                             "tracking_max_error_ratio": "1", "mse_ratio": "1"}
+                             "tracking_max_error_ratio": "1", "mse_ratio": "1", "rmse_at_equal_power": "mm",
+                             "power_at_equal_rmse": "W", "rmse_ratio_at_equal_power": "1", "power_ratio_at_equal_rmse": "1"}
 
     def component_specs(self, cfg: Config) -> dict:
         return {("robot",): ("robot", cfg.robot)}
@@ -285,6 +300,10 @@ class Loop:
         for i, case in enumerate(cfg.figures.cases or []):
             if case not in cfg.cases:
                 problems.append((("figures", "cases", i), f"no case {case!r}{did_you_mean(case, cfg.cases)}; cases: {', '.join(cfg.cases)}"))
+        if cfg.fronts is not None:
+            from .seed000_fronts import fronts_problems
+
+            problems += fronts_problems(cfg)
         for i, ratio in enumerate(cfg.ratios):
             for key in ("numerator", "denominator"):
                 if getattr(ratio, key) not in cfg.cases:
@@ -301,10 +320,16 @@ class Loop:
         nominal = nominal_cfg.params()
         perturbed = comps[("robot",)].params()
         results, metrics = {}, {}
+        store = None
+        if cfg.fronts is not None:  # every method tuned alike (or loaded), before the cases that use the gains
+            from .seed000_fronts import tune_or_load
+
+            store = tune_or_load(scenario)
         settings_cache: dict[str, ControllerSettings] = {}
         for name, case in cfg.cases.items():
             if case.controller not in settings_cache:
-                settings_cache[case.controller] = controller_settings(cfg.controllers[case.controller], cfg, scenario.file, case.controller)
+                settings_cache[case.controller] = controller_settings(cfg.controllers[case.controller], cfg, scenario.file,
+                                                                      case.controller, store)
             settings = settings_cache[case.controller]
             robot = perturbed if case.parametric_uncertainty else nominal
             if case.contact_switching is not None:
@@ -330,6 +355,11 @@ class Loop:
         for ratio in cfg.ratios:
             key = f"{ratio.numerator}_over_{ratio.denominator}.{ratio.metric}_ratio"
             metrics[key] = metrics[f"{ratio.numerator}.{ratio.metric}"] / metrics[f"{ratio.denominator}.{ratio.metric}"]
+        if store is not None:
+            from .seed000_fronts import fronts_metrics
+
+            metrics.update(fronts_metrics(scenario, store, run_indices, seed))
+            next(iter(results.values())).meta["fronts_store"] = store
         return results, metrics
 
     def artifacts(self, outcome, folder: Path) -> list[Path]:
@@ -339,8 +369,9 @@ class Loop:
         nominal_cfg = scenario.components[("robot",)]
         nominal = nominal_cfg.params()
         files = []
+        store = next(iter(outcome.results.values())).meta.get("fronts_store")
         for name, case in cfg.cases.items():
-            settings = controller_settings(cfg.controllers[case.controller], cfg, scenario.file, case.controller)
+            settings = controller_settings(cfg.controllers[case.controller], cfg, scenario.file, case.controller, store)
             robot = nominal if case.contact_switching is None else dataclasses.replace(nominal, contact_switching=case.contact_switching)
             setup = tracking_setup(cfg, case, nominal, nominal_cfg.initial_pose)
             note = (f"The loop of case {name} of {cfg.name} (controller {case.controller}), as a closed_loop "
@@ -348,12 +379,22 @@ class Loop:
                     "metrics, tables and figures are the experiment's (experiments/seed000_metrics.py).")
             composition = tracking_composition(setup, settings, robot, name=f"{cfg.name}.{name}")
             files.append(composition.write(folder / f"loop_{name}.yaml", note, seed=outcome.seed))
+        store = next(iter(outcome.results.values())).meta.get("fronts_store")
+        if store is not None:  # the gains this run used, tuned or loaded (the tracked store is written only on request)
+            from .seed000_fronts import write_run_store
+
+            files.append(write_run_store(store, folder))
         return files
 
     # ------------------------------------------------------------------ report
     def tables(self, outcome) -> list[str]:
 
-        return [comparison_table(outcome)]
+        store = next(iter(outcome.results.values())).meta.get("fronts_store")
+        if store is None:
+            return [comparison_table(outcome), literature_table(outcome)]
+        from .seed000_fronts import fronts_report
+
+        return [comparison_table(outcome), fronts_report(outcome, store), literature_table(outcome)]
 
     def figures(self, outcome, folder: Path) -> list[Path]:
 
@@ -364,4 +405,9 @@ class Loop:
                 files += case_figures(result, case, folder)
         if len(outcome.results) > 1:
             files.append(comparison_figure(outcome, folder))
+        if outcome.scenario.config.fronts is not None:
+            from .seed000_fronts import evaluation_from_metrics, front_figure
+
+            f = outcome.scenario.config.fronts
+            files.append(front_figure(f, evaluation_from_metrics(f, outcome.metrics), folder))
         return files

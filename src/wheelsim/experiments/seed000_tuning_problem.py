@@ -18,12 +18,11 @@ from ..errors import SimulationDiverged
 from .seed000_closed_loop import (
     ControllerSettings,
     lqr_from_weights,
-    settings_from_table,
     simulate_tracking,
     tracking_rmse,
 )
 from .seed000_metrics import mean_power
-from .seed000_target_tracking import case_inputs
+from .seed000_target_tracking import case_robot_setup
 
 __all__ = ["PARAM_NAMES", "TuningProblem", "gains_from_z", "hand_chosen_gains", "table_from_z", "z_from_gains"]
 
@@ -73,11 +72,17 @@ def hand_chosen_gains(base_scenario, case: str) -> dict[str, np.ndarray]:
 class TuningProblem:
     """The batched objective: ``problem(Z)`` with Z (n_bats, 6) -> n_bats costs, ONE simulation per call.
 
-    ``calls`` counts the calls, ``batch_shapes`` records the population shape of each and
-    ``run_counts`` the size of each simulated batch (n_bats * S).
+    The controller is the base case's (its observer order and input), or the one named by the
+    keywords: ``kind="observer"`` with ``order`` p and ``observer_input`` ("pose" or "error"), or
+    ``kind="lkf"``, whose third and sixth columns of Z are log10 of the Kalman filter's sigma_a
+    (x/y, theta) instead of omega_0 (``noise_model``; sigma_z = ``measurement_std``, default the
+    pose sensor's stds). ``calls`` counts the calls, ``batch_shapes`` records the population shape
+    of each and ``run_counts`` the size of each simulated batch (n_bats * S).
     """
 
-    def __init__(self, base_scenario, case: str, robots_per_bat: int, kappa: float, effort_weights: dict[str, float]):
+    def __init__(self, base_scenario, case: str, robots_per_bat: int, kappa: float, effort_weights: dict[str, float],
+                 *, kind: str | None = None, order: int | None = None, observer_input: str | None = None,
+                 noise_model: str = "discrete", measurement_std=None):
 
         cfg = base_scenario.config
         self.base, self.case = base_scenario, case
@@ -85,12 +90,22 @@ class TuningProblem:
         self.w_power = float(effort_weights.get("mean_power", 0.0))
         self.w_sat = float(effort_weights.get("saturation", 0.0))
         c = cfg.cases[case]
-        spec = cfg.controllers[c.controller]
-        if spec.kind != "observer":
-            raise ValueError(f"case {case!r} uses an LKF controller; the tuner tunes an observer controller")
-        self.order, self.observer_input = spec.observer.order, spec.observer.input
+        if kind is None:
+            spec = cfg.controllers[c.controller]
+            if spec.kind != "observer":
+                raise ValueError(f"case {case!r} uses an LKF controller; name the method (kind='lkf') to tune an LKF")
+            kind, order, observer_input = "observer", spec.observer.order, spec.observer.input
+        if kind not in ("observer", "lkf"):
+            raise ValueError(f"kind must be 'observer' or 'lkf', got {kind!r}")
+        if kind == "observer" and order is None:
+            raise ValueError("an observer controller needs its order")
+        self.kind, self.order, self.observer_input = kind, order, observer_input or "pose"
+        self.noise_model = noise_model
+        ps = cfg.pose_sensor
+        std = (ps.position_std, ps.position_std, ps.heading_std) if measurement_std is None else measurement_std
+        self.measurement_std = np.asarray(std, dtype=float)
         self.seed = cfg.seed
-        _, self.setup, _ = case_inputs(base_scenario, case, [0])
+        _, self.setup = case_robot_setup(base_scenario, case, [0])
         self.nominal = self.setup.nominal
         self.parametric = self.S > 1 and c.parametric_uncertainty
         self._robots: dict[int, object] = {}
@@ -112,7 +127,7 @@ class TuningProblem:
                 if c.contact_switching is not None:
                     robot = dataclasses.replace(robot, contact_switching=c.contact_switching)
             else:
-                robot, _, _ = case_inputs(self.base, self.case, self.run_indices(n_bats))
+                robot, _ = case_robot_setup(self.base, self.case, self.run_indices(n_bats))
             self._robots[n_bats] = robot
         return self._robots[n_bats]
 
@@ -127,12 +142,7 @@ class TuningProblem:
         Z = np.atleast_2d(np.asarray(Z, dtype=float))
         n = Z.shape[0]
         table = np.repeat(table_from_z(Z), self.S, axis=0)
-        if python_control:
-            settings = settings_from_table(table, order=self.order, observer_input=self.observer_input, label="bat")
-        else:
-            kp, kd = double_integrator_gains(table[:, 0:3], table[:, 3:6], table[:, 6:9])
-            settings = ControllerSettings("observer", kp, kd, order=self.order, bandwidth=table[:, 9:12].copy(),
-                                          observer_input=self.observer_input, label="bat")
+        settings = self.settings(table, python_control)
         robot, runs = self.robot(n), self.run_indices(n)
         start = time.perf_counter()
         try:
@@ -152,6 +162,19 @@ class TuningProblem:
         cost = J.mean(axis=1) + self.kappa * J.std(axis=1)
         return {"cost": cost, "run_cost": J, "tracking_rmse": (1e3 * rmse).reshape(n, self.S),
                 "mean_power": power.reshape(n, self.S), "saturation": sat.reshape(n, self.S)}
+
+    def settings(self, table, python_control: bool = False) -> ControllerSettings:
+        """Per-run settings of a (B, 12) table [q_p, q_d, r, omega_0 or sigma_a] x (x, y, theta)."""
+        table = np.atleast_2d(np.asarray(table, dtype=float))
+        if python_control:
+            kp, kd = lqr_from_weights(table[:, 0:3], table[:, 3:6], table[:, 6:9])
+        else:
+            kp, kd = double_integrator_gains(table[:, 0:3], table[:, 3:6], table[:, 6:9])
+        if self.kind == "lkf":
+            return ControllerSettings("lkf", kp, kd, acceleration_noise=table[:, 9:12].copy(),
+                                      measurement_std=self.measurement_std, noise_model=self.noise_model, label="tuner")
+        return ControllerSettings("observer", kp, kd, order=self.order, bandwidth=table[:, 9:12].copy(),
+                                  observer_input=self.observer_input, label="tuner")
 
     def _single(self, z, python_control: bool = False) -> dict[str, np.ndarray]:
 
