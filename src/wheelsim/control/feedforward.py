@@ -39,8 +39,15 @@ _KE, _RES, _KM, _UMAX, _IMAX, _NMAT = 35, 36, 37, 38, 39, 23
 
 @njit(cache=True, inline="always")
 def _bound(lam, e, g, lim):
-    """Largest lambda' <= lam with |e + lambda' g| <= lim (0 when even lambda' = 0 violates it)."""
+    """Largest lambda' <= lam with |e + lambda' g| <= lim.
+
+    When even lambda' = 0 violates it (|e| > lim: the velocity alone needs more), an acceleration
+    that reduces |e| is still allowed up to the far side of the band (braking is never blocked);
+    one that increases it gives 0.
+    """
     if abs(e) > lim:
+        if e * g < 0.0:
+            return min(lam, (-lim - e) / g if g < 0.0 else (lim - e) / g)
         return 0.0
     if g > 0.0:
         return min(lam, (lim - e) / g)

@@ -5,7 +5,10 @@ feed-forward's v_d in the two-degree-of-freedom structure, the command itself fe
 
     e = r - v^,   x_I[n] = x_I[n-1] + k_i T e,   a = a_ff + k_p e + x_I,   a -> clip to +-a_max,
 
-with conditional integration (x_I is held when the output is clipped and e pushes further). The
+with conditional integration (x_I is held when the output is clipped and e pushes further), then,
+optionally, the voltage envelope the feed-forward plans with (f U_max on the model at the velocity
+estimate; :class:`VelocityStateController`), so that a feedback-only controller gets the same
+voltage budget as the two-degree-of-freedom one. The
 actuator chain (:mod:`wheelsim.control.ssl4_actuation`) turns a into torques on the model, so each
 axis is v' = a behind the torque loop: "the system is completely controllable", and the gains come
 from pole placement (python-control ``place``) on the axis model with its integral state,
@@ -31,7 +34,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
+from ..models.ssl4_params import SSL4Params
 from ..sim.kernel_block import KernelBlockMixin
+from ..sim.views import vector_view
+from .feedforward import limit_factor
+from .ssl4_actuation import ACTUATOR_ROW_SIZE, actuator_row
 
 if TYPE_CHECKING:  # python-control (which loads matplotlib) is imported where it is used
     import control
@@ -39,6 +46,8 @@ from ..sim.protocols import KernelSetup, SignalSpec
 
 __all__ = ["place_pi_gains", "AxisLoop", "axis_open_loop", "closed_loop_poles", "phase_margin", "tune_bandwidth",
            "rotation_steady_gains", "VelocityStateController", "state_controller_kernel"]
+
+_F = 10  # params index of the envelope's voltage fraction; the actuator row follows it
 
 
 def place_pi_gains(bandwidth: float) -> tuple[float, float]:
@@ -231,9 +240,14 @@ def tune_bandwidth(loop: AxisLoop, target_margin: float = 45.0, low: float = 1.0
 
 @njit(cache=True, inline="always")
 def state_controller_kernel(tick, t, state, params, noise, table, reference, estimate, feedforward, accel):
-    """Kernel of :class:`VelocityStateController`; params = [T, k_p (3), k_i (3), a_max (3)], state = [x_I (3)]."""
+    """Kernel of :class:`VelocityStateController`.
+
+    params = [T, k_p (3), k_i (3), a_max (3), f (0: no voltage envelope), actuator row];
+    state = [x_I (3), scratch (8), x_I of the last tick (3)].
+    """
     dt = params[0]
     for j in range(3):
+        state[11 + j] = state[j]
         e = reference[j] - estimate[j]
         ff = feedforward[j] if feedforward.shape[0] > 0 else 0.0
         kp, ki, lim = params[1 + j], params[4 + j], params[7 + j]
@@ -244,6 +258,16 @@ def state_controller_kernel(tick, t, state, params, noise, table, reference, est
             raw = ff + kp * e + integ
         state[j] = integ
         accel[j] = min(max(raw, -lim), lim)
+    if params[_F] > 0.0:
+        scratch = vector_view(state, 3, 8)
+        lam = limit_factor(accel[0], accel[1], accel[2], estimate[0], estimate[1], estimate[2], params, _F + 1,
+                           scratch)
+        if lam < 1.0:
+            for j in range(3):
+                e = reference[j] - estimate[j]
+                if e * accel[j] > 0.0:  # the envelope holds the output: hold the integral pushing further
+                    state[j] = state[11 + j]
+                accel[j] *= lam
 
 
 class VelocityStateController(KernelBlockMixin):
@@ -259,18 +283,33 @@ class VelocityStateController(KernelBlockMixin):
         (3,) acceleration budget.
     reference, estimate, feedforward, output
         Bus signals; ``feedforward`` None for the feedback-only controller.
+    model, voltage_fraction
+        The voltage envelope (both or neither): the output a, already clipped to the budget, is
+        scaled by the one factor lambda in [0, 1] that keeps every motor's torque on ``model``
+        (eq. 10 at the velocity estimate) within k_M I_max and its voltage k_EMF n + R_A T / k_M
+        within f U_max, as the feed-forward plans v_d
+        (:func:`~wheelsim.control.feedforward.limit_factor`; an acceleration that lowers a motor's
+        excess is never blocked). The integral of an axis the envelope holds back, pushing further,
+        is held. None: no envelope (the budget alone).
     """
 
     kernel = staticmethod(state_controller_kernel)
 
     def __init__(self, period: float, kp, ki, accel_limit, reference: str = "velocity_desired",
                  estimate: str = "velocity_estimate", feedforward: str | None = "accel_ff",
-                 output: str = "accel_command", name: str = "state_controller") -> None:
+                 output: str = "accel_command", name: str = "state_controller", model: SSL4Params | None = None,
+                 voltage_fraction: float | None = None) -> None:
         self.kp = np.broadcast_to(np.asarray(kp, dtype=float), (3,)).copy()
         self.ki = np.broadcast_to(np.asarray(ki, dtype=float), (3,)).copy()
         self.accel_limit = np.broadcast_to(np.asarray(accel_limit, dtype=float), (3,)).copy()
         if np.any(self.kp < 0) or np.any(self.ki < 0) or np.any(self.accel_limit <= 0):
             raise ValueError("state controller: gains must be >= 0 and limits > 0")
+        if (model is None) != (voltage_fraction is None):
+            raise ValueError("state controller: the voltage envelope needs both model and voltage_fraction")
+        if voltage_fraction is not None and not 0 < voltage_fraction <= 1:
+            raise ValueError(f"state controller: voltage_fraction must be in (0, 1], not {voltage_fraction}")
+        self.voltage_fraction = 0.0 if voltage_fraction is None else float(voltage_fraction)
+        self._envelope = np.zeros(ACTUATOR_ROW_SIZE) if model is None else actuator_row(model)
         self.name, self.period, self.latency = name, float(period), 0.0
         self._kernel_inputs = (reference, estimate, feedforward)
         self.inputs = tuple(s for s in self._kernel_inputs if s is not None)
@@ -283,5 +322,7 @@ class VelocityStateController(KernelBlockMixin):
         return self._kernel_inputs
 
     def kernel_setup(self, batch: int) -> KernelSetup:
-        row = np.concatenate([[self.period], self.kp, self.ki, self.accel_limit])
-        return KernelSetup(np.zeros((batch, 3)), np.tile(row, (batch, 1)), {self.output: np.zeros((batch, 3))})
+        row = np.concatenate([[self.period], self.kp, self.ki, self.accel_limit, [self.voltage_fraction],
+                              self._envelope])
+        assert row.size == _F + 1 + ACTUATOR_ROW_SIZE
+        return KernelSetup(np.zeros((batch, 14)), np.tile(row, (batch, 1)), {self.output: np.zeros((batch, 3))})

@@ -21,23 +21,32 @@ Each is given for the nominal robot (``nominal``) and as the largest over the fo
 (``worst``). ``pooled`` pools the samples of ``ramp_turn`` and ``random``: a step is limited by
 the acceleration budget (traction) for any controller, and its error against the command is
 mostly the ramp no controller can avoid, so steps are reported (rise time, overshoot) but not
-pooled. The claims of the issue are computed as metrics, not assumed:
+pooled. The claims of the issue are computed as metrics, not assumed, per random sequence
+(:func:`~wheelsim.experiments.seed004_velocity_sweep.claims_of`; ``<fusion>.run_sequence.*`` for the
+run's own seed, ``<fusion>.sequence.<q>.*`` for every seed q of ``profiles.random_sequences``, all
+of them one batch), and ``claims.<fusion>.*`` is the WORST over those sequences:
 
-- ``claims.<fusion>.rotation_rmse_reduction`` = 1 - RMSE_2DOF / RMSE_FB, omega against the
-  command, nominal, pooled (the issue: >= 0.30 on realistic sensing);
-- ``claims.<fusion>.translation_rmse_reduction`` = the smaller of the x and y reductions against
-  the rate-limited command (>= 0.20);
-- ``claims.<fusion>.worst_corner`` (1-4, the index into ``CORNERS``): the corner with the largest
-  RMSE against the command over both structures, each axis normalised by its nominal
-  feedback-only RMSE, summed over the axes;
-- ``claims.<fusion>.worst_corner_ratio``: the largest over the axes of RMSE_2DOF / RMSE_FB against
-  the command at that corner (the issue: <= 1, feed-forward no worse there on any axis);
-- ``<fusion>.corner_ratio.<corner>.<axis>``: RMSE_2DOF / RMSE_FB against the command, pooled, for
-  every robot and axis (the two ratios above and below are read off these);
-- ``claims.<fusion>.max_corner_ratio``: the same ratio's largest value over every corner (no claim:
-  where a corner makes the robot STRONGER than modelled, the feedback-only loop turns the extra
-  strength into more acceleration than the budget, while the 2DOF keeps to its planned reference;
-  docs/seed004_velocity_control.md).
+- ``rotation_rmse_reduction`` = 1 - RMSE_2DOF / RMSE_FB, omega against the command, nominal,
+  pooled (the issue: >= 0.30 on realistic sensing); ``best_rotation_rmse_reduction`` its largest;
+- ``translation_rmse_reduction`` = the smaller of the x and y reductions against the rate-limited
+  command (>= 0.20);
+- ``worst_corner_ratio``: at the worst corner (the largest RMSE against the command over both
+  structures, each axis normalised by its nominal feedback-only RMSE, summed over the axes;
+  ``worst_corner``, 1-4, the index into ``CORNERS``), the largest over the axes of
+  RMSE_2DOF / RMSE_FB against the command (the issue: <= 1); ``worst_sequence`` the seed where the
+  largest occurs;
+- ``max_corner_ratio``: the same ratio's largest value over every corner (no claim: where a corner
+  makes the robot STRONGER than modelled, the feedback-only loop turns the extra strength into more
+  acceleration than the budget, while the 2DOF keeps to its planned reference);
+- ``<fusion>.corner_ratio.<corner>.<axis>``: the run sequence's ratio for every robot and axis.
+
+The same budget for both structures: the acceleration budget, and (``control.voltage_envelope``)
+the voltage envelope f U_max the feed-forward plans in, held on the state controller's output in
+both; the random commands are scaled into that envelope (``profiles.random_within_envelope``).
+
+``margin.<fusion>.*``: the feedback-only loop's crossover and phase margin identified on the
+simulated loop by sine injection against the linear model's, at each of ``margin.bandwidth_factors``
+(:mod:`~wheelsim.experiments.seed004_loop_margin`); ``deviation_max`` the largest |simulated - model|.
 """
 
 from __future__ import annotations
@@ -49,17 +58,17 @@ from typing import Literal
 import numpy as np
 from pydantic import Field
 
-from ..models.ssl4_params import ERFORCE_ROBOT, SSL4Params, global_to_robot
-from ..plotting import save
-from ..report import table
+from ..models.ssl4_params import ERFORCE_ROBOT, SSL4Params
 from ..scenario.registry import registry
 from ..scenario.schema import CommonConfig, Strict, step_problems
 from ..sim import Result, Simulator
+from .seed004_velocity_sweep import CORNERS, claims_of, robot_velocity, sweep
 from .seed004_velocity_loop import (
     STRUCTURES,
     LoopSettings,
     build_velocity_loop,
     design_feedback,
+    inside_envelope,
     ramp_turn_commands,
     random_commands,
     rate_limited,
@@ -71,7 +80,6 @@ __all__ = ["Config", "Loop", "ControlSection", "SensingSection", "loop_settings"
 
 AXES = ("x", "y", "omega")
 PROFILES = ("steps", "ramp_turn", "random")
-CORNERS = ("nominal", "m-k-", "m-k+", "m+k-", "m+k+")
 
 
 class ControlSection(Strict):
@@ -80,7 +88,10 @@ class ControlSection(Strict):
     period: float = Field(1e-3, gt=0, description="sensors, filter, controller and torque loop period [s]")
     accel_limit: tuple[float, float, float] = Field((4.0, 4.0, 40.0), description="acceleration budget [m/s^2, m/s^2, rad/s^2]")
     feedforward_gains: tuple[float, float, float] = Field((40.0, 40.0, 40.0), description="K_ff of eq. (3) [1/s]")
-    voltage_fraction: float = Field(0.8, gt=0, le=1, description="share of U_max the feed-forward plans with")
+    voltage_fraction: float = Field(0.8, gt=0, le=1, description="f: the voltage envelope f U_max both structures are held in "
+                                    "(the feed-forward plans v_d in it)")
+    voltage_envelope: bool = Field(True, description="hold the state controller's output in f U_max in both structures "
+                                   "(false: only the feed-forward plans in it, the feedback-only loop may drive U_max)")
     phase_margin: float = Field(45.0, gt=0, lt=90, description="margin the feedback is tuned down to [deg]")
 
 
@@ -114,6 +125,19 @@ class ProfilesSection(Strict):
     random_bandwidth: float = Field(0.5, gt=0, description="[Hz]")
     random_scale: tuple[float, float, float] = Field((1.0, 1.0, 3.0), description="standard deviation per axis")
     duration: float = Field(4.0, gt=0, description="simulated time of each profile [s]")
+    random_within_envelope: bool = Field(True, description="scale each random command into the voltage envelope: "
+                                         "velocities the robot can hold within control.voltage_fraction x U_max")
+    random_sequences: list[int] = Field(list(range(1, 13)), description="seeds of the random SSL-like sequences the "
+                                        "claims are checked on (each claim: its worst sequence); [] for the run's seed only")
+
+
+class MarginSection(Strict):
+    """``margin:``: the phase margin identified on the simulated feedback-only loop (sine injection)."""
+
+    bandwidth_factors: list[float] = Field([1.0, 1.5], description="bandwidths measured, as multiples of the tuned "
+                                           "ones (1: at the margin limit; [] skips the measurement)")
+    points: int = Field(8, ge=2, description="frequencies per axis, log-spaced over 1-3 x the bandwidth")
+    amplitude: float = Field(1.0, gt=0, description="injected sine [m/s^2, rad/s^2]")
 
 
 class Config(CommonConfig):
@@ -123,6 +147,7 @@ class Config(CommonConfig):
     sensing: SensingSection = Field(default_factory=SensingSection)
     mismatch: MismatchSection = Field(default_factory=MismatchSection)
     profiles: ProfilesSection = Field(default_factory=ProfilesSection)
+    margin: MarginSection = Field(default_factory=MarginSection)
 
     def settings(self, fusion: str) -> LoopSettings:
         return loop_settings(self.control, self.sensing, self.sim.dt, fusion)
@@ -134,7 +159,8 @@ def loop_settings(c: ControlSection, s: SensingSection, dt: float, fusion: str) 
                         voltage_fraction=c.voltage_fraction, phase_margin=c.phase_margin,
                         hall_pulses_per_rev=s.hall_pulses_per_rev, imu_cutoff=s.imu_cutoff, gyro_std=s.gyro_std,
                         accel_std=s.accel_std, kalman_accel_std=s.kalman_accel_std,
-                        kalman_angular_accel_std=s.kalman_angular_accel_std, command_period=dt, fusion=fusion)
+                        kalman_angular_accel_std=s.kalman_angular_accel_std, command_period=dt, fusion=fusion,
+                        voltage_envelope=c.voltage_envelope)
 
 
 def corner_robots(nominal: SSL4Params, mass: float, motor: float) -> SSL4Params:
@@ -156,12 +182,6 @@ def step_metrics(time: np.ndarray, velocity: np.ndarray, start: float, end: floa
     return rise, float(max(0.0, 100.0 * (v.max() - 1.0)))
 
 
-def robot_velocity(res: Result) -> np.ndarray:
-    """(B, T, 3) true robot-frame velocity [v_x, v_y, omega] from the recorded plant state (eqs. 15-16)."""
-    x = res["state"]
-    return np.einsum("btij,btj->bti", global_to_robot(x[..., 2]), x[..., 3:6])
-
-
 @registry("loop").register("seed004_velocity_control", Config)
 class Loop:
     """2DOF vs feedback-only velocity control on the SSL robot (module docstring)."""
@@ -170,7 +190,9 @@ class Loop:
     metric_units = {"rmse_command": "", "rmse_rate_limited": "", "peak_voltage": "V", "rise_time": "s",
                     "overshoot_pct": "%", "bandwidth": "rad/s", "rotation_rmse_reduction": "",
                     "translation_rmse_reduction": "", "worst_corner_ratio": "", "worst_corner": "",
-                    "max_corner_ratio": ""}
+                    "max_corner_ratio": "", "best_rotation_rmse_reduction": "", "worst_sequence": "",
+                    "sequences": "", "run_seed": "", "crossover": "rad/s", "phase_margin": "deg",
+                    "phase_margin_min": "deg", "deviation_max": "deg"}
 
     def component_specs(self, cfg: Config) -> dict:
         return {}
@@ -184,12 +206,21 @@ class Loop:
 
     def commands(self, cfg: Config, seed: int) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         p = cfg.profiles
-        rng = np.random.default_rng([seed, 4])
         return {
             "steps": step_commands(p.step_amplitude, p.step_hold),
             "ramp_turn": ramp_turn_commands(p.ramp_speed, p.ramp_turn, 0.01),
-            "random": random_commands(rng, p.duration, p.random_rate, p.random_bandwidth, p.random_scale, dt=cfg.sim.dt),
+            "random": self.random_sequence(cfg, seed),
         }
+
+    @staticmethod
+    def random_sequence(cfg: Config, seed: int) -> tuple[np.ndarray, np.ndarray]:
+        """The random SSL-like sequence of ``seed``, inside the voltage envelope if ``profiles.random_within_envelope``."""
+        p = cfg.profiles
+        times, values = random_commands(np.random.default_rng([seed, 4]), p.duration, p.random_rate,
+                                        p.random_bandwidth, p.random_scale, dt=cfg.sim.dt)
+        if p.random_within_envelope:
+            values = inside_envelope(values, ERFORCE_ROBOT, cfg.control.voltage_fraction)
+        return times, values
 
     def run(self, scenario, comps, run_indices: list[int], seed: int):
         cfg: Config = scenario.config
@@ -199,13 +230,17 @@ class Loop:
         results: dict[str, Result] = {}
         metrics: dict[str, np.ndarray] = {}
         n = len(run_indices)
+        ramp: dict[str, dict] = {}
 
         def put(name, value):
             metrics[name] = np.full(n, float(value))
 
+        put("random.run_seed", seed)
         for fusion in cfg.sensing.fusions:
             s = cfg.settings(fusion)
             design = design_feedback(nominal, s)
+            if cfg.margin.bandwidth_factors:
+                self.margins(cfg, s, seed, fusion, put)
             for j, axis in enumerate(AXES):
                 put(f"{fusion}.design.bandwidth_{axis}", design.bandwidth[j])
             pooled: dict[str, list] = {}
@@ -225,6 +260,8 @@ class Loop:
                     e_cmd, e_rl = v - cmd[None], v - rl[None]
                     errs_cmd.append(e_cmd)
                     errs_rl.append(e_rl)
+                    if profile == "ramp_turn":
+                        ramp.setdefault(fusion, {})[structure] = (e_cmd, e_rl)
                     key = f"{fusion}.{structure}.{profile}"
                     peak = np.abs(res["voltage"]).max(axis=(1, 2))
                     put(f"{key}.nominal.peak_voltage", peak[0])
@@ -257,74 +294,60 @@ class Loop:
                     put(f"{fusion}.{structure}.pooled.worst.rmse_command_{axis}", pooled[structure][0][1:, j].max())
                     put(f"{fusion}.{structure}.pooled.worst.rmse_rate_limited_{axis}", pooled[structure][1][1:, j].max())
             two, fb = pooled["two_dof"], pooled["feedback_only"]
-            put(f"claims.{fusion}.rotation_rmse_reduction", 1 - two[0][0, 2] / fb[0][0, 2])
-            put(f"claims.{fusion}.translation_rmse_reduction", min(1 - two[1][0, j] / fb[1][0, j] for j in (0, 1)))
-            # the worst corner: the largest RMSE against the command over both structures, each axis
-            # normalised by its nominal feedback-only RMSE and summed over the axes
-            badness = ((two[0][1:] + fb[0][1:]) / fb[0][0]).sum(axis=1)
-            worst = int(np.argmax(badness))
-            put(f"claims.{fusion}.worst_corner", worst + 1)
-            put(f"claims.{fusion}.worst_corner_ratio", (two[0][1 + worst] / fb[0][1 + worst]).max())
-            put(f"claims.{fusion}.max_corner_ratio", (two[0][1:] / fb[0][1:]).max())
-            # every corner's and axis's ratio (the two claims above are read off these)
+            # every corner's and axis's ratio on the run's sequence (the claims are read off these)
             for c, corner in enumerate(CORNERS):
                 for j, axis in enumerate(AXES):
                     put(f"{fusion}.corner_ratio.{corner}.{axis}", two[0][c, j] / fb[0][c, j])
+            found = {"run": claims_of(two, fb)}
+            # the same claims on every sequence of profiles.random_sequences, pooled with the ramp-and-turn
+            sequences = [seed_ for seed_ in cfg.profiles.random_sequences if seed_ != seed]
+            if sequences:
+                swept = sweep(cfg, self.random_sequence, s, design, robots, sequences, ramp[fusion], seed)
+                for seed_, (claims, peaks) in swept.items():
+                    found[seed_] = claims
+                    for name, value in claims.items():
+                        put(f"{fusion}.sequence.{seed_}.{name}", value)
+                    for structure, value in peaks.items():
+                        put(f"{fusion}.sequence.{seed_}.{structure}.nominal.peak_voltage", value)
+            for name, value in found["run"].items():
+                put(f"{fusion}.run_sequence.{name}", value)
+            # the claims: the worst over the sequences (the run's own and the swept ones)
+            worst_ratio = max(found, key=lambda k: found[k]["worst_corner_ratio"])
+            put(f"claims.{fusion}.rotation_rmse_reduction", min(c["rotation_rmse_reduction"] for c in found.values()))
+            put(f"claims.{fusion}.best_rotation_rmse_reduction",
+                max(c["rotation_rmse_reduction"] for c in found.values()))
+            put(f"claims.{fusion}.translation_rmse_reduction",
+                min(c["translation_rmse_reduction"] for c in found.values()))
+            put(f"claims.{fusion}.worst_corner_ratio", found[worst_ratio]["worst_corner_ratio"])
+            put(f"claims.{fusion}.worst_corner", found[worst_ratio]["worst_corner"])
+            put(f"claims.{fusion}.worst_sequence", seed if worst_ratio == "run" else worst_ratio)
+            put(f"claims.{fusion}.max_corner_ratio", max(c["max_corner_ratio"] for c in found.values()))
+            put(f"claims.{fusion}.sequences", len(found))
         return results, metrics
+
+    @staticmethod
+    def margins(cfg: Config, s: LoopSettings, seed: int, fusion: str, put) -> None:
+        """The feedback-only loop's crossover and phase margin identified on the simulated loop, against the
+        linear model, at each bandwidth factor (:mod:`~wheelsim.experiments.seed004_loop_margin`)."""
+        from .seed004_loop_margin import factor_key, simulated_margins
+
+        found = simulated_margins(ERFORCE_ROBOT, s, cfg.margin.bandwidth_factors, cfg.margin.points,
+                                  cfg.margin.amplitude, seed)
+        for key, value in found.items():
+            put(f"margin.{fusion}.{key}", value)
+        first = factor_key(cfg.margin.bandwidth_factors[0])
+        put(f"margin.{fusion}.{first}.simulated.phase_margin_min",
+            min(found[f"{first}.simulated.phase_margin_{a}"] for a in AXES))
+        put(f"margin.{fusion}.deviation_max", max(abs(v - found[k.replace(".simulated.", ".model.")])
+                                                  for k, v in found.items() if ".simulated.phase_margin" in k))
 
     # ------------------------------------------------------------------ output
     def tables(self, outcome) -> list[str]:
-        cfg: Config = outcome.scenario.config
-        m = {k: float(v[0]) for k, v in outcome.metrics.items()}
-        out = []
-        for fusion in cfg.sensing.fusions:
-            rows = []
-            for structure in STRUCTURES:
-                for corner in ("nominal", "worst"):
-                    for axis in AXES:
-                        key = f"{fusion}.{structure}"
-                        rows.append([structure, "nominal" if corner == "nominal" else "max of 4 corners", axis,
-                                     f"{m[f'{key}.steps.{corner}.rise_time_{axis}'] * 1e3:.0f}",
-                                     f"{m[f'{key}.steps.{corner}.overshoot_pct_{axis}']:.1f}",
-                                     f"{max(m[f'{key}.{p}.{corner}.peak_voltage'] for p in PROFILES):.1f}",
-                                     f"{m[f'{key}.pooled.{corner}.rmse_command_{axis}']:.4f}",
-                                     f"{m[f'{key}.pooled.{corner}.rmse_rate_limited_{axis}']:.4f}",
-                                     f"{m[f'{key}.random.{corner}.rmse_command_{axis}']:.4f}",
-                                     f"{m[f'{key}.random.{corner}.rmse_rate_limited_{axis}']:.4f}",
-                                     f"{m[f'{key}.ramp_turn.{corner}.rmse_rate_limited_{axis}']:.4f}"])
-            bw = ", ".join(f"{m[f'{fusion}.design.bandwidth_{a}']:.1f}" for a in AXES)
-            head = (f"Sensing {fusion}: feedback bandwidths (x, y, omega) at the phase-margin limit {bw} rad/s; "
-                    f"rotation RMSE reduction {m[f'claims.{fusion}.rotation_rmse_reduction']:+.2f}, translation "
-                    f"{m[f'claims.{fusion}.translation_rmse_reduction']:+.2f}, worst-corner ratio "
-                    f"{m[f'claims.{fusion}.worst_corner_ratio']:.2f} at corner "
-                    f"{CORNERS[int(m[f'claims.{fusion}.worst_corner'])]} (largest over all corners "
-                    f"{m[f'claims.{fusion}.max_corner_ratio']:.2f}). Pooled = ramp-turn and random together (the "
-                    f"claims' basis); 'max of 4 corners' is each entry's largest over the four corners (not one corner). "
-                    f"2DOF/FB pooled RMSE against the command per corner (x, y, omega): "
-                    + "; ".join(f"{c} " + ", ".join(f"{m[f'{fusion}.corner_ratio.{c}.{a}']:.2f}" for a in AXES)
-                                for c in CORNERS))
-            out.append(head + "\n\n" + table(
-                ["structure", "robot", "axis", "rise [ms]", "overshoot [%]", "peak U [V]", "pooled RMSE cmd",
-                 "pooled RMSE rate-lim.", "random RMSE cmd", "random RMSE rate-lim.", "ramp-turn RMSE rate-lim."], rows))
-        return out
+        from .seed004_velocity_report import velocity_tables
+
+        return velocity_tables(outcome.scenario.config, {k: float(v[0]) for k, v in outcome.metrics.items()})
 
     def figures(self, outcome, folder: Path) -> list[Path]:
-        import matplotlib.pyplot as plt  # here for speed: validating a config imports this module (issue 12)
-        cfg: Config = outcome.scenario.config
-        paths = []
-        for fusion in cfg.sensing.fusions:
-            fig, axes = plt.subplots(3, 2, figsize=(12, 8), sharex="col")
-            for col, profile in enumerate(("random", "steps")):
-                for structure, style in zip(STRUCTURES, ("-", "--")):
-                    res = outcome.results[f"{fusion}.{structure}.{profile}"]
-                    v = robot_velocity(res)
-                    for j, axis in enumerate(AXES):
-                        if structure == STRUCTURES[0]:
-                            axes[j, col].plot(res.time, res["velocity_command"][0, :, j], color="0.5", lw=0.9, label="command")
-                        axes[j, col].plot(res.time, v[0, :, j], ls=style, lw=1.2, label=structure.replace("_", " "))
-                        axes[j, col].set_ylabel(f"{axis} [{'rad/s' if axis == 'omega' else 'm/s'}]")
-                axes[0, col].set_title(f"{profile}, nominal robot, sensing {fusion}")
-                axes[-1, col].set_xlabel("time [s]")
-            axes[0, 0].legend(fontsize=8)
-            paths.append(save(fig, folder / f"velocity_{fusion}.png"))
-        return paths
+        from .seed004_velocity_report import velocity_figures
+
+        return velocity_figures(outcome, folder)

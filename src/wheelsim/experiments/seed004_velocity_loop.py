@@ -9,7 +9,10 @@ block), one kernel block each, in this order within a plant step:
 4. ``velocity_kalman``: the sensor fusion (:class:`~wheelsim.estimation.ssl4_velocity_kalman.SSL4VelocityKalman`);
 5. ``feedforward`` (2DOF only): eq. (3) with limits (:class:`~wheelsim.control.feedforward.FeedForwardReference`);
 6. ``state_controller``: per-axis PI state controller (:mod:`wheelsim.control.ssl4_state_controller`)
-   on v_d with a_ff added (2DOF) or on v_cmd (feedback-only), both clipped to the same budget;
+   on v_d with a_ff added (2DOF) or on v_cmd (feedback-only), both clipped to the same acceleration
+   budget and (``voltage_envelope``, the default) held within the same voltage envelope, f U_max on
+   the model at the velocity estimate: the envelope the feed-forward plans v_d in, so neither
+   structure may drive the motors further than the other;
 7. ``acceleration_to_torque``: eqs. (9)-(10) with the rotor-inertia inverse dynamics;
 8. ``torque_control``: eq. (13) per motor, writing the voltages.
 
@@ -22,9 +25,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from ..control.feedforward import FeedForwardReference
-from ..control.ssl4_actuation import AccelerationToTorque, TorqueControl, deadbeat_torque_gain
+from ..control.ssl4_actuation import AccelerationToTorque, TorqueControl, actuator_row, deadbeat_torque_gain
 from ..control.ssl4_state_controller import (
     AxisLoop,
     VelocityStateController,
@@ -38,11 +42,23 @@ from ..models.ssl4_params import SSL4Params
 from ..planning.setpoints import Setpoint
 from ..sensors.encoder import HallEncoder
 from ..sensors.imu import SSL4Imu
+from ..sim.kernel_block import KernelBlockMixin
+from ..sim.protocols import KernelSetup, SignalSpec
 
 __all__ = ["step_commands", "ramp_turn_commands", "random_commands", "sample_hold", "rate_limited",
-           "FUSIONS", "LoopSettings", "velocity_blocks", "FeedbackDesign", "design_feedback", "build_velocity_loop", "STRUCTURES"]
+           "FUSIONS", "LoopSettings", "velocity_blocks", "FeedbackDesign", "design_feedback", "axis_loops", "build_velocity_loop", "STRUCTURES",
+           "SequenceCommands", "sequence_kernel",
+           "steady_voltages", "inside_envelope"]
 
 STRUCTURES = ("two_dof", "feedback_only")
+
+
+@njit(cache=True, inline="always")
+def sequence_kernel(tick, t, state, params, noise, table, out):
+    """Kernel of :class:`SequenceCommands`: out = this run's three columns of the table (params = [3 s])."""
+    first = int(params[0])
+    for i in range(3):
+        out[i] = table[first + i]
 
 
 @dataclass(frozen=True)
@@ -62,6 +78,7 @@ class LoopSettings:
     kalman_angular_accel_std: float = 200.0
     command_period: float = 0.01
     fusion: str = "encoders"
+    voltage_envelope: bool = True
 
 
 @dataclass(frozen=True)
@@ -92,8 +109,8 @@ def _kalman(model: SSL4Params, s: LoopSettings) -> SSL4VelocityKalman:
                               use_accelerometer=full, use_gyro=full)
 
 
-def design_feedback(model: SSL4Params, s: LoopSettings) -> FeedbackDesign:
-    """Tune every axis's bandwidth to ``s.phase_margin`` on the linear loop model (module docstring)."""
+def axis_loops(model: SSL4Params, s: LoopSettings) -> tuple[list[AxisLoop], tuple[float, float, float, float]]:
+    """The linear sampled models of the x, y and omega loops on the sensing of ``s``, and the filter gains."""
     kf = _kalman(model, s)
     m = model.motor
     kt = deadbeat_torque_gain(model, s.period)
@@ -106,9 +123,20 @@ def design_feedback(model: SSL4Params, s: LoopSettings) -> FeedbackDesign:
     loops = [AxisLoop(s.period, lag, norm_gain, s.imu_cutoff, "translation", kx, accelerometer=acc),
              AxisLoop(s.period, lag, norm_gain, s.imu_cutoff, "translation", ky, accelerometer=acc),
              AxisLoop(s.period, lag, norm_gain, s.imu_cutoff, "rotation", k_enc, k_gyro)]
-    bw = tuple(tune_bandwidth(loop, s.phase_margin) for loop in loops)
+    return loops, (kx, ky, k_enc, k_gyro)
+
+
+def design_feedback(model: SSL4Params, s: LoopSettings, bandwidth_factor: float = 1.0) -> FeedbackDesign:
+    """Tune every axis's bandwidth to ``s.phase_margin`` on the linear loop model (module docstring).
+
+    ``bandwidth_factor`` scales the tuned bandwidths (1: at the margin limit; > 1: beyond it, for the
+    margin's verification on the simulated loop).
+    """
+    loops, kalman_gains = axis_loops(model, s)
+    bw = tuple(bandwidth_factor * tune_bandwidth(loop, s.phase_margin) for loop in loops)
     gains = [place_pi_gains(b) for b in bw]
-    return FeedbackDesign(bw, tuple(g[0] for g in gains), tuple(g[1] for g in gains), (kx, ky, k_enc, k_gyro), kt)
+    return FeedbackDesign(bw, tuple(g[0] for g in gains), tuple(g[1] for g in gains), kalman_gains,
+                          deadbeat_torque_gain(model, s.period))
 
 
 def velocity_blocks(truth: SSL4Params, model: SSL4Params, s: LoopSettings, design: FeedbackDesign, structure: str,
@@ -116,6 +144,9 @@ def velocity_blocks(truth: SSL4Params, model: SSL4Params, s: LoopSettings, desig
     """The on-board blocks 2-8 of the module docstring reading the velocity command ``command``."""
     if structure not in STRUCTURES:
         raise ValueError(f"structure must be one of {STRUCTURES}, not {structure!r}")
+    # the same voltage envelope for both structures (s.voltage_envelope): the state controller's output is
+    # held within f U_max on the model, the envelope the feed-forward plans v_d in
+    envelope = dict(model=model, voltage_fraction=s.voltage_fraction) if s.voltage_envelope else {}
     blocks = [
         HallEncoder(s.period, float(model.gear_ratio), s.hall_pulses_per_rev, (10, 11, 12, 13), name="encoders",
                     output="wheel_speed", labels=("w1", "w2", "w3", "w4")),
@@ -126,11 +157,48 @@ def velocity_blocks(truth: SSL4Params, model: SSL4Params, s: LoopSettings, desig
         blocks.append(FeedForwardReference(model, s.period, s.feedforward_gains, s.accel_limit, s.voltage_fraction,
                                            command=command))
         ctrl = VelocityStateController(s.period, design.kp, design.ki, s.accel_limit, reference="velocity_desired",
-                                       feedforward="accel_ff")
+                                       feedforward="accel_ff", **envelope)
     else:
         ctrl = VelocityStateController(s.period, design.kp, design.ki, s.accel_limit, reference=command,
-                                       feedforward=None)
+                                       feedforward=None, **envelope)
     return blocks + [ctrl, AccelerationToTorque(model, s.period), TorqueControl(model, s.period, gain=design.torque_gain)]
+
+
+class SequenceCommands(KernelBlockMixin):
+    """Piecewise-constant velocity commands, one of several sequences per run (a batch of random draws).
+
+    Parameters
+    ----------
+    sequences
+        [(times (K_s,), values (K_s, 3)), ...]: S command sequences (as :func:`random_commands` gives).
+    which
+        (B,) the sequence index of every run of the batch.
+    period
+        Tick period [s].
+    """
+
+    kernel = staticmethod(sequence_kernel)
+    inputs: tuple[str, ...] = ()
+
+    def __init__(self, sequences, which, period: float, output: str = "velocity_command", name: str = "command") -> None:
+        self.sequences = [(np.asarray(t, float), np.asarray(v, float)) for t, v in sequences]
+        self.which = np.asarray(which, dtype=int)
+        if self.which.ndim != 1 or np.any(self.which < 0) or np.any(self.which >= len(self.sequences)):
+            raise ValueError(f"which must index the {len(self.sequences)} sequences, one entry per run")
+        self.name, self.period, self.latency = name, float(period), 0.0
+        self.output = output
+        self.outputs = {output: SignalSpec((3,), "m/s, m/s, rad/s", ("v_x", "v_y", "omega"))}
+        self.table_width = 3 * len(self.sequences)
+
+    def kernel_setup(self, batch: int) -> KernelSetup:
+        if batch != self.which.size:
+            raise ValueError(f"SequenceCommands was built for {self.which.size} runs, not {batch}")
+        first = np.array([v[0] for _, v in self.sequences])[self.which]
+        return KernelSetup(np.zeros((batch, 0)), 3.0 * self.which[:, None].astype(float), {self.output: first})
+
+    def kernel_table(self, times: np.ndarray) -> np.ndarray:
+        """Every sequence's command at ``times``, side by side: (len(times), 3 S)."""
+        return np.concatenate([sample_hold(t, v, times) for t, v in self.sequences], axis=1)
 
 
 def build_velocity_loop(truth: SSL4Params, model: SSL4Params, s: LoopSettings, design: FeedbackDesign,
@@ -195,6 +263,43 @@ def random_commands(rng: np.random.Generator, duration: float = 4.0, rate=(50.0,
     times = np.round(np.array(times[:-1]), 9)
     values = smooth[np.round(times / dt).astype(int)]
     return times, np.clip(values, -np.asarray(limit), np.asarray(limit))
+
+
+def steady_voltages(model: SSL4Params, velocity) -> np.ndarray:
+    """(N, 4) motor voltages that hold the robot-frame velocities ``velocity`` (N, 3) on ``model`` at zero acceleration.
+
+    U_i = k_EMF n_i + R_A T_i / k_M with n = R_G G v / r_w and T = r_w F_ff Q, Q = m omega [-v_y, v_x, 0]
+    (eq. 10 at a = 0: only the Coriolis force), the model the feed-forward plans with.
+    """
+    row = actuator_row(model)
+    v = np.atleast_2d(np.asarray(velocity, float))
+    nmat, fff = row[23:35].reshape(4, 3), row[11:23].reshape(4, 3)
+    rw, mass, ke, res, km = row[0], row[1], row[35], row[36], row[37]
+    q = np.column_stack([-mass * v[:, 2] * v[:, 1], mass * v[:, 2] * v[:, 0], np.zeros(len(v))])
+    return ke * v @ nmat.T + res / km * rw * q @ fff.T
+
+
+def inside_envelope(values, model: SSL4Params, fraction: float, iterations: int = 50) -> np.ndarray:
+    """The velocity commands ``values`` (N, 3), each scaled by the largest s in (0, 1] whose steady voltages
+    (:func:`steady_voltages`) stay within ``fraction`` U_max: commands the robot can hold inside the
+    voltage envelope both structures get (a command outside it cannot be followed by either). Bisection on s.
+    """
+    v = np.asarray(values, float)
+    limit = fraction * _scalar_limit(model)
+    ok = np.abs(steady_voltages(model, v)).max(axis=1) <= limit
+    low, high = np.where(ok, 1.0, 0.0), np.ones(len(v))
+    for _ in range(iterations):
+        mid = 0.5 * (low + high)
+        fits = np.abs(steady_voltages(model, v * mid[:, None])).max(axis=1) <= limit
+        low, high = np.where(fits, mid, low), np.where(fits, high, mid)
+    return v * low[:, None]
+
+
+def _scalar_limit(model: SSL4Params) -> float:
+    value = np.asarray(model.motor.voltage_limit, float)
+    if value.ndim:
+        raise ValueError("the planning model is one robot (scalar U_max), not a per-run batch")
+    return float(value)
 
 
 def sample_hold(times, values, t) -> np.ndarray:
