@@ -36,6 +36,15 @@ designs:
   tnl_poles: [0.2, 0.4]
   tnl_output_weight: 0.5
 expect:
-  - {metric: transformation.margin, value: 0.0, compare: at_least, statistic: min, note: "lower <= x <= upper on every sample of every run"}
-  - {metric: tnl.margin, value: 0.0, compare: at_least, statistic: min, note: "containment"}
-  - {metric: bank.margin, value: 0.0, compare: at_least, statistic: min, note: "containment"}
+  # Issue 9 audit: containment is the invariant every interval observer must keep; added, the measured
+  # widths against the closed-form steady state (the fixed point of the width recursion,
+  # IntervalObserver.steady_widths, printed in parentheses). The bank's x1 is not checked against its
+  # closed form: it is the measurement box (2 |v| = 0.2), which the closed form of one member ignores.
+  - {metric: transformation.margin, value: 0.0, compare: at_least, statistic: min, basis: invariant,
+     source: "interval observer guarantee", note: "lower <= x <= upper on every sample of every run"}
+  - {metric: tnl.margin, value: 0.0, compare: at_least, statistic: min, basis: invariant, source: "interval observer guarantee", note: "containment"}
+  - {metric: bank.margin, value: 0.0, compare: at_least, statistic: min, basis: invariant, source: "interval observer guarantee", note: "containment"}
+  - {metric: transformation.width_x1, value: 23.370833, rel_tolerance: 1.0e-6, basis: closed_form, source: "steady-state width, fixed point of the recursion"}
+  - {metric: transformation.width_x2, value: 25.995833, rel_tolerance: 1.0e-6, basis: closed_form, source: "steady-state width, fixed point of the recursion"}
+  - {metric: tnl.width_x1, value: 11.785417, rel_tolerance: 1.0e-6, basis: closed_form, source: "steady-state width, fixed point of the recursion"}
+  - {metric: tnl.width_x2, value: 25.995833, rel_tolerance: 1.0e-6, basis: closed_form, source: "steady-state width, fixed point of the recursion"}

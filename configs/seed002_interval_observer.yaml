@@ -59,9 +59,14 @@ designs:
   tnl_output_weight: 0.5
 metrics_start: 2.0
 expect:
-  - {metric: transformation.margin, value: 0.0, compare: at_least, statistic: min, note: "containment"}
-  - {metric: tnl.margin, value: 0.0, compare: at_least, statistic: min, note: "containment"}
-  - {metric: bank.margin, value: 0.0, compare: at_least, statistic: min, note: "containment"}
-  - {metric: ratio.v, value: 0.8, compare: at_most, statistic: max, note: "design 4 at least 20 % narrower than design 2"}
-  - {metric: ratio.omega, value: 0.8, compare: at_most, statistic: max, note: "design 4 at least 20 % narrower than design 2"}
-  - {metric: ratio.d, value: 0.8, compare: at_most, statistic: max, note: "design 4 at least 20 % narrower than design 2"}
+  # Issue 9 audit. Removed: ratio.v <= 0.8 and ratio.omega <= 0.8 held by construction: the bank
+  # intersects its boxes with the measurement boxes, so its v and omega widths are at most 2 x the noise
+  # bounds, 0.01 / 0.1229 = 0.081 and 0.02 / 0.0786 = 0.254 of design 2's, whatever the observers do.
+  # Kept: ratio.d (d is not measured, nothing bounds it but the observers) and containment.
+  - {metric: transformation.margin, value: 0.0, compare: at_least, statistic: min, basis: invariant,
+     source: "interval observer guarantee", note: "containment"}
+  - {metric: tnl.margin, value: 0.0, compare: at_least, statistic: min, basis: invariant, source: "interval observer guarantee", note: "containment"}
+  - {metric: bank.margin, value: 0.0, compare: at_least, statistic: min, basis: invariant, source: "interval observer guarantee", note: "containment"}
+  - {metric: ratio.d, value: 0.8, compare: at_most, statistic: max, basis: paper,
+     source: "seed 002 sec. 3, Fig. 2, Table 2 (tighter than the coordinate transformation)",
+     note: "design 4 at least 20 % narrower than design 2 on the unmeasured disturbance (the 20 % is ours)"}
