@@ -90,7 +90,14 @@ expect:
   #    of the mean of 80 samples x 32 runs of 0.25 A noise (the mid-step ADC is unbiased).
   #  - speed.lowpass_lag <= 0.1 s: now the closed form (1 - alpha)/alpha T_s + T_s/2 = 0.0704 s.
   # Added: the steady-state current RMSE ratio against its closed form (two exponential smoothers of gain
-  # K_inf = 0.2339 and alpha = 0.5238 on white noise plus the 9.804 Hz alias).
+  # K_inf = 0.2339 and alpha = 0.5238 on white noise plus the 9.804 Hz alias), and both K_inf against
+  # scipy's Riccati solver (a second method).
+  - {metric: current.kf_steady_gain, value: 0.2339080665, tolerance: 1.0e-8, basis: second_method,
+     source: "scipy.linalg.solve_discrete_are(1, 1, Q, R), K = P/(P + R)",
+     note: "Q = 0.05, R = 0.700100674 (current.measurement_variance); the library's closed form vs scipy"}
+  - {metric: speed.kf_steady_gain, value: 0.7130643620, tolerance: 1.0e-8, basis: second_method,
+     source: "scipy.linalg.solve_discrete_are(1, 1, Q, R), K = P/(P + R)",
+     note: "Q = 0.223872 (maximum likelihood), R = 0.126336 (speed.measurement_variance)"}
   - metric: current.kf_rmse_over_lowpass_rmse
     value: 1.0
     compare: at_most
