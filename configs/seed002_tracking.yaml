@@ -42,7 +42,7 @@ disturbance:
   sines: [[0.4, 0.0, [1.0, 0.0]]]
 metrics_start: 2.0
 expect:
-  # Issue 9 audit: the paper's qualitative claim (Fig. 3); it fails with the compensation's sign reversed
+  # Issue 9 audit: the paper's qualitative claim (Fig. 3); a compensation that made tracking worse fails it
   - {metric: gain.position_pct, value: 0.0, compare: at_least, basis: paper, source: "seed 002 sec. 3, Fig. 3",
      note: "compensation lowers the tracking RMSE"}
   - {metric: gain.v_pct, value: 0.0, compare: at_least, basis: paper, source: "seed 002 sec. 3, Fig. 3",
