@@ -58,3 +58,21 @@ expect:
     note: >
       With the trajectory controller the seed's x displacement errors are 0.59-1.55 % on tests 1-3;
       we require the travelled displacement of h within 2 % of the intended 2 m.
+tuning:
+  # `wheelsim tune configs/seed001_trajectory_tracking.yaml`: the PI speed loops' closed-loop time
+  # constant and the Martins controller's gains and saturation, for the summed tracking RMSE of
+  # the two cases plus a small weight on the motor effort (V^2 s). One robot (no Monte Carlo):
+  # the noise-free nominal robot. The start is the values above; see docs/tuning.md.
+  parameters:
+    speed_controller.closed_loop_time_constant: {low: 0.2, high: 5.0, scale: log}
+    trajectory_controller.gains: {low: 0.2, high: 5.0, scale: log}
+    trajectory_controller.saturation: {low: [0.05, 0.05], high: [0.3, 0.3]}
+  cost:
+    line.rmse_position_error: 1.0
+    circle.rmse_position_error: 1.0
+    line.control_effort: 1.0e-5
+    circle.control_effort: 1.0e-5
+  optimiser: differential_evolution
+  budget: 80
+  population: 8
+  seed: 0

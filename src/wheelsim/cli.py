@@ -19,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import __version__, identify_cli
+from . import __version__, identify_cli, tune_cli
 from .errors import ConfigError, ResourceError, SimulationDiverged, WheelsimError
 
 EXIT_OK, EXIT_CHECK_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
@@ -49,10 +49,14 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--no-plots", action="store_true", help="skip the figures")
     run.add_argument("--csv", action="store_true", help="also write the time series as CSV")
     run.add_argument("--full", action="store_true", help=f"print every metric (default: the first {SUMMARY_METRICS})")
+    tune_cli.add_set_file_argument(run)
+    run.add_argument("--write-tuned", dest="write_tuned", action="store_true",
+                     help="let the loop update a tracked file outside the run folder (e.g. configs/tuned/*.yaml)")
 
     val = sub.add_parser("validate", parents=[common], help="check a scenario file without running it")
     val.add_argument("config")
     val.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE")
+    tune_cli.add_set_file_argument(val)
 
     sw = sub.add_parser("sweep", parents=[common, quiet],
                         help="run a scenario over a grid of config values, one run folder per point")
@@ -63,6 +67,7 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY.PATH=VALUE",
                     help="override a config value at every point, repeatable")
     sw.add_argument("--seed", type=int, help="override the scenario seed at every point")
+    tune_cli.add_set_file_argument(sw)
     sw.add_argument("--out", help="sweep folder (default runs/<name>-sweep); an existing folder of the same "
                     "sweep is resumed")
     sw.add_argument("--chunk-runs", type=int, metavar="N", help="split each point's Monte Carlo runs into tasks of N runs")
@@ -82,6 +87,7 @@ def _parser() -> argparse.ArgumentParser:
     exp.add_argument("key", nargs="?", help="dotted key path, e.g. sim.dt, robot.mass, monte_carlo.runs")
     exp.add_argument("--all", action="store_true", help="the whole config reference (Markdown)")
     identify_cli.add_parser(sub)
+    tune_cli.add_parser(sub, [common, quiet])
     return parser
 
 
@@ -144,17 +150,18 @@ def _cmd_run(args) -> int:
 
     from .progress import task, use
     from .report import check_table, metrics_table
-    from .scenario import check_expectations, default_run_folder, load_scenario, resolve_config_path, run_scenario, write_outcome
+    from .scenario import check_expectations, default_run_folder, resolve_config_path, run_scenario, write_outcome
+    from .scenario.runner import allow_external_writes
 
     matplotlib.use("Agg")  # an application choice: figures are written to files, no screen needed
     path = resolve_config_path(args.config)
-    scenario = load_scenario(path, _overrides(args))
+    scenario = tune_cli.load_with_set_file(path, args.set_file, _overrides(args))
     out = Path(args.out) if args.out else default_run_folder(scenario.name)
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise ConfigError(f"output folder {str(out)!r} exists and is not empty; choose another --out", file="--out")
     _require_writable(out)
     start = time.perf_counter()
-    with use(_reporter(args)):
+    with use(_reporter(args)), allow_external_writes(args.write_tuned):
         with task(scenario.name, unit="simulation", counts_simulations=True):
             try:
                 _require_memory_for(scenario, run_scenario)
@@ -197,7 +204,7 @@ def _cmd_sweep(args) -> int:
 
     from .progress import use
     from .report import table
-    from .scenario import load_scenario, resolve_config_path
+    from .scenario import resolve_config_path
     from .scenario.sweep import DaskExecutor, LocalExecutor, parse_grid, run_sweep, summary_rows
 
     matplotlib.use("Agg")
@@ -209,9 +216,9 @@ def _cmd_sweep(args) -> int:
     if args.chunk_runs is not None and args.chunk_runs < 1:
         raise ConfigError(f"must be at least 1, got {args.chunk_runs}", file="--chunk-runs")
     path = resolve_config_path(args.config)
-    overrides = _overrides(args)
+    overrides = tune_cli.set_file_overrides(path, args.set_file) + _overrides(args)
     grids = [parse_grid(text) for text in args.grids]
-    name = load_scenario(path, overrides).name
+    name = tune_cli.load_with_set_file(path, None, overrides).name
     out = Path(args.out) if args.out else Path("runs") / f"{name}-sweep"  # the same command resumes it
 
     def on_point(point, folder, skipped):
@@ -245,9 +252,10 @@ def validated_line(scenario) -> str:
 
 
 def _cmd_validate(args) -> int:
-    from .scenario import load_scenario, resolve_config_path
+    from .scenario import resolve_config_path
 
-    print(validated_line(load_scenario(resolve_config_path(args.config), args.overrides)))
+    path = resolve_config_path(args.config)
+    print(validated_line(tune_cli.load_with_set_file(path, args.set_file, args.overrides)))
     return EXIT_OK
 
 
@@ -276,19 +284,13 @@ def _block_role(entry) -> str:
 
 
 def _tuners() -> list[tuple[str, str]]:
-    """(module, summary) of each tuner of :mod:`wheelsim.tuning`."""
-    import importlib
-    import pkgutil
+    """(name, summary) of each optimiser of ``tuning.optimiser`` / ``wheelsim tune --optimiser``."""
+    from .tuning.optimisers import METHODS, cma_available
 
-    from . import tuning
-
-    out = []
-    for info in pkgutil.iter_modules(tuning.__path__):
-        if info.name.startswith("_"):
-            continue
-        module = importlib.import_module(f"{tuning.__name__}.{info.name}")
-        out.append((info.name, (module.__doc__ or "").strip().splitlines()[0] if module.__doc__ else ""))
-    return out
+    summaries = {"bat": "the bat algorithm (Yang 2010), sign-corrected; seed 000's tuner",
+                 "differential_evolution": "scipy's differential evolution (Storn & Price 1997), one call per generation",
+                 "cmaes": "CMA-ES (Hansen's cma package)" + ("" if cma_available() else " (not installed: pip install cma)")}
+    return [(name, summaries.get(name, "")) for name in METHODS]
 
 
 def _cmd_list(args) -> int:
@@ -314,7 +316,7 @@ def _cmd_list(args) -> int:
         print(f"{kind}:")
         for entry in entries:
             print(f"  {entry.name:<22} {entry.summary}")
-    print("tuner (wheelsim.tuning):")
+    print("optimiser (tuning.optimiser, wheelsim tune --optimiser):")
     for name, summary in _tuners():
         print(f"  {name:<22} {summary}")
     return EXIT_OK
@@ -332,6 +334,7 @@ def _cmd_explain(args) -> int:
 COMMANDS = {"run": _cmd_run, "sweep": _cmd_sweep, "validate": _cmd_validate, "list": _cmd_list,
             "explain": _cmd_explain}
 COMMANDS["identify"] = identify_cli.run
+COMMANDS["tune"] = tune_cli.run
 
 
 def _one_line(text: str) -> str:
@@ -363,6 +366,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``wheelsim`` console script; returns the exit code."""
     parser = _parser()
     args = parser.parse_args(argv)
+    args.argv = list(argv) if argv is not None else sys.argv[1:]
     if args.command is None:
         parser.print_help()
         return EXIT_BAD_INPUT

@@ -223,6 +223,24 @@ class ClosedLoop:
         result = self.simulator(cfg, plant, blocks).run(batch=len(run_indices), seed=seed, run_indices=run_indices)
         return {"loop": result}, self.metrics(cfg, result)
 
+    def run_population(self, scenarios: Sequence[Any], run_indices: list[int], seed: int) -> list[tuple[dict, dict, np.ndarray]]:
+        """Several scenarios of this loop (a tuner's candidates) as ONE fused batch (:mod:`wheelsim.sim.stacking`).
+
+        Each scenario runs ``run_indices`` (common random numbers: the same robots and noise for
+        all); returns per scenario ({"loop": Result}, metrics, (R,) diverged), bitwise what
+        :meth:`run` gives for it alone. StackingError when their loops differ in structure.
+        """
+        from ..sim.stacking import run_stacked
+        from .runner import perturbed_components
+
+        sims = []
+        for sc in scenarios:
+            plant, blocks = self.build(sc.config, sc.components, plant_cfg=perturbed_components(sc, run_indices)[("plant",)])
+            sims.append(self.simulator(sc.config, plant, blocks))
+        stacked = run_stacked(sims, [run_indices] * len(sims), seed)
+        return [({"loop": res}, self.metrics(sc.config, res), div)
+                for sc, res, div in zip(scenarios, stacked.results, stacked.diverged)]
+
     @staticmethod
     def metrics(cfg: ClosedLoopConfig, result: Result) -> dict[str, np.ndarray]:
         """The ``metrics:`` of the config, per run (MetricSection's definitions)."""

@@ -107,6 +107,32 @@ class TrackingLoop:
                 metrics[f"{case}.{name}"] = values
         return results, metrics
 
+    def run_population(self, scenarios, run_indices: list[int], seed: int) -> list[tuple[dict, dict, np.ndarray]]:
+        """Several scenarios of this loop (a tuner's candidates) as one fused batch per case (:mod:`wheelsim.sim.stacking`).
+
+        Each scenario runs ``run_indices`` (common random numbers); returns per scenario
+        ({case: Result}, metrics, (R,) diverged in any case), bitwise what :meth:`run` gives for
+        it alone. StackingError when their loops differ in structure (another path, period, ...).
+        """
+        from ..sim.stacking import run_stacked
+        from .runner import perturbed_components
+
+        robots = [perturbed_components(sc, run_indices)[("robot",)] for sc in scenarios]
+        out = [({}, {}, np.zeros(len(run_indices), dtype=bool)) for _ in scenarios]
+        for case in scenarios[0].config.cases:
+            sims = [self.composition(sc.config, sc.components, case).simulator(plant=robot)
+                    for sc, robot in zip(scenarios, robots)]
+            stacked = run_stacked(sims, [run_indices] * len(sims), seed)
+            for sc, (results, metrics, diverged), res, div in zip(scenarios, out, stacked.results, stacked.diverged):
+                comps = sc.components
+                path = registry("path").get(sc.config.cases[case].reference.type).build(comps[("cases", case, "reference")])
+                self._add_handle(res, comps[("trajectory_controller",)].handle_distance, path)
+                res.meta["case"] = case
+                results[case] = res
+                metrics.update({f"{case}.{name}": values for name, values in self.metrics(res).items()})
+                diverged |= div
+        return out
+
     def tables(self, outcome) -> list[str]:
         return []
 
