@@ -12,7 +12,8 @@
 # (docs/seed004_tracking.md). Kept because the issue asks for tracking through occlusions.
 # The tracker: ER-Force's settings (sigma_a = 4 m/s^2, sigma_phi = 10 rad/s^2, R = diag(0.004^2,
 # 0.004^2, 0.01^2) unless the packet says otherwise, 1 s timeout) in a 125 Hz loop (the paper's
-# 120 Hz is not a whole number of plant steps); late packets re-filtered from a 24-measurement
+# 120 Hz is not a whole number of 1 ms plant steps; the exact 120 Hz / 60 Hz rates need a 1/3000 s
+# plant step and were measured once, every check holding: docs/seed004_tracking.md, "Timing"); late packets re-filtered from a 24-measurement
 # history, compared with dropping them. process_noise: discrete, because that is how ER-Force's
 # tracker turns sigma into Q (robotics-erlangen/framework, tracking/robotfilter.cpp: G = (dt^2/2,
 # dt) sigma, Q = G G^T); the continuous white-noise reading (spectral density sigma^2) puts sigma^2 dt
@@ -33,7 +34,8 @@
 # position at most the robot radius (0.089 m, REFERENCES.md: the plan never leaves the robot's
 # footprint), and every waypoint passed within 5 cm, in order. With the paper's prediction only the
 # mean over the runs of that largest distance stays within the robot radius (0.069 m; worst run
-# 0.116 m): docs/seed004_tracking.md.
+# 0.116 m): the "stays on the path" claim holds in every run ONLY with the command-aided pose that is
+# not in the 2012 paper; with the paper's prediction it holds on average (docs/seed004_tracking.md).
 name: seed004_tracking
 description: >
   ER-Force SSL robot on the six-waypoint path with the position loop closed through simulated

@@ -136,3 +136,22 @@ def test_simulated_loop_keeps_the_margin_and_loses_it_beyond_the_limit():
         model_drop = found[f"x1.model.phase_margin_{axis}"] - found[f"x1p5.model.phase_margin_{axis}"]
         assert tuned - wide == pytest.approx(model_drop, abs=3.0)
         assert wide < tuned - 5.0
+
+
+def test_swept_sequence_claims_equal_the_run_of_that_seed():
+    """A sequence checked inside the batched sweep (SequenceCommands, 5 x S runs) gives the same claims as a
+    run whose own seed is that sequence (Setpoint, 5 runs): the sweep's batching changes no number."""
+    from wheelsim.scenario import load_scenario, resolve_config_path, run_scenario
+
+    short = ["sensing.fusions=[encoders]", "margin.bandwidth_factors=[]", "profiles.duration=2.2",
+             "sim.duration=2.2", "profiles.random_sequences=[4, 5]"]
+    scenario = load_scenario(resolve_config_path("seed004_velocity_control"), short)
+    swept = run_scenario(scenario, seed=5).metrics
+    own = run_scenario(scenario, seed=4).metrics
+    for name in ("rotation_rmse_reduction", "translation_rmse_reduction", "worst_corner_ratio", "max_corner_ratio"):
+        assert float(swept[f"encoders.sequence.4.{name}"][0]) == pytest.approx(
+            float(own[f"encoders.run_sequence.{name}"][0]), rel=1e-12, abs=1e-15)
+    # and the claims are the worst over both sequences
+    both = [float(swept["encoders.run_sequence.rotation_rmse_reduction"][0]),
+            float(swept["encoders.sequence.4.rotation_rmse_reduction"][0])]
+    assert float(swept["claims.encoders.rotation_rmse_reduction"][0]) == min(both)
