@@ -172,3 +172,25 @@ def test_shipped_config_runs_by_name_from_another_folder(tmp_path, monkeypatch, 
     monkeypatch.chdir(tmp_path)
     assert main(["validate", "seed001_trajectory_tracking"]) == 0
     assert "valid" in capsys.readouterr().out
+
+
+def test_list_shows_the_optimisers(capsys):
+    from wheelsim.tuning.optimisers import METHODS
+
+    assert main(["list"]) == 0
+    printed = capsys.readouterr().out
+    section = printed.split("optimiser (tuning.optimiser, wheelsim tune --optimiser):")[1].splitlines()[1:4]
+    assert [line.split()[0] for line in section] == list(METHODS)
+
+
+def test_sweep_takes_a_set_file_with_a_list_index(tmp_path, capsys):
+    """--set cannot index a list: the set-file's blocks.1.gain.0.0 reaches every point as the whole list."""
+    from test_tune_scenario import TOY
+
+    config = tmp_path / "toy.yaml"
+    config.write_text(TOY)
+    (tmp_path / "tuned.yaml").write_text("blocks.1.gain.0.0: -2.5\n")
+    assert main(["sweep", str(config), "--set-file", str(tmp_path / "tuned.yaml"), "--grid", "seed=[1, 2]",
+                 "--out", str(tmp_path / "sw"), "--no-plots", "-q"]) == 0
+    resolved = [yaml.safe_load(p.read_text()) for p in sorted((tmp_path / "sw").rglob("config.yaml"))]
+    assert len(resolved) == 2 and all(r["blocks"][1]["gain"] == [[-2.5, 0.0, 0.0], [0.0, 0.0, 0.0]] for r in resolved)

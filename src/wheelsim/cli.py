@@ -216,9 +216,9 @@ def _cmd_sweep(args) -> int:
     if args.chunk_runs is not None and args.chunk_runs < 1:
         raise ConfigError(f"must be at least 1, got {args.chunk_runs}", file="--chunk-runs")
     path = resolve_config_path(args.config)
+    name = tune_cli.load_with_set_file(path, args.set_file, _overrides(args)).name  # errors name the set-file
     overrides = tune_cli.set_file_overrides(path, args.set_file) + _overrides(args)
     grids = [parse_grid(text) for text in args.grids]
-    name = tune_cli.load_with_set_file(path, None, overrides).name
     out = Path(args.out) if args.out else Path("runs") / f"{name}-sweep"  # the same command resumes it
 
     def on_point(point, folder, skipped):

@@ -1,0 +1,58 @@
+"""Bad tuning: sections are ConfigErrors that name the file and the key path under tuning."""
+
+from __future__ import annotations
+
+import pytest
+
+from test_tune_scenario import toy
+from wheelsim.errors import ConfigError
+from wheelsim.scenario import scenario_from_dict
+from wheelsim.tuning.scenario_problem import ScenarioTuning
+
+OK = {"low": -3.0, "high": -0.2}
+
+
+@pytest.mark.parametrize(
+    "tuning, key_path, words",
+    [
+        ({"parameters": {"blocks.1.gian.0.0": OK}}, ("tuning", "parameters", "blocks.1.gian.0.0"), "has no key"),
+        ({"parameters": {"blocks.1.input": OK}}, ("tuning", "parameters", "blocks.1.input"), "not a number"),
+        ({"parameters": {"blocks.1.gain.0.0": {"low": 1.0, "high": 1.0}}}, ("tuning", "parameters", "blocks.1.gain.0.0"),
+         "low < high"),
+        ({"parameters": {"blocks.0.position_std": {"low": 0.0, "high": 0.1, "scale": "log"}}},
+         ("tuning", "parameters", "blocks.0.position_std", "low"), "low > 0"),
+        ({"cost": {"x_rmsee": 1.0}}, ("tuning", "cost", "x_rmsee"), "did you mean 'x_rmse'"),
+        ({"robustness": {"robots": 5}}, ("tuning", "robustness", "robots"), "4 Monte Carlo run"),
+        ({"parameters": {"blocks.1.offset": {"low": [0.0, 0.0, 0.0], "high": 1.0}}},
+         ("tuning", "parameters", "blocks.1.offset", "low"), "has 3 entries"),
+        ({"parameters": {"blocks.1.gain.0.0": {"low": [-3.0], "high": -0.2}}},
+         ("tuning", "parameters", "blocks.1.gain.0.0", "low"), "a single number"),
+        ({"population": 4}, ("tuning", "population"), "at least 5"),
+        ({"budget": 3}, ("tuning", "budget"), "less than one generation"),
+        ({"parameters": {"tuning.budget": OK}}, ("tuning", "parameters", "tuning.budget"), "cannot be tuned"),
+    ],
+)
+def test_bad_tuning_sections_name_the_key(tuning, key_path, words):
+    scenario = scenario_from_dict(toy(**tuning), file="toy.yaml")
+    with pytest.raises(ConfigError) as err:
+        ScenarioTuning(scenario)
+    assert err.value.key_path == key_path
+    assert err.value.file == "toy.yaml"
+    assert words in err.value.message
+
+
+def test_a_config_without_tuning_section_is_refused():
+    data = toy()
+    del data["tuning"]
+    with pytest.raises(ConfigError, match="no tuning: section"):
+        ScenarioTuning(scenario_from_dict(data, file="toy.yaml"))
+
+
+def test_list_keys_take_one_coordinate_per_element_and_log_keys_log10():
+    problem = ScenarioTuning(scenario_from_dict(toy(parameters={
+        "blocks.1.offset": {"low": [-0.1, -0.2], "high": 0.3},
+        "blocks.0.position_std": {"low": 0.001, "high": 0.1, "scale": "log"}}), file="toy.yaml"))
+    assert problem.labels() == ["blocks.1.offset[0]", "blocks.1.offset[1]", "log10(blocks.0.position_std)"]
+    assert problem.lower.tolist() == [-0.1, -0.2, -3.0] and problem.upper.tolist() == [0.3, 0.3, -1.0]
+    assert problem.x_config.tolist() == [0.0, 0.0, -2.0]
+    assert problem.overrides([0.05, -0.1, -2.5]) == {"blocks.1.offset": [0.05, -0.1], "blocks.0.position_std": 10.0 ** -2.5}
