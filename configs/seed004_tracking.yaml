@@ -78,40 +78,47 @@ tracker:
   process_noise: discrete   # ER-Force's Q = G G^T (see above)
 expect:
   - metric: refilter.valid_fraction
+    basis: invariant
     value: 1.0
     compare: at_least
     statistic: min
     source: "issue 11: an estimate on every control cycle, including through occlusions"
   - metric: refilter.tracker_to_raw
+    basis: second_method
     value: 0.5
     compare: at_most
     statistic: max
     source: "issue 11: tracker RMSE at most half that of the latest raw detection"
     note: "the tracker's own constant-velocity prediction to now (the paper's), not the command-aided pose fed back"
   - metric: refilter.tracker_to_raw_visible
+    basis: second_method
     value: 0.5
     compare: at_most
     statistic: max
     source: "issue 11: the same outside the occlusion windows (where the raw detection is not just stale)"
     note: "the paper's prediction, as above"
   - metric: refilter.tracking_max
+    basis: paper
     value: 0.089
     compare: at_most
     statistic: max
     source: "issue 11: the closed loop stays on the path; bound: the robot radius (REFERENCES.md)"
     note: "each run's largest distance from the planned position, the worst of the runs"
   - metric: refilter.waypoints_in_order
+    basis: invariant
     value: 1.0
     compare: at_least
     statistic: min
     source: "issue 11: the closed loop stays on the path (every waypoint passed within 5 cm, in order, in every run)"
   - metric: paper_prediction.tracking_max
+    basis: paper
     value: 0.089
     compare: at_most
     statistic: mean
     source: "issue 11, with the paper's constant-velocity prediction fed back: the bound holds on average only"
     note: "the worst run is in metrics.json (docs/seed004_tracking.md)"
   - metric: paper_prediction.waypoints_in_order
+    basis: invariant
     value: 1.0
     compare: at_least
     statistic: min

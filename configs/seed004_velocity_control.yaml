@@ -76,18 +76,22 @@ margin:
   amplitude: 1.0
 expect:
   - metric: claims.encoders.rotation_rmse_reduction
+    basis: second_method
     value: 0.30
     compare: at_least
     source: "issue 11: feasibility study of this set-up (Hall sensing); worst of seeds 1-12"
   - metric: claims.encoders.translation_rmse_reduction
+    basis: second_method
     value: 0.20
     compare: at_least
     source: "issue 11: feasibility study of this set-up (Hall sensing); worst of seeds 1-12"
   - metric: encoders.run_sequence.worst_corner_ratio
+    basis: second_method
     value: 1.0
     compare: at_most
     source: "issue 11: at the worst corner feed-forward no worse on any axis (the run's sequence, seed 4)"
   - metric: claims.encoders.worst_corner_ratio
+    basis: second_method
     value: 1.02
     compare: at_most
     source: "issue 11 asks <= 1; measured worst over seeds 1-12: 1.010 (seed 7, m+20 %, k-10 %)"
@@ -107,6 +111,7 @@ expect:
     basis: second_method
     source: "linear sampled model (python-control) against the simulated loop, tuned and 1.5x bandwidth, every axis"
   - metric: encoders_gyro_accel.run_sequence.rotation_rmse_reduction
+    basis: second_method
     value: 0.0
     compare: at_most
     source: "ours: where feed-forward does not help (docs/seed004_velocity_control.md)"

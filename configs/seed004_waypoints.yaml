@@ -34,19 +34,26 @@ sensing:
   fusions: [encoders_gyro_accel]
 expect:
   - metric: waypoints_in_order
+    basis: invariant
     value: 1.0
     compare: at_least
     source: "issue 11: waypoints passed in order"
   - metric: final_position_error
+    basis: invariant
     value: 0.01
     compare: at_most
     source: "issue 11: final pose reached (ours: within 1 cm)"
   - metric: final_heading_error
+    basis: invariant
     value: 0.02
     compare: at_most
     source: "issue 11: final pose reached (ours: within 0.02 rad)"
   - metric: planned_accel_max
+    basis: consistency
     value: 3.0
     rel_tolerance: 0.0
     compare: at_most
     source: "planner limit"
+    note: >
+      A consistency check, not a reproduction: the planner respects the acceleration limit it was given
+      (its two constant-acceleration halves are sized from it), so only a planner bug can fail this row.
