@@ -147,3 +147,21 @@ def test_run_write_tuned_allows_external_writes_only_when_given(tmp_path, toy_fi
     assert main(["run", str(toy_file), "--out", str(tmp_path / "a"), "--no-plots", "-q"]) == 0
     assert main(["run", str(toy_file), "--out", str(tmp_path / "b"), "--no-plots", "-q", "--write-tuned"]) == 0
     assert seen == [False, True] and not external_writes_allowed()
+
+
+def test_a_loop_without_run_population_is_tuned_candidate_by_candidate(tmp_path, capsys):
+    """seed 001's speed-loop experiment has no run_population: the fallback says so, and its tuned.yaml
+    reruns (wheelsim run --set-file) to the tuned cost bit for bit."""
+    config = ROOT / "configs" / "seed001_speed_loop_tuning.yaml"
+    short = ["--set", "design.plant=model", "--set", "verification.enabled=false", "--set", "sim.duration=2.0"]
+    tuning = ("tuning={parameters: {reference.acceleration: {low: 5.0, high: 20.0}}, "
+              "cost: {tc300ms_ramp.peak_voltage: 1.0}, optimiser: bat, budget: 4, population: 2}")
+    out = tmp_path / "t"
+    assert main(["tune", str(config), *short, "--set", tuning, "--out", str(out), "--no-plots"]) == 0
+    assert "candidate by candidate: the speed_loop_tuning loop has no run_population" in capsys.readouterr().out
+    doc = json.loads((out / "tuning.json").read_text())
+    assert doc["batches"].startswith("candidate by candidate") and doc["n_evaluations"] == 4
+    run = tmp_path / "r"
+    assert main(["run", str(config), *short, "--set-file", str(out / "tuned.yaml"), "--out", str(run), "--no-plots", "-q"]) == 0
+    metrics = json.loads((run / "metrics.json").read_text())["metrics"]
+    assert metrics["tc300ms_ramp.peak_voltage"] == doc["tuned"]["cost"]
