@@ -103,6 +103,26 @@ def test_tracking_population_equals_run_scenario_bitwise():
     assert stacked[0][1]["line.rmse_position_error"] != stacked[1][1]["line.rmse_position_error"]
 
 
+def test_tracking_population_on_perturbed_robots_equals_run_scenario_bitwise():
+    """Common random numbers with a Monte Carlo block: every candidate on the same perturbed robots."""
+    sc = load_scenario("configs/seed001_monte_carlo.yaml", ["sim.duration=1.5"])
+    data = copy.deepcopy(sc.raw)
+    cands = []
+    for tc in (1.0, 0.5):
+        data["speed_controller"]["closed_loop_time_constant"] = tc
+        cands.append(scenario_from_dict(copy.deepcopy(data), file=sc.file))
+    runs = [0, 1, 2]
+    stacked = sc.loop.run_population(cands, runs, sc.config.seed)
+    for cand, (results, metrics, _) in zip(cands, stacked):
+        alone = run_scenario(cand, run_indices=runs)
+        for name in metrics:
+            assert np.array_equal(metrics[name], alone.metrics[name]), name
+        for case in results:
+            assert np.array_equal(results[case]["state"], alone.results[case]["state"], equal_nan=True)
+    name = next(iter(stacked[0][1]))
+    assert len(set(stacked[0][1][name].tolist())) == 3  # three different robots
+
+
 def test_the_fallback_scores_the_same_bits():
     data = toy()
     stacked = ScenarioTuning(scenario_from_dict(data, file="toy.yaml"))
