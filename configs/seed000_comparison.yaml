@@ -1,7 +1,7 @@
-# Seed 000 sec. 4, Fig. 5 and Tables 1-2: three controllers on the SAME seeded Monte Carlo batch of
-# 50 perturbed robots with the same sensor noise: (a) LQR + GPI observer ("proposed"), (b) LQR + LESO
-# with textbook gains, (c) the reference "LKF" method (Kalman filter on the pose, no disturbance
-# estimate). Plus four ablation cases that say WHERE the difference comes from.
+# Seed 000 sec. 4, Fig. 5 and Tables 1-2, made FAIR (issue 9): (a) LQR + GPI observer ("proposed"), (b) LQR + LESO,
+# (c) the reference "LKF" method (Kalman filter on the pose, no disturbance estimate), and (a), (b) with the
+# observer on the tracking error (eq. 28), each TUNED BY THE SAME PROCEDURE for several power weights (fronts:),
+# then evaluated on the SAME 50 perturbed robots with the same sensor noise; accuracy against power, matched pairs.
 name: seed000_comparison
 loop: seed000_target_tracking
 description: >
@@ -14,35 +14,30 @@ description: >
   constants (the controllers use the nominal robot), switching contact radius (seed 000 eq. 7), sensor noise
   and four force/torque pulses. Every case has the same robots and the same noise streams.
 notes: >
-  FINDINGS (docs/seed000_experiments.md has the numbers). (0) (a) uses the bat-tuned gains of
-  configs/tuned/seed000_gains.yaml (tuned on other robots and noise, seed 1000); with them the LESO at the same
-  gains (leso_tuned) is 17 % worse than the GPI on every robot: the tuner chose a low omega_0 on x and y where
-  the observer order matters. (1) With the earlier HAND-CHOSEN gains (cases *_hand) the ordering holds too,
-  but there what makes (a) better than (b) is its higher LQR bandwidth (omega_n = 25 rad/s against Bryson's
-  14 rad/s), not the observer order: gpi_textbook (p = 2 with (b)'s gains) and leso_hand (p = 1 with the hand
-  gains) land next to (b) and proposed_hand respectively. The error is
-  dominated by the reference: q_d'' = 0 from the constant-velocity target filter leaves e ~ p_T''/K_p, so the
-  stiffer loop wins; the GPI's extra order buys little because the lumped disturbance here is nearly
-  piecewise constant (damping, pulses) and its ramps are slow. (2) With the observer watching the tracking error
-  e = q - q_d (seed 000 eq. 28 literally, cases *_error) the LESO with TEXTBOOK gains is the best controller of
-  all: it also estimates the target's acceleration, which the pose observer cannot see; the GPI, one order
-  higher, reads the 50 Hz jumps of the filtered reference as disturbance and does worse than the LESO.
-  So the seed's claim "tuned LQR + observer beats LESO" holds only with the observer on the pose; with the
-  seed's own error observer it reverses, and the expectations below assert both. (3) The LKF baseline has no
-  disturbance estimate: the motors' back-EMF damping alone (about 2.8 s^-1 times the speed, 0.9 m/s^2 at
-  0.3 m/s) leaves a steady error f/K_p of several mm, and each 10 N pulse another 5 mm.
+  FAIR COMPARISON (issue 9; docs/seed000_fair_comparison.md has the numbers). Every method - GPI (p = 2) and LESO
+  (p = 1) with the observer on the pose, the same two with the observer on the tracking error (seed 000 eq. 28),
+  and the LKF (its LQR and its sigma_a) - is tuned by the SAME procedure (fronts: bat, 30 x 61 evaluations, seed 0,
+  nominal robot, noise seed 1000, 10 s) for six power weights lambda in J = RMSE [mm] + lambda x power [W], and
+  every tuned gain set is evaluated on the 50 robots and the noise below (seeds 2024 / 7), none seen by the tuner.
+  The cases proposed, leso, lkf, proposed_error, leso_error are the points at the reference lambda = 0.05 mm/W.
+  RESULT: the proposed GPI on the pose wins, but narrowly: at its power (7.9 W) the LESO's front gives 2.53 mm
+  against its 2.46 mm (2.6 %), and at equal RMSE the LESO needs 9.3 W (15 % more). The error wiring of eq. 28 is
+  7 % worse than the pose wiring at equal power for both orders; the LKF, without a disturbance estimate, is 39 %
+  worse at equal power and needs six times the power for the proposed RMSE. The earlier headline (proposed 0.67 x
+  the LESO's RMSE) compared a bat-tuned controller with an untuned textbook one: the untuned designs are kept as
+  leso_textbook and lkf_textbook, and the old hand-chosen GPI as proposed_hand (the bat tuning's start).
+  The error is dominated by the reference: q_d'' = 0 from the constant-velocity target filter leaves e ~ p_T''/K_p,
+  and the target filter's own error (1.87 mm) is a floor under every controller.
   ASSUMPTIONS, ours, none from the seed: the robot (REFERENCE_OMNI3), the path geometry and timing, the sensor
-  rates and noise levels, the perturbation spreads, the events. The target filter's sigma_a = 0.1 m/s^1.5 was
-  picked near the minimum of the filter's own position error on a grid 0.05-0.3 (1.8 mm, flat between 0.05
-  and 0.1); it is the same for every controller. The hand-chosen weights and omega_0 (proposed_hand,
-  and the bat tuning's starting point) came from a coarse grid over omega_n, zeta and omega_0 on 8 robots of
-  another seed (1000). The baseline (b) is
-  Bryson's rule with limits written down before any run (1 cm, 0.1 m/s, 2 m/s^2 for x and y; 0.02 rad,
-  0.2 rad/s, 5 rad/s^2 for theta; 2 m/s^2 is about half of what the motors give at rest) and omega_0 = 4 sqrt(K_p),
-  the middle of the 3-5x rule (Gao 2003). (c) uses (b)'s LQR and a discrete white-acceleration Kalman filter
-  with sigma_a = Bryson's a_max (Bar-Shalom's 0.5-1 a_max rule), sigma_z = the pose sensor's stds.
+  rates and noise levels, the perturbation spreads, the events, the cost and its lambdas, the search box. The target
+  filter's sigma_a = 0.1 m/s^1.5 was picked near the minimum of the filter's own position error on a grid 0.05-0.3
+  (1.8 mm, flat between 0.05 and 0.1); it is the same for every controller. leso_textbook is Bryson's rule with
+  limits written down before any run (1 cm, 0.1 m/s, 2 m/s^2 for x and y; 0.02 rad, 0.2 rad/s, 5 rad/s^2 for theta)
+  and omega_0 = 4 sqrt(K_p) (Gao 2003's 3-5x rule); lkf_textbook uses that LQR and sigma_a = Bryson's a_max
+  (Bar-Shalom's 0.5-1 a_max rule), sigma_z = the pose sensor's stds.
   The seed's Table 1 numbers are not reproducible: it defines neither the metrics nor the path, and its PSNR
-  (9.93 dB) below its SNR (56.06 dB) is impossible for any definition where the peak bounds the signal.
+  (9.93 dB) below its SNR (56.06 dB) is impossible for any definition where the peak bounds the signal. Its Table 2
+  rows are other authors' accuracies on other experiments: printed as literature, not reproduced.
 seed: 7
 sim:
   dt: 0.001
@@ -83,61 +78,85 @@ disturbance:
     - {start: 12.0, duration: 1.5, force: [-6.0, 8.0], torque: 0.0}
     - {start: 16.0, duration: 1.0, force: [0.0, -10.0], torque: -0.5}
 controllers:
+  # ---- the fair comparison: every method TUNED ALIKE (fronts: below), at the reference power weight
   proposed:
     kind: observer
-    note: BAT-TUNED by configs/seed000_bat_tuning.yaml (started from proposed_hand's gains)
+    note: GPI (p = 2) on the pose + LQR, tuned by fronts (bat, 30 x 61, lambda = fronts.reference_power_weight)
     observer: {order: 2, input: pose}
-    gains_file: tuned/seed000_gains.yaml   # q_p, q_d, r, omega0 per channel, written by the bat tuning
-  proposed_hand:
-    kind: observer
-    note: ablation - (a) with its earlier HAND-CHOSEN gains, omega_n = 25 rad/s, zeta = 0.8 (q_p / r = omega_n^4, q_d / r = omega_n^2 (4 zeta^2 - 2)), omega_0 = 40 rad/s
-    lqr: {method: weights, q_p: [390625.0, 390625.0, 390625.0], q_d: [350.0, 350.0, 350.0], r: [1.0, 1.0, 1.0]}
-    observer: {order: 2, bandwidth: [40.0, 40.0, 40.0], input: pose}
+    tuned: {method: proposed}
   leso:
     kind: observer
-    note: Bryson's rule; omega_0 = 4 x the closed-loop natural frequency sqrt(K_p)
-    lqr: {method: bryson, max_error: [0.01, 0.01, 0.02], max_rate: [0.1, 0.1, 0.2], max_acceleration: [2.0, 2.0, 5.0]}
-    observer: {order: 1, bandwidth_factor: 4.0, input: pose}
+    note: LESO (p = 1) on the pose + LQR, tuned by the same procedure
+    observer: {order: 1, input: pose}
+    tuned: {method: leso}
   lkf:
     kind: lkf
-    note: the LQR of leso; constant-velocity Kalman filter on the measured pose; no disturbance estimate
-    lqr: {method: bryson, max_error: [0.01, 0.01, 0.02], max_rate: [0.1, 0.1, 0.2], max_acceleration: [2.0, 2.0, 5.0]}
-    kalman: {acceleration_noise: [2.0, 2.0, 5.0], noise_model: discrete, measurement_std: null}
-  gpi_textbook:
-    kind: observer
-    note: ablation - the GPI observer (p = 2) with leso's gains and omega_0 rule
-    lqr: {method: bryson, max_error: [0.01, 0.01, 0.02], max_rate: [0.1, 0.1, 0.2], max_acceleration: [2.0, 2.0, 5.0]}
-    observer: {order: 2, bandwidth_factor: 4.0, input: pose}
-  leso_tuned:
-    kind: observer
-    note: ablation - the LESO (p = 1) with proposed's (bat-tuned) gains and omega_0
-    observer: {order: 1, input: pose}
-    gains_file: tuned/seed000_gains.yaml   # the same gains as proposed
-  leso_hand:
-    kind: observer
-    note: ablation - the LESO (p = 1) with proposed_hand's gains and omega_0
-    lqr: {method: weights, q_p: [390625.0, 390625.0, 390625.0], q_d: [350.0, 350.0, 350.0], r: [1.0, 1.0, 1.0]}
-    observer: {order: 1, bandwidth: [40.0, 40.0, 40.0], input: pose}
+    note: constant-velocity Kalman filter on the pose + LQR, no disturbance estimate; LQR and sigma_a tuned by the same procedure
+    kalman: {noise_model: discrete, measurement_std: null}
+    tuned: {method: lkf}
   proposed_error:
     kind: observer
-    note: ablation - proposed with the observer on e = q - q_d (seed 000 eq. 28 as printed)
-    lqr: {method: weights, q_p: [390625.0, 390625.0, 390625.0], q_d: [350.0, 350.0, 350.0], r: [1.0, 1.0, 1.0]}
-    observer: {order: 2, bandwidth: [40.0, 40.0, 40.0], input: error}
+    note: GPI (p = 2) on the tracking error e = q - q_d (seed 000 eq. 28 as printed), tuned by the same procedure
+    observer: {order: 2, input: error}
+    tuned: {method: proposed_error}
   leso_error:
     kind: observer
-    note: ablation - leso with the observer on e = q - q_d
+    note: LESO (p = 1) on the tracking error, tuned by the same procedure
+    observer: {order: 1, input: error}
+    tuned: {method: leso_error}
+  # ---- untuned designs, for reference (what the earlier comparison pitted against the tuned GPI)
+  leso_textbook:
+    kind: observer
+    note: Bryson's rule; omega_0 = 4 x the closed-loop natural frequency sqrt(K_p) (Gao 2003's 3-5x rule)
     lqr: {method: bryson, max_error: [0.01, 0.01, 0.02], max_rate: [0.1, 0.1, 0.2], max_acceleration: [2.0, 2.0, 5.0]}
-    observer: {order: 1, bandwidth_factor: 4.0, input: error}
+    observer: {order: 1, bandwidth_factor: 4.0, input: pose}
+  lkf_textbook:
+    kind: lkf
+    note: the LQR of leso_textbook; sigma_a = Bryson's a_max (Bar-Shalom's 0.5-1 a_max rule)
+    lqr: {method: bryson, max_error: [0.01, 0.01, 0.02], max_rate: [0.1, 0.1, 0.2], max_acceleration: [2.0, 2.0, 5.0]}
+    kalman: {acceleration_noise: [2.0, 2.0, 5.0], noise_model: discrete, measurement_std: null}
+  proposed_hand:
+    kind: observer
+    note: the GPI with the earlier HAND-CHOSEN gains, omega_n = 25 rad/s, zeta = 0.8 (q_p / r = omega_n^4, q_d / r = omega_n^2 (4 zeta^2 - 2)), omega_0 = 40 rad/s; the start of configs/seed000_bat_tuning.yaml
+    lqr: {method: weights, q_p: [390625.0, 390625.0, 390625.0], q_d: [350.0, 350.0, 350.0], r: [1.0, 1.0, 1.0]}
+    observer: {order: 2, bandwidth: [40.0, 40.0, 40.0], input: pose}
 cases:
   proposed: {controller: proposed}
   leso: {controller: leso}
   lkf: {controller: lkf}
-  gpi_textbook: {controller: gpi_textbook}
-  leso_tuned: {controller: leso_tuned}
-  proposed_hand: {controller: proposed_hand}
-  leso_hand: {controller: leso_hand}
   proposed_error: {controller: proposed_error}
   leso_error: {controller: leso_error}
+  leso_textbook: {controller: leso_textbook}
+  lkf_textbook: {controller: lkf_textbook}
+  proposed_hand: {controller: proposed_hand}
+fronts:
+  # Every method tuned ALIKE (experiments/seed000_fronts.py): the same optimiser, budget, population and seed,
+  # the same cost J = RMSE [mm] + lambda x mean power [W] per run, the same tuning robot (nominal), noise and
+  # horizon (the overrides: 10 s, seeds 1000, NOT the 50 robots and noise below), the same log10 box; no method
+  # gets a starting point. Then every tuned gain set is evaluated on this config's 50 robots and noise.
+  store: tuned/seed000_fronts.yaml    # loaded when its fingerprint matches this procedure, else tuned (and
+                                      # written there only with --write-tuned; always fronts.yaml in the run folder)
+  optimiser: bat                      # the paper's; differential_evolution or cmaes at the same budget
+  population: 30
+  budget: 1830                        # 30 x 61: the bat's initial population and 60 iterations
+  seed: 0
+  power_weights: [0.0, 0.02, 0.05, 0.1, 0.3, 1.0]   # lambda [mm/W]: from accuracy only to power dominating
+  reference_power_weight: 0.05
+  reference_method: proposed
+  case: proposed                      # its uncertainty switches (P, N, D, contact switching all on)
+  tuning_overrides: ["sim.duration=10", "monte_carlo.seed=1000", "seed=1000"]
+  robots_per_candidate: 1
+  bounds:
+    q_p: [1.0e3, 1.0e7]
+    q_d: [1.0, 1.0e4]
+    omega0: [10.0, 300.0]
+    acceleration_noise: [0.1, 1000.0]
+  methods:
+    proposed: {kind: observer, order: 2, input: pose, label: "GPI p=2 (pose)"}
+    leso: {kind: observer, order: 1, input: pose, label: "LESO p=1 (pose)"}
+    lkf: {kind: lkf, noise_model: discrete, label: "LKF (pose)"}
+    proposed_error: {kind: observer, order: 2, input: error, label: "GPI p=2 (error, eq. 28)"}
+    leso_error: {kind: observer, order: 1, input: error, label: "LESO p=1 (error, eq. 28)"}
 detection:
   force_threshold: 5.0          # N: half the smallest force pulse
   torque_threshold: 0.25        # N m: half the torque pulse
@@ -150,11 +169,9 @@ figures:
 ratios:
   - {numerator: proposed, denominator: leso}
   - {numerator: leso, denominator: lkf}
-  - {numerator: gpi_textbook, denominator: leso}
-  - {numerator: leso_tuned, denominator: proposed}
-  - {numerator: proposed_hand, denominator: leso}
-  - {numerator: leso_hand, denominator: proposed_hand}
   - {numerator: proposed_error, denominator: leso_error}
+  - {numerator: proposed, denominator: proposed_hand}
+  - {numerator: leso_textbook, denominator: lkf_textbook}
 monte_carlo:
   runs: 50
   seed: 2024
@@ -165,42 +182,66 @@ monte_carlo:
     robot.motor.resistance: {dist: normal, std: 0.10, relative: true}
     robot.motor.torque_constant: {dist: normal, std: 0.10, relative: true}
 expect:
-  - metric: proposed_over_leso.tracking_rmse_ratio
+  # Every row compares one method's measured output with another's on the same robots and noise: the paper's
+  # claims (basis: paper) and our own wiring question (second_method: a second design of the same estimator).
+  # The matched pairs come from the fronts (fronts_table); "<m>_vs_proposed.rmse_ratio_at_equal_power" is
+  # proposed's RMSE over m's RMSE read off m's front at proposed's power (< 1: proposed is more accurate).
+  - metric: leso_vs_proposed.rmse_ratio_at_equal_power
     value: 1.0
     compare: at_most
-    source: seed 000 sec. 4, Fig. 5 ("improvement ... relative to ... the LESO method")
-    note: (a) < (b), per run on the same robots and noise, averaged over the 50 runs.
-  - metric: leso_over_lkf.tracking_rmse_ratio
+    basis: paper
+    source: seed 000 sec. 4, Fig. 5 (the proposed method improves on the LESO method)
+    note: FAIR (both tuned alike) - at equal power the GPI is more accurate than the LESO, by 2.6 % at the reference lambda.
+  - metric: leso_vs_proposed.rmse_ratio_at_equal_power
+    value: 0.9
+    compare: at_least
+    basis: second_method
+    source: ours (the fair fronts)
+    note: FINDING - but by less than 10 %; untuned, the LESO's Bryson gains made the gap look like 33 % (leso_textbook).
+  - metric: leso_vs_proposed.power_ratio_at_equal_rmse
     value: 1.0
     compare: at_most
+    basis: paper
+    source: seed 000 sec. 4, Fig. 5
+    note: at equal RMSE the GPI needs less power than the LESO (15 % less at the reference point).
+  - metric: lkf_vs_proposed.rmse_ratio_at_equal_power
+    value: 1.0
+    compare: at_most
+    basis: paper
     source: seed 000 sec. 4, Fig. 5 (the LKF reference method is the worst)
-    note: (b) < (c).
+    note: tuned alike (LQR and sigma_a), the LKF without a disturbance estimate stays well behind at equal power.
   - metric: leso_over_lkf.tracking_rmse_ratio
     value: 1.0
     compare: at_most
     statistic: max
+    basis: paper
     source: seed 000 sec. 4, Fig. 5
-    note: Without a disturbance estimate the LKF is worse on every one of the 50 robots.
-  - metric: leso_tuned_over_proposed.tracking_rmse_ratio
-    value: 1.0
-    compare: at_least
-    source: ablation (ours)
-    note: FINDING - with the bat-tuned gains (low omega_0 on x, y) the LESO is worse than the GPI on every robot.
-  - metric: proposed_hand_over_leso.tracking_rmse_ratio
+    note: tuned LESO better than tuned LKF on every one of the 50 robots (the LKF also draws about twice the power).
+  - metric: leso_textbook_over_lkf_textbook.tracking_rmse_ratio
     value: 1.0
     compare: at_most
-    source: ablation (ours)
-    note: the hand-chosen gains beat the textbook LESO as well
-  - metric: leso_hand_over_proposed_hand.tracking_rmse_ratio
+    statistic: max
+    basis: paper
+    source: seed 000 sec. 4, Fig. 5
+    note: with the textbook designs (Bryson's LQR for both) the LESO beats the LKF on every robot as well.
+  - metric: leso_error_vs_proposed.rmse_ratio_at_equal_power
     value: 1.0
-    tolerance: 0.05
-    source: ablation (ours)
-    note: FINDING - with the hand-chosen gains the LESO does as well as the GPI within 5 %; there the edge is the gains.
-  - metric: proposed_error_over_leso_error.tracking_rmse_ratio
+    compare: at_most
+    basis: second_method
+    source: ours (seed 000 eq. 28 puts the observer on the tracking error; the pose wiring is the second design)
+    note: FINDING - tuned alike, the pose observer beats the error observer of eq. 28 at equal power (LESO on e shown).
+  - metric: proposed_error_vs_proposed.rmse_ratio_at_equal_power
     value: 1.0
-    compare: at_least
-    source: ablation (ours)
-    note: FINDING - with the observer on the tracking error (seed eq. 28 as printed) the ordering (a) < (b) reverses.
+    compare: at_most
+    basis: second_method
+    source: ours
+    note: and the GPI on the error as well.
+  - metric: proposed_over_proposed_hand.tracking_rmse_ratio
+    value: 1.0
+    compare: at_most
+    basis: paper
+    source: seed 000 sec. 4 (the bat-tuned controller); robots and noise the tuner never saw
+    note: the tuned GPI is at least as accurate as the hand-chosen one on these 50 robots, at 7.9 W against 12.4 W.
 output:
   timeseries_runs: 8           # the run folder keeps the series of the first 8 robots (all 50 would be ~100 MB);
                                # metrics.json and the tables cover all 50

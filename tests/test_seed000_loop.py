@@ -203,18 +203,18 @@ def test_simulate_runs_b_gain_sets_in_one_batch_equal_to_single_runs():
 
 def test_leso_is_the_gpi_code_path_with_order_one():
     """The proposed controller with observer.order = 1 and leso's gains is bitwise the leso case."""
-    data = _comparison_dict(cases=("proposed", "leso"), runs=2, duration=1.0)
-    leso = data["controllers"]["leso"]
+    data = _comparison_dict(cases=("proposed", "leso_textbook"), runs=2, duration=1.0)
+    leso = data["controllers"]["leso_textbook"]
     kp, _ = lqr_from_weights(*bryson_weights(leso["lqr"]["max_error"], leso["lqr"]["max_rate"], leso["lqr"]["max_acceleration"]))
     data["controllers"]["proposed"] = {
         "kind": "observer", "lqr": copy.deepcopy(leso["lqr"]),
         "observer": {"order": 2, "bandwidth": (4.0 * np.sqrt(kp)).tolist(), "input": "pose"},
     }
     out = run_scenario(scenario_from_dict(data))
-    assert not out.results["proposed"].equals(out.results["leso"])  # p = 2 differs
+    assert not out.results["proposed"].equals(out.results["leso_textbook"])  # p = 2 differs
     data["controllers"]["proposed"]["observer"]["order"] = 1
     out = run_scenario(scenario_from_dict(data))
-    assert out.results["proposed"].equals(out.results["leso"])
+    assert out.results["proposed"].equals(out.results["leso_textbook"])
 
 
 # ---------------------------------------------------------------------------------------- config
@@ -320,13 +320,18 @@ def test_psnr_snr_mse_accuracy_definitions_on_a_known_error():
 
 
 # ---------------------------------------------------------------------------------------- ordering
-def test_ordering_of_the_three_controllers_on_a_small_monte_carlo():
-    """(a) proposed < (b) LESO < (c) LKF in mean tracking RMSE: 8 robots, 6 s, same noise."""
-    out = run_scenario(scenario_from_dict(_comparison_dict(runs=8, duration=6.0)))
+def test_ordering_of_the_controllers_on_a_small_monte_carlo():
+    """8 robots, 6 s, same noise. The LKF (no disturbance estimate) is the worst, tuned or textbook, on
+    every robot. Tuned alike, the GPI and the LESO are within a few per cent of each other, and on this
+    short window the LESO comes out slightly ahead (the 50-robot, 20 s fronts give the GPI 2.6 %):
+    their order is not asserted here, only that they are that close."""
+    data = _comparison_dict(cases=("proposed", "leso", "lkf", "leso_textbook", "lkf_textbook"), runs=8, duration=6.0)
+    out = run_scenario(scenario_from_dict(data))
     m = out.metrics
     mean = {c: float(np.mean(m[f"{c}.tracking_rmse"])) for c in ("proposed", "leso", "lkf")}
-    assert mean["proposed"] < mean["leso"] < mean["lkf"], mean
-    assert np.mean(m["proposed_over_leso.tracking_rmse_ratio"]) <= 1.0
+    assert max(mean["proposed"], mean["leso"]) < mean["lkf"], mean
+    assert abs(mean["proposed"] / mean["leso"] - 1.0) < 0.05, mean
     assert np.all(m["leso_over_lkf.tracking_rmse_ratio"] < 1.0)
+    assert np.all(m["leso_textbook_over_lkf_textbook.tracking_rmse_ratio"] < 1.0)
     assert np.all(np.isnan(m["lkf.sensitivity"]))
     assert np.all(m["proposed.mean_power"] > 0)

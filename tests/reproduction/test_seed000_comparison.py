@@ -39,23 +39,22 @@ def test_same_robots_same_noise_same_lqr(comparison):
     for c in cases[1:]:
         np.testing.assert_allclose(res[c]["pose_measured"] - res[c]["state"][..., 0:3], noise0, atol=1e-14)
         np.testing.assert_array_equal(res[c]["target_measured"] - res[c]["target_position"], res[cases[0]]["target_measured"] - res[cases[0]]["target_position"])
-    assert res["lkf"].meta["kp"] == res["leso"].meta["kp"] and res["lkf"].meta["kd"] == res["leso"].meta["kd"]
-    assert res["gpi_textbook"].meta["kp"] == res["leso"].meta["kp"]
-    assert res["gpi_textbook"].meta["bandwidth"] == res["leso"].meta["bandwidth"]
+    assert res["lkf_textbook"].meta["kp"] == res["leso_textbook"].meta["kp"]
+    assert res["lkf_textbook"].meta["kd"] == res["leso_textbook"].meta["kd"]
 
 
-def test_ablations_place_the_difference(comparison):
-    """With textbook or hand-chosen gains the observer order moves the RMSE by < 10 %; with the
-    bat-tuned gains it matters, and the tuned (a) is the best case of all."""
+def test_tuned_cases_are_the_front_points_and_tuning_matters_more_than_the_order(comparison):
+    """The five tuned cases are the fronts' points at the reference lambda (two computations of the same
+    runs: the case loop with python-control's LQR, the batched front evaluation); and tuning the LESO
+    moves its RMSE far more (textbook 3.7 mm -> tuned 2.5 mm) than changing the order does (2.5 -> 2.46)."""
     m = comparison.metrics
-    assert 0.9 < np.mean(m["gpi_textbook_over_leso.tracking_rmse_ratio"]) < 1.0
-    assert np.mean(m["proposed_over_leso.tracking_rmse_ratio"]) < 0.8
-    assert np.mean(m["leso_tuned_over_proposed.tracking_rmse_ratio"]) > 1.05
-    best = min(comparison.metrics, key=lambda k: np.mean(m[k]) if k.endswith(".tracking_rmse") else np.inf)
-    assert best == "proposed.tracking_rmse"
-    # with the observer on the tracking error the textbook LESO beats every hand/textbook pose-observer case
-    for case in ("leso", "gpi_textbook", "proposed_hand", "leso_hand"):
-        assert np.mean(m["leso_error.tracking_rmse"]) < np.mean(m[f"{case}.tracking_rmse"])
+    f = comparison.scenario.config.fronts
+    tag = f"{f.reference_power_weight:g}".replace(".", "p")
+    for method in f.methods:
+        np.testing.assert_allclose(m[f"front_{method}_{tag}.tracking_rmse"], m[f"{method}.tracking_rmse"], rtol=1e-9)
+        np.testing.assert_allclose(m[f"front_{method}_{tag}.mean_power"], m[f"{method}.mean_power"], rtol=1e-9)
+    leso, gpi, textbook = (float(np.mean(m[f"{c}.tracking_rmse"])) for c in ("leso", "proposed", "leso_textbook"))
+    assert textbook / leso > 1.3 > 1.05 > leso / gpi
 
 
 def test_figures_config_expectations_hold():
