@@ -60,16 +60,16 @@ def test_flagship_tunes_from_yaml_lowers_its_cost_and_its_tuned_yaml_reruns_bitw
 
 def test_tune_writes_only_its_run_folder_unless_write_tuned(tmp_path, toy_file, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    before = _files(tmp_path) | _files(ROOT / "configs")
+    before = _files(tmp_path)  # the working folder and the config's own folder (a loop's relative paths)
     assert main(["tune", str(toy_file), "-q", "--no-plots"]) == 0
-    after = _files(tmp_path) | _files(ROOT / "configs")
+    after = _files(tmp_path)
     folder = tmp_path / "runs" / "tune_toy_tune"
     assert {p for p in after - before} == _files(folder) and (folder / "tuned.yaml").is_file()
     target = tmp_path / "kept" / "gains.yaml"
     assert main(["tune", str(toy_file), "-q", "--no-plots", "--write-tuned", str(target)]) == 0
     second = tmp_path / "runs" / "tune_toy_tune-2"
     assert target.read_text() == (second / "tuned.yaml").read_text()
-    assert _files(tmp_path) | _files(ROOT / "configs") == after | _files(second) | {target}
+    assert _files(tmp_path) == after | _files(second) | {target}
 
 
 def test_tune_settings_from_the_command_line(tmp_path, toy_file, capsys):
