@@ -21,8 +21,10 @@ notes: >
   and the switching contact radius of eq. (7). "Both": all of it. The true lumped disturbance of Fig. 6 is
   f = q'' - G u with q'' from the plant's own kernel at the recorded state and G = M_d^-1 B0 the
   controller's nominal gain: what the observer is meant to estimate (docs/seed000_experiments.md).
-  Assumptions as in seed000_comparison.yaml (same robot, path, sensors, events, controller gains, which are
-  hand-chosen until the bat tuning writes a gains_file). The seed's figures show no numbers we could compare
+  Assumptions as in seed000_comparison.yaml (same robot, path, sensors, events). The controller gains are the
+  proposed method's TUNED ones, as the paper shows its figures with its tuned controller: the point at
+  lambda = 0.05 mm/W of the comparison's fair tuning (configs/tuned/seed000_fronts.yaml, the same procedure for
+  every method; tuned on the nominal robot with noise seed 1000, not on these robots). The seed's figures show no numbers we could compare
   with; the expectations below are ours: bounds from the closed-loop dynamics and orderings between cases.
 seed: 3
 sim:
@@ -50,10 +52,9 @@ disturbance:
 controllers:
   proposed:
     kind: observer
-    note: hand-chosen omega_n = 25 rad/s, zeta = 0.8, omega_0 = 40 rad/s (see seed000_comparison.yaml)
-    lqr: {method: weights, q_p: [390625.0, 390625.0, 390625.0], q_d: [350.0, 350.0, 350.0], r: [1.0, 1.0, 1.0]}
-    observer: {order: 2, bandwidth: [40.0, 40.0, 40.0], input: pose}
-    gains_file: null
+    note: the proposed GPI (p = 2) + LQR with its TUNED gains, the point at the comparison's reference lambda of the fair procedure (configs/seed000_comparison.yaml, fronts)
+    observer: {order: 2, input: pose}
+    tuned: {method: proposed, power_weight: 0.05, store: tuned/seed000_fronts.yaml}
 cases:
   nominal:
     controller: proposed
@@ -94,40 +95,45 @@ monte_carlo:
     robot.motor.resistance: {dist: normal, std: 0.10, relative: true}
     robot.motor.torque_constant: {dist: normal, std: 0.10, relative: true}
 expect:
+  # The seed's figures show no numbers: the rows below hold its qualitative claims to thresholds of ours
+  # (basis paper), and compare the observer's estimate with the true lumped disturbance the plant's own kernel
+  # gives (second_method). A by-hand row "within 1 cm of the reference at every sample" was dropped: it
+  # compared the model with nothing but our choice.
   - metric: nominal.tracking_rmse
     value: 0.003
     compare: at_most
-    source: ours (seed Fig. 4 shows the path followed; no number)
+    basis: paper
+    source: seed 000 Fig. 4 (the path followed without indeterminacy; no number, the 3 mm threshold is ours)
     note: Without uncertainty the robot stays within 3 mm RMS of the true target (the target filter's own lag is most of it).
-  - metric: nominal.reference_max_error
-    value: 0.01
-    compare: at_most
-    source: ours
-    note: and within 1 cm of its reference at every sample, the start included.
   - metric: both.tracking_rmse
     value: 0.005
     compare: at_most
-    source: ours (seed Figs. 2-3 "the robot has traversed all the paths" under uncertainty)
+    basis: paper
+    source: seed 000 Figs. 2-3 ("the robot has traversed all the paths" under uncertainty; threshold ours)
     note: With every uncertainty on, still within 5 mm RMS of the true target on all 8 robots' average.
   - metric: nominal_over_both.tracking_rmse_ratio
     value: 1.0
     compare: at_most
     statistic: max
-    source: ours
+    basis: paper
+    source: seed 000 Figs. 2-4 (with against without indeterminacy)
     note: Uncertainty costs accuracy on every robot.
   - metric: parametric_over_both.tracking_rmse_ratio
     value: 1.0
     compare: at_most
     statistic: max
-    source: ours
+    basis: paper
+    source: seed 000 Figs. 2-4
     note: The non-parametric part (noise, pulses, switching) adds to the parametric error on every robot.
   - metric: both.sensitivity
-    value: 90.0
+    value: 80.08
     compare: at_least
-    source: seed 000 Table 1 reports 80.08 % (undefined); our definition in docs/seed000_experiments.md
-    note: The pulses are detected from the observer's estimate in most of their scored samples.
+    basis: paper
+    source: seed 000 Table 1 (sensitivity 80.08 %, undefined there; our definition in docs/seed000_experiments.md)
+    note: The pulses are detected from the observer's estimate at least as often as the seed reports.
   - metric: both.disturbance_estimate_rmse
-    value: 2.0
+    value: 1.0
     compare: at_most
-    source: ours (seed Fig. 6)
-    note: The estimate follows the true lumped disturbance (x, y) within 2 m/s^2 RMS despite the 1 kHz noise.
+    basis: second_method
+    source: the true lumped disturbance f = q'' - G u from the plant's kernel at the recorded state (seed Fig. 6)
+    note: The observer's estimate follows the true f (x, y) within 1 m/s^2 RMS despite the 1 kHz noise (0.42 measured).

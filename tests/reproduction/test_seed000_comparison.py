@@ -59,7 +59,7 @@ def test_tuned_cases_are_the_front_points_and_tuning_matters_more_than_the_order
 
 def test_figures_config_expectations_hold():
     outcome = run_shipped("seed000_target_tracking")
-    assert not failed_expectations(outcome, at_least=7)
+    assert not failed_expectations(outcome, at_least=6)
     m = outcome.metrics
     # no uncertainty: the exact-measurement reference is the filter's lag only
     assert np.mean(m["nominal.target_estimate_rmse"]) < np.mean(m["both.target_estimate_rmse"])
