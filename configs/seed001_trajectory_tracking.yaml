@@ -51,13 +51,16 @@ cases:
     reference: {type: circle, center: [0.1, 0.5], radius: 0.5, speed: 0.1, phase: -1.5707963267948966}
     duration: 35.0
 expect:
+  # Issue 9 audit: was "<= 0.04 m (seed 001 Table 3's 2 %)", 27x looser than this nominal robot can miss.
   - metric: line.final_displacement_error
-    value: 0.04
-    compare: at_most
-    source: seed 001 Table 3
+    value: 0.0
+    tolerance: 0.003
+    basis: closed_form
+    source: "nominal robot: odometry = truth up to the Hall quantum, 2 pi r / 384 = 1.0 mm per pulse"
     note: >
-      With the trajectory controller the seed's x displacement errors are 0.59-1.55 % on tests 1-3;
-      we require the travelled displacement of h within 2 % of the intended 2 m.
+      With no unseen radius or slip error the controller, which drives the odometry's h to the line's
+      end, leaves the true travelled displacement within a few Hall pulses of the intended 2 m (ours
+      1.4 mm). The seed's 0.59-1.55 % come from errors its odometry could not see (seed001_displacement_tests).
 tuning:
   # `wheelsim tune configs/seed001_trajectory_tracking.yaml`: the PI speed loops' closed-loop time
   # constant and the Martins controller's gains and saturation, for the summed tracking RMSE of
