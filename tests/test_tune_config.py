@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from test_tune_scenario import toy
@@ -56,3 +57,26 @@ def test_list_keys_take_one_coordinate_per_element_and_log_keys_log10():
     assert problem.lower.tolist() == [-0.1, -0.2, -3.0] and problem.upper.tolist() == [0.3, 0.3, -1.0]
     assert problem.x_config.tolist() == [0.0, 0.0, -2.0]
     assert problem.overrides([0.05, -0.1, -2.5]) == {"blocks.1.offset": [0.05, -0.1], "blocks.0.position_std": 10.0 ** -2.5}
+
+
+@pytest.mark.parametrize("method", ["bat", "differential_evolution"])
+def test_start_config_scores_the_configs_own_values_exactly(method):
+    """start: config: the first candidate is the file's values bit for bit, not 10 ** log10(v) or a unit-cube round trip."""
+    from wheelsim.tuning.optimisers import minimise
+
+    data = toy(parameters={"blocks.0.position_std": {"low": 0.001, "high": 0.1, "scale": "log"},
+                           "blocks.1.gain.0.0": {"low": -3.0, "high": -0.2}})
+    data["blocks"][0]["position_std"] = 0.011
+    data["blocks"][1]["gain"][0][0] = -1.3
+    assert 10.0 ** np.log10(0.011) != 0.011  # the round trip alone would miss the config's value
+    problem = ScenarioTuning(scenario_from_dict(data, file="toy.yaml"))
+    firsts = []
+
+    def record(X):
+        firsts.append(problem.overrides(X[0]))
+        return np.zeros(len(X))
+
+    minimise(record, problem.lower, problem.upper, method=method, budget=5, population=5, seed=0, x0=problem.x_config)
+    assert firsts[0] == {"blocks.0.position_std": 0.011, "blocks.1.gain.0.0": -1.3}
+    # a point off the config's coordinates is not snapped to it
+    assert problem.overrides(problem.x_config + 1e-9)["blocks.1.gain.0.0"] != -1.3

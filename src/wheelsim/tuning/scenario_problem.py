@@ -104,6 +104,7 @@ class TunedKey:
     low: np.ndarray  # search coordinates (log10 for a log key), one per element
     high: np.ndarray
     config: np.ndarray  # the config's own value, search coordinates
+    config_value: tuple = ()  # the config's own value as written, one entry per element
 
     @property
     def parts(self) -> tuple[str, ...]:
@@ -114,9 +115,20 @@ class TunedKey:
         return 1 if self.size is None else self.size
 
     def value(self, x: np.ndarray) -> float | int | list:
-        """The config value of search coordinates ``x`` (this key's slice)."""
-        v = 10.0 ** x if self.log else np.asarray(x, dtype=float)
+        """The config value of search coordinates ``x`` (this key's slice).
+
+        An element within rounding (8 ulps of the box's magnitude) of the config's own coordinate
+        is the config's own value as written: ``10 ** log10(v)`` is not ``v`` for most ``v``, and
+        differential evolution returns its first member through a unit-cube round trip, so
+        without this ``start: config`` would score a neighbour of the config's values.
+        """
+        x = np.asarray(x, dtype=float)
+        v = 10.0 ** x if self.log else x
         vals = [int(round(float(e))) if self.integer else float(e) for e in v]
+        if self.config_value:
+            tol = 8.0 * np.finfo(float).eps * np.maximum(np.abs(self.low), np.abs(self.high))
+            at_config = np.abs(x - self.config) <= tol  # False where config is NaN
+            vals = [c if hit else e for e, c, hit in zip(vals, self.config_value, at_config)]
         return vals[0] if self.size is None else vals
 
 
@@ -160,7 +172,7 @@ def tuned_keys(scenario: Scenario) -> list[TunedKey]:
             low, high = np.log10(low), np.log10(high)
             cfg_val = np.log10(cfg_val) if np.all(cfg_val > 0) else np.full(cfg_val.shape, np.nan)
         integer = all(isinstance(v, int) for v in elems)
-        keys.append(TunedKey(key, size, integer, log, low, high, cfg_val))
+        keys.append(TunedKey(key, size, integer, log, low, high, cfg_val, tuple(elems)))
     return keys
 
 
