@@ -21,9 +21,10 @@ notes: >
   every tuned gain set is evaluated on the 50 robots and the noise below (seeds 2024 / 7), none seen by the tuner.
   The cases proposed, leso, lkf, proposed_error, leso_error are the points at the reference lambda = 0.05 mm/W.
   RESULT: the proposed GPI on the pose wins, but narrowly: at its power (7.9 W) the LESO's front gives 2.53 mm
-  against its 2.46 mm (2.6 %), and at equal RMSE the LESO needs 9.3 W (15 % more). The error wiring of eq. 28 is
-  7 % worse than the pose wiring at equal power for both orders; the LKF, without a disturbance estimate, is 39 %
-  worse at equal power and needs six times the power for the proposed RMSE. The earlier headline (proposed 0.67 x
+  against its 2.46 mm (2.6 %), and at equal RMSE the LESO needs 9.3 W (18 % more). The error wiring of eq. 28
+  gives an 8 % higher RMSE than the pose wiring at equal power for both orders; the LKF, without a disturbance
+  estimate, 63 % higher, and it needs six times the power for the proposed RMSE. Differential evolution at the
+  same budget (fronts.optimiser) gives the same ratios for proposed / LESO (0.974, 0.844). The earlier headline (proposed 0.67 x
   the LESO's RMSE) compared a bat-tuned controller with an untuned textbook one: the untuned designs are kept as
   leso_textbook and lkf_textbook, and the old hand-chosen GPI as proposed_hand (the bat tuning's start).
   The error is dominated by the reference: q_d'' = 0 from the constant-velocity target filter leaves e ~ p_T''/K_p,
@@ -203,7 +204,7 @@ expect:
     compare: at_most
     basis: paper
     source: seed 000 sec. 4, Fig. 5
-    note: at equal RMSE the GPI needs less power than the LESO (15 % less at the reference point).
+    note: at equal RMSE the GPI needs less power than the LESO (7.9 W against 9.3 W at the reference point).
   - metric: lkf_vs_proposed.rmse_ratio_at_equal_power
     value: 1.0
     compare: at_most
