@@ -165,3 +165,32 @@ def test_a_loop_without_run_population_is_tuned_candidate_by_candidate(tmp_path,
     assert main(["run", str(config), *short, "--set-file", str(out / "tuned.yaml"), "--out", str(run), "--no-plots", "-q"]) == 0
     metrics = json.loads((run / "metrics.json").read_text())["metrics"]
     assert metrics["tc300ms_ramp.peak_voltage"] == doc["tuned"]["cost"]
+
+
+def test_an_unwritable_write_tuned_target_is_refused_before_tuning(tmp_path, toy_file, capsys):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    out = tmp_path / "never"
+    for target in (blocker / "tuned.yaml", tmp_path):  # under a file; a folder
+        assert main(["tune", str(toy_file), "--out", str(out), "-q", "--write-tuned", str(target)]) == 2
+        err = capsys.readouterr().err
+        assert "--write-tuned" in err and str(target) in err and len(err.strip().splitlines()) == 1
+        assert not out.exists()
+
+
+@pytest.mark.parametrize("where", ["search", "folder"])
+def test_an_interrupted_or_failed_tune_leaves_no_folder(tmp_path, toy_file, monkeypatch, capsys, where):
+    import wheelsim.tuning.tune as tune_mod
+
+    def boom(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    if where == "search":
+        monkeypatch.setattr(tune_mod, "minimise", boom)
+    else:  # the run folder's writing fails half way (after tuned.yaml and tuning.json)
+        monkeypatch.setattr(tune_mod, "comparison_table", boom)
+    out = tmp_path / "runs" / "t"
+    code = main(["tune", str(toy_file), "--out", str(out), "-q", "--no-plots", "--write-tuned", str(tmp_path / "w.yaml")])
+    assert code != 0 and "interrupted" in capsys.readouterr().err
+    assert not out.exists() and not (tmp_path / "w.yaml").exists()
+    assert not (out.parent.exists() and any(out.parent.iterdir()))  # no temporary folder left either

@@ -189,6 +189,19 @@ def _write_outside(path: Path, text: str) -> None:
         raise
 
 
+def _require_write_target(path: Path) -> None:
+    """Refuse a ``--write-tuned PATH`` that cannot be written, before anything is tuned."""
+    if path.is_dir():
+        raise ConfigError(f"{str(path)!r} is a folder; give the path of the YAML file to write", file="--write-tuned")
+    parent = path.absolute().parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    try:  # the probe _require_writable uses for --out: an empty folder made and removed at once
+        Path(tempfile.mkdtemp(prefix=".wheelsim-probe.", dir=parent)).rmdir()
+    except OSError as exc:
+        raise ConfigError(f"cannot write {str(path)!r} ({parent}: {exc.strerror or exc})", file="--write-tuned") from None
+
+
 def run(args) -> int:
     """Run ``wheelsim tune``; returns the exit code (errors raise, the CLI's guard prints them)."""
     import matplotlib
@@ -213,6 +226,8 @@ def run(args) -> int:
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise ConfigError(f"output folder {str(out)!r} exists and is not empty; choose another --out", file="--out")
     _require_writable(out)
+    if args.write_tuned:
+        _require_write_target(Path(args.write_tuned))
     argv = getattr(args, "argv", None)
     command = "wheelsim " + shlex.join(argv if argv is not None else sys.argv[1:])
     with use(_reporter(args)):
