@@ -111,8 +111,25 @@ def test_bad_arguments_are_clear_errors():
         minimise(sphere, [0.0], [1.0], budget=4, population=5, seed=0)
     with pytest.raises(ValueError, match="at least 5"):
         minimise(sphere, [0.0], [1.0], method="differential_evolution", budget=40, population=4, seed=0)
+    with pytest.raises(ValueError, match="option 'popsize' .*"):
+        minimise(sphere, [0.0], [1.0], method="differential_evolution", budget=40, population=5, seed=0,
+                 options={"popsize": 3})
+    with pytest.raises(ValueError, match="option 'sigma0' is not a setting of bat"):
+        minimise(sphere, [0.0], [1.0], budget=40, population=5, seed=0, options={"sigma0": 0.3})
+    with pytest.raises(ValueError, match="seed must be >= 0"):
+        minimise(sphere, [0.0], [1.0], budget=40, population=5, seed=-1)
     with pytest.raises(ValueError, match="one cost per candidate"):
         minimise(lambda X: np.zeros(3), [0.0], [1.0], budget=40, population=5, seed=0)
+
+
+def test_cmaes_options_that_would_break_the_budget_or_the_box_are_refused():
+    pytest.importorskip("cma")
+    for name, value in (("popsize", 40), ("maxfevals", 10**6), ("bounds", [-1.0, 2.0])):
+        with pytest.raises(ValueError, match=f"option '{name}' is set by the tuning section"):
+            minimise(sphere, [0.0] * 2, [1.0] * 2, method="cmaes", budget=40, population=5, seed=0, options={name: value})
+    res = minimise(sphere, [0.0] * 2, [1.0] * 2, method="cmaes", budget=40, population=5, seed=0,
+                   options={"sigma0": 0.2, "CMA_active": False})  # a cma option passes through
+    assert res.n_evaluations == 40
 
 
 def test_cmaes_without_the_package_says_how_to_install_it(monkeypatch):

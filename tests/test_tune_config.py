@@ -31,6 +31,8 @@ OK = {"low": -3.0, "high": -0.2}
         ({"population": 4}, ("tuning", "population"), "at least 5"),
         ({"budget": 3}, ("tuning", "budget"), "less than one generation"),
         ({"parameters": {"tuning.budget": OK}}, ("tuning", "parameters", "tuning.budget"), "cannot be tuned"),
+        ({"options": {"mutaton": 0.5}}, ("tuning", "options", "mutaton"), "expected one of mutation, recombination"),
+        ({"optimiser": "bat", "options": {"mutation": 0.5}}, ("tuning", "options", "mutation"), "not a setting of bat"),
     ],
 )
 def test_bad_tuning_sections_name_the_key(tuning, key_path, words):

@@ -40,9 +40,38 @@ import numpy as np
 from .. import progress
 from .bat import bat_optimize
 
-__all__ = ["METHODS", "Generation", "OptimiseResult", "minimise", "cma_available"]
+__all__ = ["METHODS", "OPTIONS", "Generation", "OptimiseResult", "minimise", "cma_available", "options_problem"]
 
 METHODS = ("bat", "differential_evolution", "cmaes")
+
+#: The settings ``options`` may pass per method. Everything else is fixed by :func:`minimise` (the
+#: box, population, budget, seed, start, no polishing, CMA-ES's popsize, bounds and maxfevals), so
+#: that the budget and the determinism hold whatever the options. CMA-ES also takes any other
+#: option of the ``cma`` package.
+OPTIONS = {
+    "bat": ("alpha", "gamma", "f_min", "f_max", "walk_scale", "bounds", "initial_loudness", "initial_pulse_rate"),
+    "differential_evolution": ("mutation", "recombination", "strategy"),
+    "cmaes": ("sigma0",),
+}
+_CMA_FIXED = ("popsize", "popsize_factor", "bounds", "maxfevals", "BoundaryHandler")
+
+
+def options_problem(method: str, options: Mapping[str, Any]) -> tuple[str, str] | None:
+    """(option, why) for the first option ``method`` does not take, None when all are taken."""
+    allowed = OPTIONS.get(method, ())
+    for name in options:
+        if name in allowed:
+            continue
+        if method == "cmaes" and name not in _CMA_FIXED and cma_available():
+            import cma
+
+            if name in cma.CMAOptions().keys():
+                continue
+        if method == "cmaes" and name in _CMA_FIXED:
+            return name, "is set by the tuning section (population, budget, the box) and cannot be an option"
+        extra = ", any option of the cma package except " + ", ".join(_CMA_FIXED) if method == "cmaes" else ""
+        return name, f"is not a setting of {method}; expected one of {', '.join(allowed)}{extra}"
+    return None
 
 
 def cma_available() -> bool:
@@ -216,6 +245,11 @@ def minimise(
     if x0 is not None:
         x0 = np.clip(np.asarray(x0, dtype=float).reshape(dim), lo, hi)
     opts = dict(options or {})
+    bad = options_problem(method, opts)
+    if bad:
+        raise ValueError(f"option {bad[0]!r} {bad[1]}")
+    if int(seed) < 0:
+        raise ValueError(f"seed must be >= 0, got {seed}")
     start = time.perf_counter()
     with progress.task(f"{label} ({method})", total=budget, unit="evaluation") as task:
         counted = _Counted(objective, dim, budget, task)

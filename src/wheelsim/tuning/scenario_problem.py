@@ -38,7 +38,7 @@ from ..errors import ConfigError, ModelError, SimulationDiverged
 from ..scenario.registry import did_you_mean
 from ..scenario.runner import Scenario, run_scenario, scenario_from_dict
 from ..sim.stacking import StackingError
-from .optimisers import cma_available
+from .optimisers import cma_available, options_problem
 
 __all__ = ["TunedKey", "Evaluation", "ScenarioTuning", "resolved_value", "has_key", "set_key"]
 
@@ -201,6 +201,10 @@ def check_cost(scenario: Scenario) -> None:
         where = ("tuning", "optimiser")
         raise ConfigError("CMA-ES needs the optional 'cma' package: pip install 'wheelsim[cma]' (or pip install cma)",
                           file=scenario.file, key_path=where, line=scenario.lines.line(where))
+    bad = options_problem(spec.optimiser, spec.options)
+    if bad:
+        where = ("tuning", "options", bad[0])
+        raise ConfigError(f"{bad[0]!r} {bad[1]}", file=scenario.file, key_path=where, line=scenario.lines.line(where))
     mc = scenario.config.monte_carlo
     runs = mc.runs if mc is not None else 1
     if spec.robustness.robots > runs:
