@@ -158,6 +158,7 @@ def _tiny(store: Path) -> dict:
     data["expect"] = []
     data["disturbance"]["events"] = []
     data["cases"] = {k: data["cases"][k] for k in ("proposed", "lkf")}
+    data["controllers"] = {k: data["controllers"][k] for k in ("proposed", "lkf")}
     data["ratios"] = []
     data["figures"]["cases"] = ["proposed"]
     f = data["fronts"]
@@ -179,7 +180,10 @@ def test_tune_then_load_and_the_tracked_store_is_written_only_when_allowed(tmp_p
         second = run_scenario(scenario_from_dict(copy.deepcopy(data), file=file))
     assert second.results["proposed"].meta["fronts_store"]["written"] and store.is_file()
     # same seed, same procedure: the tuned store is the same, bitwise, and the metrics too
-    assert second.results["proposed"].meta["fronts_store"]["fronts"] == meta["fronts"]
+    def points(store):  # everything but the wall time
+        return {m: [{k: v for k, v in p.items() if k != "wall_time"} for p in f["points"]] for m, f in store["fronts"].items()}
+
+    assert points(second.results["proposed"].meta["fronts_store"]) == points(meta)
     third = run_scenario(scenario_from_dict(copy.deepcopy(data), file=file))
     assert third.results["proposed"].meta["fronts_store"]["source"] == "loaded"
     for k, v in first.metrics.items():
