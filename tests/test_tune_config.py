@@ -82,3 +82,25 @@ def test_start_config_scores_the_configs_own_values_exactly(method):
     assert firsts[0] == {"blocks.0.position_std": 0.011, "blocks.1.gain.0.0": -1.3}
     # a point off the config's coordinates is not snapped to it
     assert problem.overrides(problem.x_config + 1e-9)["blocks.1.gain.0.0"] != -1.3
+
+
+def test_start_config_with_a_log_key_at_zero_starts_at_its_low_bound(monkeypatch):
+    """A log key whose config value is 0 has no log10: the start clips it to low, the other keys keep the config's."""
+    import wheelsim.tuning.tune as tune_mod
+
+    seen = {}
+    real = tune_mod.minimise
+
+    def spy(*args, **kwargs):
+        seen["x0"] = kwargs["x0"]
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(tune_mod, "minimise", spy)
+    data = toy(parameters={"blocks.0.position_std": {"low": 0.001, "high": 0.1, "scale": "log"},
+                           "blocks.1.gain.0.0": {"low": -3.0, "high": -0.2}}, optimiser="bat", budget=5)
+    data["blocks"][0]["position_std"] = 0.0
+    data["blocks"][1]["gain"][0][0] = -1.3
+    outcome = tune_mod.tune_scenario(scenario_from_dict(data, file="toy.yaml"))
+    assert outcome.start_values == {"blocks.0.position_std": 0.0, "blocks.1.gain.0.0": -1.3}
+    x0 = np.clip(seen["x0"], outcome.tuning.lower, outcome.tuning.upper)
+    assert outcome.tuning.overrides(x0) == {"blocks.0.position_std": 0.001, "blocks.1.gain.0.0": -1.3}

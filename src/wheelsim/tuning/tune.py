@@ -73,7 +73,8 @@ def tune_scenario(scenario: Scenario) -> TuneOutcome:
     start_values = {k: list(v) if isinstance(v, tuple) else v for k, v in start_values.items()}
     t0 = time.perf_counter()
     start = problem.evaluate_values([start_values])
-    x0 = problem.x_config if spec.start == "config" and np.all(np.isfinite(problem.x_config)) else None
+    # a log key's value <= 0 has no log10 (NaN): -inf, which minimise clips to the key's low bound
+    x0 = np.where(np.isnan(problem.x_config), -np.inf, problem.x_config) if spec.start == "config" else None
     result = minimise(problem.objective, problem.lower, problem.upper, method=spec.optimiser, budget=spec.budget,
                       population=spec.population, seed=spec.seed, x0=x0, options=spec.options,
                       label=f"tuning {scenario.name}")
