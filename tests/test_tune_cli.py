@@ -194,3 +194,18 @@ def test_an_interrupted_or_failed_tune_leaves_no_folder(tmp_path, toy_file, monk
     assert code != 0 and "interrupted" in capsys.readouterr().err
     assert not out.exists() and not (tmp_path / "w.yaml").exists()
     assert not (out.parent.exists() and any(out.parent.iterdir()))  # no temporary folder left either
+
+
+def test_tuning_json_is_strict_json_when_the_start_diverges(tmp_path, toy_file, capsys):
+    """The config's own gain +2 diverges (test_tune_scenario): its cost and terms are non-finite, written as text."""
+    out = tmp_path / "d"
+    assert main(["tune", str(toy_file), "--out", str(out), "--no-plots", "-q", "--set", "blocks=" + json.dumps(
+        [{**b, "gain": [[2.0, 0.0, 0.0], [0.0, 0.0, 0.0]]} if b["name"] == "law" else b for b in yaml.safe_load(TOY)["blocks"]]),
+        "--set", "tuning.parameters={blocks.1.gain.0.0: {low: -3.0, high: 3.0}}", "--optimiser", "bat"]) == 0
+
+    def refuse(name):
+        raise ValueError(f"{name} is not JSON")
+
+    doc = json.loads((out / "tuning.json").read_text(), parse_constant=refuse)
+    assert doc["start"]["cost"] == "inf" and doc["start"]["terms"]["x_rmse"]["mean"] == "nan"
+    assert isinstance(doc["tuned"]["cost"], float)

@@ -83,8 +83,10 @@ def tune_scenario(scenario: Scenario) -> TuneOutcome:
     return TuneOutcome(problem, result, start_values, tuned_values, start, tuned, time.perf_counter() - t0)
 
 
-def _terms(problem: ScenarioTuning, ev: Evaluation) -> dict[str, dict[str, float]]:
-    return {m: {"weight": w, "mean": float(ev.metrics[m][0]), "term": float(w * ev.metrics[m][0])}
+def _terms(problem: ScenarioTuning, ev: Evaluation, plain: bool = False) -> dict[str, dict[str, Any]]:
+    """Each cost metric's weight, robot mean and weighted term; ``plain``: non-finite as text (for JSON)."""
+    f = _num if plain else float
+    return {m: {"weight": w, "mean": f(float(ev.metrics[m][0])), "term": f(float(w * ev.metrics[m][0]))}
             for m, w in problem.spec.cost.items()}
 
 
@@ -97,7 +99,7 @@ def _plain(v: Any) -> Any:
 
 
 def _num(v: float) -> float | str:
-    return v if math.isfinite(v) else str(v)  # JSON has no inf
+    return v if math.isfinite(v) else str(v)  # JSON has no inf or NaN
 
 
 def tuned_yaml(outcome: TuneOutcome, command: str = "", date: str | None = None) -> str:
@@ -190,10 +192,10 @@ def write_tuning_folder(outcome: TuneOutcome, folder: str | Path, command: str =
         "invalid_reasons": dict(problem.invalid_reasons),
         "wall_time": outcome.wall_time,
         "start": {"values": {k: _plain(v) for k, v in outcome.start_values.items()}, "cost": _num(outcome.start_cost),
-                  "terms": _terms(problem, outcome.start)},
+                  "terms": _terms(problem, outcome.start, plain=True)},
         "tuned": {"values": {k: _plain(v) for k, v in outcome.tuned_values.items()}, "cost": _num(outcome.tuned_cost),
-                  "search_cost": _num(res.cost), "reproduced": outcome.reproduced, "x": res.x.tolist(),
-                  "terms": _terms(problem, outcome.tuned)},
+                  "search_cost": _num(res.cost), "reproduced": outcome.reproduced, "x": [_num(v) for v in res.x.tolist()],
+                  "terms": _terms(problem, outcome.tuned, plain=True)},
     }
 
     def fill(tmp: Path) -> None:
