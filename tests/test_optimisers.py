@@ -94,12 +94,14 @@ def test_bat_is_bat_optimize_with_the_same_start():
     assert ours.n_evaluations == ref.n_evaluations == 300
 
 
-def test_x0_is_evaluated_first():
+@pytest.mark.parametrize("method", METHODS)
+def test_x0_is_evaluated_first(method):
+    if method == "cmaes":
+        pytest.importorskip("cma")
     x0 = np.array([0.3, 0.3])
-    for method in ("bat", "differential_evolution"):
-        res = minimise(sphere, [-5.0] * 2, [5.0] * 2, method=method, budget=40, population=20, seed=0, x0=x0)
-        # DE keeps its members in the unit cube: x0 comes back to rounding
-        assert res.cost < 1e-28 and np.allclose(res.x, x0, rtol=0, atol=1e-14)
+    # one generation only: x0 must be in it. DE and CMA-ES keep their members in the unit cube: x0 comes back to rounding
+    res = minimise(sphere, [-5.0] * 2, [5.0] * 2, method=method, budget=20, population=20, seed=0, x0=x0)
+    assert res.cost < 1e-28 and np.allclose(res.x, x0, rtol=0, atol=1e-14)
 
 
 def test_bad_arguments_are_clear_errors():

@@ -61,10 +61,13 @@ def test_list_keys_take_one_coordinate_per_element_and_log_keys_log10():
     assert problem.overrides([0.05, -0.1, -2.5]) == {"blocks.1.offset": [0.05, -0.1], "blocks.0.position_std": 10.0 ** -2.5}
 
 
-@pytest.mark.parametrize("method", ["bat", "differential_evolution"])
+@pytest.mark.parametrize("method", ["bat", "differential_evolution", "cmaes"])
 def test_start_config_scores_the_configs_own_values_exactly(method):
     """start: config: the first candidate is the file's values bit for bit, not 10 ** log10(v) or a unit-cube round trip."""
     from wheelsim.tuning.optimisers import minimise
+
+    if method == "cmaes":
+        pytest.importorskip("cma")
 
     data = toy(parameters={"blocks.0.position_std": {"low": 0.001, "high": 0.1, "scale": "log"},
                            "blocks.1.gain.0.0": {"low": -3.0, "high": -0.2}})
@@ -78,7 +81,7 @@ def test_start_config_scores_the_configs_own_values_exactly(method):
         firsts.append(problem.overrides(X[0]))
         return np.zeros(len(X))
 
-    minimise(record, problem.lower, problem.upper, method=method, budget=5, population=5, seed=0, x0=problem.x_config)
+    minimise(record, problem.lower, problem.upper, method=method, budget=10, population=5, seed=0, x0=problem.x_config)
     assert firsts[0] == {"blocks.0.position_std": 0.011, "blocks.1.gain.0.0": -1.3}
     # a point off the config's coordinates is not snapped to it
     assert problem.overrides(problem.x_config + 1e-9)["blocks.1.gain.0.0"] != -1.3

@@ -16,7 +16,8 @@ the same box and the same budget of objective evaluations:
 ``"cmaes"``
     :class:`cma.CMAEvolutionStrategy` (Hansen's ``cma`` package, an optional extra:
     ``pip install wheelsim[cma]``) in the box mapped to the unit cube, started at its centre (or
-    ``x0``) with sigma0 = 0.3, ask/tell one generation of ``population`` at a time.
+    ``x0``, then also injected as the first candidate of the first generation) with sigma0 = 0.3,
+    ask/tell one generation of ``population`` at a time.
 
 Costs that are NaN or infinite (a run that diverged, a gain set that is not admissible) count as
 +inf: never best. They are counted (``n_nonfinite``) and shown in the progress line; they never
@@ -223,7 +224,8 @@ def minimise(
     seed
         The only source of randomness.
     x0
-        Optional starting point (d,): bat 0's position, DE's first member, CMA-ES's mean.
+        Optional starting point (d,), clipped into the box and scored in the first generation:
+        bat 0's position, DE's first member, CMA-ES's mean and first (injected) sample.
     options
         Method settings passed through: the bat's ``alpha``, ``gamma``, ``f_min``, ``f_max``,
         ``walk_scale``, ``bounds``; DE's ``mutation``, ``recombination``, ``strategy``; CMA-ES's
@@ -300,6 +302,8 @@ def _run_cma(counted: _Counted, lo, hi, population: int, budget: int, seed: int,
               "maxfevals": budget, "verbose": -9, "tolfun": 0.0, "tolfunhist": 0.0, "tolx": 0.0, "tolstagnation": 10**9,
               **opts}
     es = cma.CMAEvolutionStrategy(mean.tolist(), sigma0, inopts)
+    if x0 is not None:  # x0 is also scored: the first candidate of the first generation (as for bat and DE)
+        es.inject([mean.tolist()], force=True)
     while counted.n + population <= budget and not es.stop():
         U = np.clip(np.asarray(es.ask(), dtype=float), 0.0, 1.0)
         costs = counted(lo + width * U)
