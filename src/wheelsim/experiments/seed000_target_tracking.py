@@ -392,7 +392,7 @@ class Loop:
         store = next(iter(outcome.results.values())).meta.get("fronts_store")
         if store is None:
             return [comparison_table(outcome), literature_table(outcome)]
-        from .seed000_fronts import fronts_report
+        from .seed000_fronts_report import fronts_report
 
         return [comparison_table(outcome), fronts_report(outcome, store), literature_table(outcome)]
 
@@ -406,7 +406,7 @@ class Loop:
         if len(outcome.results) > 1:
             files.append(comparison_figure(outcome, folder))
         if outcome.scenario.config.fronts is not None:
-            from .seed000_fronts import evaluation_from_metrics, front_figure
+            from .seed000_fronts_report import evaluation_from_metrics, front_figure
 
             f = outcome.scenario.config.fronts
             files.append(front_figure(f, evaluation_from_metrics(f, outcome.metrics), folder))
