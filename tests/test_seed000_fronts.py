@@ -15,6 +15,7 @@ import yaml
 from wheelsim.errors import ConfigError
 from wheelsim.experiments.seed000_closed_loop import ControllerSettings, TrackingSetup, simulate_tracking, tracking_rmse
 from wheelsim.experiments.seed000_fronts import (
+    evaluate_fronts,
     fingerprint,
     front_points,
     interpolate_front,
@@ -188,9 +189,12 @@ def test_tune_then_load_and_the_tracked_store_is_written_only_when_allowed(tmp_p
     assert third.results["proposed"].meta["fronts_store"]["source"] == "loaded"
     for k, v in first.metrics.items():
         np.testing.assert_array_equal(third.metrics[k], v, err_msg=k)
-    # the tuned case IS the front's point at the reference lambda (same robots, noise, gains)
-    np.testing.assert_allclose(third.metrics["front_proposed_0p05.tracking_rmse"], third.metrics["proposed.tracking_rmse"],
-                               rtol=1e-12)
+    # the tuned case IS the front's point at the reference lambda (same robots, noise, gains): the run takes
+    # it from the case; the batched front evaluation, run here for every point, gives the same numbers
+    ev = evaluate_fronts(third.scenario, third.results["proposed"].meta["fronts_store"], third.run_indices, third.seed)
+    np.testing.assert_allclose(ev["proposed"]["rmse_mm"][1], 1e3 * third.metrics["proposed.tracking_rmse"], rtol=1e-9)
+    np.testing.assert_allclose(ev["lkf"]["power_w"][1], third.metrics["lkf.mean_power"], rtol=1e-9)
+    np.testing.assert_allclose(ev["leso"]["rmse_mm"][2], 1e3 * third.metrics["front_leso_1.tracking_rmse"], rtol=0)
     # another procedure: the store does not match, the run tunes again and leaves the file alone
     text = store.read_text()
     data["fronts"]["seed"] = 1

@@ -44,15 +44,23 @@ def test_same_robots_same_noise_same_lqr(comparison):
 
 
 def test_tuned_cases_are_the_front_points_and_tuning_matters_more_than_the_order(comparison):
-    """The five tuned cases are the fronts' points at the reference lambda (two computations of the same
-    runs: the case loop with python-control's LQR, the batched front evaluation); and tuning the LESO
-    moves its RMSE far more (textbook 3.7 mm -> tuned 2.5 mm) than changing the order does (2.5 -> 2.46)."""
+    """The five tuned cases are the fronts' points at the reference lambda, which the run takes from
+    the cases instead of simulating them twice: here the batched front evaluation recomputes those
+    points (python-control's LQR, the same robots and noise) and must give the cases' numbers. And
+    tuning the LESO moves its RMSE far more (textbook 3.7 mm -> tuned 2.5 mm) than changing the
+    order does (2.5 -> 2.46)."""
+    from wheelsim.experiments.seed000_fronts import evaluate_fronts, weight_tag
+
     m = comparison.metrics
     f = comparison.scenario.config.fronts
-    tag = f"{f.reference_power_weight:g}".replace(".", "p")
+    store = comparison.results["proposed"].meta["fronts_store"]
+    known = {(k, w): (1e3 * m[f"front_{k}_{weight_tag(w)}.tracking_rmse"], m[f"front_{k}_{weight_tag(w)}.mean_power"])
+             for k in f.methods for w in f.power_weights if w != f.reference_power_weight}
+    ev = evaluate_fronts(comparison.scenario, store, comparison.run_indices, comparison.seed, known)
+    iw = f.power_weights.index(f.reference_power_weight)
     for method in f.methods:
-        np.testing.assert_allclose(m[f"front_{method}_{tag}.tracking_rmse"], m[f"{method}.tracking_rmse"], rtol=1e-9)
-        np.testing.assert_allclose(m[f"front_{method}_{tag}.mean_power"], m[f"{method}.mean_power"], rtol=1e-9)
+        np.testing.assert_allclose(ev[method]["rmse_mm"][iw], 1e3 * m[f"{method}.tracking_rmse"], rtol=1e-9)
+        np.testing.assert_allclose(ev[method]["power_w"][iw], m[f"{method}.mean_power"], rtol=1e-9)
     leso, gpi, textbook = (float(np.mean(m[f"{c}.tracking_rmse"])) for c in ("leso", "proposed", "leso_textbook"))
     assert textbook / leso > 1.3 > 1.05 > leso / gpi
 

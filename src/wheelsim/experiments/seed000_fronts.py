@@ -57,7 +57,7 @@ from .seed000_tuning_problem import TuningProblem, table_from_z
 __all__ = ["PROCEDURE_VERSION", "procedure", "fingerprint", "tuning_scenario", "method_problem", "tune_fronts",
            "load_store", "write_store", "store_point", "tune_or_load", "evaluate_fronts", "front_points",
            "interpolate_front", "matched_pairs", "fronts_problems", "tuned_point", "tuned_settings", "weight_tag",
-           "fronts_metrics", "write_run_store", "store_path"]
+           "fronts_metrics", "write_run_store", "store_path", "case_points"]
 
 #: Bumped whenever the code changes what a tuning computes (cost, parameterisation, objective).
 PROCEDURE_VERSION = 1
@@ -294,22 +294,50 @@ def tune_or_load(scenario) -> dict[str, Any]:
     return {**store, "source": "tuned", "path": str(path), "written": written, "command": command}
 
 
-def evaluate_fronts(scenario, store: dict[str, Any], run_indices, seed: int) -> dict[str, dict[str, np.ndarray]]:
+def evaluate_fronts(scenario, store: dict[str, Any], run_indices, seed: int,
+                    known: dict[tuple[str, float], tuple[np.ndarray, np.ndarray]] | None = None) -> dict[str, dict[str, np.ndarray]]:
     """Every tuned gain set on the scenario's own robots and noise: {method: {rmse_mm, power_w}} (W, B) each.
 
     One batched run per method (every power weight x every robot; the same run indices, so the
-    same robots and noise for every point and method).
+    same robots and noise for every point and method). ``known`` maps (method, lambda) to the
+    per-run (RMSE [mm], power [W]) of a point already simulated on these runs (a tuned case of the
+    config, :func:`case_points`): it is taken, not run again.
     """
     f = scenario.config.fronts
     runs = [int(r) for r in run_indices]
+    known = known or {}
     out = {}
     for name in f.methods:
-        problem = method_problem(scenario, f, name, 0.0, robots=len(runs))
-        problem.run_indices = lambda n, runs=runs: np.tile(runs, n).tolist()  # the scenario's own runs
-        problem.seed = int(seed)
-        Z = np.array([store_point(store, name, w)["z"] for w in f.power_weights])
-        parts = problem.components(Z, python_control=True)
-        out[name] = {"rmse_mm": parts["tracking_rmse"], "power_w": parts["mean_power"]}
+        todo = [w for w in f.power_weights if (name, w) not in known]
+        rmse, power = np.empty((len(f.power_weights), len(runs))), np.empty((len(f.power_weights), len(runs)))
+        if todo:
+            problem = method_problem(scenario, f, name, 0.0, robots=len(runs))
+            problem.run_indices = lambda n, runs=runs: np.tile(runs, n).tolist()  # the scenario's own runs
+            problem.seed = int(seed)
+            parts = problem.components(np.array([store_point(store, name, w)["z"] for w in todo]), python_control=True)
+            for k, w in enumerate(todo):
+                i = f.power_weights.index(w)
+                rmse[i], power[i] = parts["tracking_rmse"][k], parts["mean_power"][k]
+        for (m, w), (r, p) in known.items():
+            if m == name:
+                i = f.power_weights.index(w)
+                rmse[i], power[i] = r, p
+        out[name] = {"rmse_mm": rmse, "power_w": power}
+    return out
+
+
+def case_points(cfg, metrics) -> dict[tuple[str, float], tuple[np.ndarray, np.ndarray]]:
+    """The front points a run's cases already simulated: cases whose controller is ``tuned`` from this
+    config's fronts and whose uncertainty switches are ``fronts.case``'s (same robots, noise, horizon)."""
+    f = cfg.fronts
+    ref = cfg.cases[f.case].model_dump(exclude={"controller"})
+    out = {}
+    for name, case in cfg.cases.items():
+        t = cfg.controllers[case.controller].tuned
+        if t is None or t.store is not None or case.model_dump(exclude={"controller"}) != ref:
+            continue
+        w = f.reference_power_weight if t.power_weight is None else t.power_weight
+        out[(t.method, w)] = (1e3 * np.asarray(metrics[f"{name}.tracking_rmse"]), np.asarray(metrics[f"{name}.mean_power"]))
     return out
 
 
@@ -358,11 +386,12 @@ def matched_pairs(f, evaluation) -> dict[str, float]:
 
 
 # ---------------------------------------------------------------------------------------- the loop's hooks
-def fronts_metrics(scenario, store: dict[str, Any], run_indices, seed: int) -> dict[str, np.ndarray]:
+def fronts_metrics(scenario, store: dict[str, Any], run_indices, seed: int, case_metrics=None) -> dict[str, np.ndarray]:
     """Per-run metrics of every front point (``front_<method>_<lambda>.tracking_rmse`` [m], ``.mean_power`` [W])
-    and the matched pairs (one value each)."""
+    and the matched pairs (one value each); points the cases ran (``case_metrics``) are not run again."""
     f = scenario.config.fronts
-    evaluation = evaluate_fronts(scenario, store, run_indices, seed)
+    known = case_points(scenario.config, case_metrics) if case_metrics is not None else None
+    evaluation = evaluate_fronts(scenario, store, run_indices, seed, known)
     out: dict[str, np.ndarray] = {}
     for name, v in evaluation.items():
         for i, w in enumerate(f.power_weights):

@@ -358,7 +358,7 @@ class Loop:
         if store is not None:
             from .seed000_fronts import fronts_metrics
 
-            metrics.update(fronts_metrics(scenario, store, run_indices, seed))
+            metrics.update(fronts_metrics(scenario, store, run_indices, seed, metrics))  # tuned cases: not run twice
             next(iter(results.values())).meta["fronts_store"] = store
         return results, metrics
 
