@@ -324,6 +324,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--robust-seeds", type=int, default=None, help="seeds of the robust problem (default 5, quick 1)")
     parser.add_argument("--speed-repeats", type=int, default=None,
                         help="bat run + C replay this many times, minima kept (default 2, quick 1)")
+    parser.add_argument("--speed-only", action="store_true", help="only the speed target against the C peer")
     parser.add_argument("--skip-speed", action="store_true", help="skip the speed target against the C peer")
     parser.add_argument("--output", type=Path, default=DEFAULT_OUTPUT, help="JSON file (default: %(default)s)")
     parser.add_argument("--figures", type=Path, default=FIGURES, help="folder of the figures (default: %(default)s)")
@@ -348,13 +349,33 @@ def main(argv: list[str] | None = None) -> int:
     import cma
 
     results, figures, speed = [], [], []
-    for dim in dims:
-        for name in FUNCTIONS:
-            def make(seed, name=name, dim=dim):
-                objective, lo, hi, _ = shifted(name, dim, seed)
-                return objective, lo, hi, None, None
-            results.append(compare(f"{name}_{dim}d", make, seeds, budget, log))
-    if not args.functions_only:
+
+    def save(complete: bool) -> None:  # after every problem too: a long run interrupted keeps what it measured
+        write_json(args.output, {
+            "mode": "quick" if quick else "full", "complete": complete,
+            "command": " ".join(["python", "benchmarks/tuners.py", *(sys.argv[1:] if argv is None else argv)]),
+            "timestamp": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+            "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count()},
+            "load_average_start": list(load_start), "load_average_end": list(os.getloadavg()),
+            "versions": {**versions(), "cma": cma.__version__}, "git": git_state(ROOT),
+            "settings": {"population": POPULATION, "budget": budget, "seeds": list(seeds), "robust_seeds": list(robust_seeds),
+                         "dimensions": list(dims), "seed000_duration_s": duration or "config (10 s)",
+                         "half_budget_rule": "median over seeds of the evaluations to reach the bat's median best cost "
+                                             "<= budget / 2 (a seed that never reaches it counts as never)",
+                         "standard_functions": "f(x - o + z*), o uniform in the central 80 % of the box, drawn per seed; "
+                                               "minimum 0"},
+            "results": results, "speed_target": speed, "figures": figures, "total_s": time.perf_counter() - started,
+        })
+
+    if not args.speed_only:
+        for dim in dims:
+            for name in FUNCTIONS:
+                def make(seed, name=name, dim=dim):
+                    objective, lo, hi, _ = shifted(name, dim, seed)
+                    return objective, lo, hi, None, None
+                results.append(compare(f"{name}_{dim}d", make, seeds, budget, log))
+        save(False)
+    if not args.functions_only and not args.speed_only:
         for label, robots, sds in (("seed000_nominal", 1, seeds), ("seed000_robust", 8, robust_seeds)):
             log(f"{label}: building the problem ...")
             problem, lower, upper, x0, bat, _ = seed000_problem(robots, duration)
@@ -362,19 +383,22 @@ def main(argv: list[str] | None = None) -> int:
             results.append(compare(label, lambda seed, p=problem, lo=lower, hi=upper, z=x0, b=bat: (p, lo, hi, z, b),
                                    sds, budget, log))
             results[-1]["robots_per_bat"], results[-1]["x0"] = robots, x0.tolist()
-        if not args.skip_speed:
-            log("speed target: bat on one thread against the C peer ...")
-            for robots in (1, 8):
-                speed.append(speed_target(robots, duration, iterations, args.speed_repeats or (1 if quick else 2), log))
+            save(False)
+    if not args.functions_only and not args.skip_speed:
+        log("speed target: bat on one thread against the C peer ...")
+        for robots in (1, 8):
+            speed.append(speed_target(robots, duration, iterations, args.speed_repeats or (1 if quick else 2), log))
+            save(False)
     for r in results:
         figures.append(str(plot(r, args.figures)))
     load_end = os.getloadavg()
     total = time.perf_counter() - started
 
-    print()
-    print(table(["problem", "method", "seeds", "budget", "median best", "min best", "max best",
-                 "evals to bat's median best (median)", "seeds within half budget", "<= half budget?", "wall/run [s]"],
-                table_rows(results)))
+    if results:
+        print()
+        print(table(["problem", "method", "seeds", "budget", "median best", "min best", "max best",
+                     "evals to bat's median best (median)", "seeds within half budget", "<= half budget?", "wall/run [s]"],
+                    table_rows(results)))
     if speed:
         print()
         print(table(["bat tuning, ONE thread", "run-steps", "bat wall [s]", "of it generated fn [s]", "C run_loop [s]",
@@ -388,21 +412,8 @@ def main(argv: list[str] | None = None) -> int:
                       f"{s['load_average_before_bat'][0]:.2f}-{s['load_average_after_c'][0]:.2f}"] for s in speed]))
     print(f"\n{'quick' if quick else 'full'} benchmark took {total:.0f} s; load average {load_start[0]:.2f} at the start, "
           f"{load_end[0]:.2f} at the end (1 min, {os.cpu_count()} CPUs); results in {args.output}; figures in {args.figures}")
-    write_json(args.output, {
-        "mode": "quick" if quick else "full", "command": " ".join(["python", "benchmarks/tuners.py", *(argv or sys.argv[1:])]),
-        "timestamp": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count()},
-        "load_average_start": list(load_start), "load_average_end": list(load_end),
-        "versions": {**versions(), "cma": cma.__version__}, "git": git_state(ROOT),
-        "settings": {"population": POPULATION, "budget": budget, "seeds": list(seeds), "robust_seeds": list(robust_seeds),
-                     "dimensions": list(dims), "seed000_duration_s": duration or "config (10 s)",
-                     "half_budget_rule": "median over seeds of the evaluations to reach the bat's median best cost "
-                                         "<= budget / 2 (a seed that never reaches it counts as never)",
-                     "standard_functions": "f(x - o + z*), o uniform in the central 80 % of the box, drawn per seed; minimum 0"},
-        "results": results, "speed_target": speed, "figures": figures, "total_s": total,
-    })
+    save(True)
     return 0
-
 
 if __name__ == "__main__":
     sys.exit(main())
