@@ -51,7 +51,7 @@ from ..errors import ConfigError
 from ..scenario.runner import scenario_from_dict
 from ..scenario.yamlio import apply_override, parse_override
 from .seed000_closed_loop import ControllerSettings, lqr_from_weights
-from .seed000_target_tracking import _resolve_gains_path
+from .seed000_target_tracking import _resolve_gains_path, case_robot_setup
 from .seed000_tuning_problem import TuningProblem, table_from_z
 
 __all__ = ["PROCEDURE_VERSION", "procedure", "fingerprint", "tuning_scenario", "method_problem", "tune_fronts",
@@ -314,6 +314,8 @@ def evaluate_fronts(scenario, store: dict[str, Any], run_indices, seed: int,
             problem = method_problem(scenario, f, name, 0.0, robots=len(runs))
             problem.run_indices = lambda n, runs=runs: np.tile(runs, n).tolist()  # the scenario's own runs
             problem.seed = int(seed)
+            # the scenario's own robots of these runs (also for one run, where the problem would fly the nominal one)
+            problem._robots[len(todo)] = case_robot_setup(scenario, f.case, np.tile(runs, len(todo)).tolist())[0]
             parts = problem.components(np.array([store_point(store, name, w)["z"] for w in todo]), python_control=True)
             for k, w in enumerate(todo):
                 i = f.power_weights.index(w)
