@@ -2,9 +2,9 @@
 
 Usage::
 
-    python benchmarks/tuners.py                  # full: about 25 min on a quiet 2-core machine
-    python benchmarks/tuners.py --quick          # smoke run: short horizon, small budget, few seeds (~1-2 min)
-    python benchmarks/tuners.py --functions-only --quick   # the standard functions only (seconds)
+    python benchmarks/tuners.py                # full: 41 min under load, ~25 min quiet (estimate)
+    python benchmarks/tuners.py --quick        # smoke run: 2 s horizon, 30 x 11 evaluations, few seeds (~40 s)
+    python benchmarks/tuners.py --speed-only   # the C-peer speed target alone (~6 min)
 
 Every method runs through :func:`wheelsim.tuning.minimise` with the same population (30), the same
 budget of objective evaluations (30 x 61 = 1830, the bat tuning's 30 bats x (60 + 1) calls) and
@@ -23,11 +23,9 @@ method seeds 0..n-1, on
   in the central 80 % of the usual box (a minimum at the box centre would hand CMA-ES, which
   starts there, the answer); no ``x0``.
 
-The table gives, per problem and method, the best cost over seeds (median, min, max), the
-evaluations each method needed to reach the bat's median best cost (median over seeds, a seed
-that never reaches it counting as never), and whether DE or CMA-ES reach it in at most half the
-bat's budget. ``benchmarks/figures/tuners_<problem>.png``: best cost so far against evaluations,
-median and min-max band over seeds.
+The table: best cost over seeds (median, min, max), the evaluations to reach the bat's median
+best (median over seeds; never reached counts as never), and whether that is at most half the
+budget. ``benchmarks/figures/tuners_<problem>.png``: best so far against evaluations.
 
 Speed target (issue 9): bat tuning 30 x 60 (61 objective calls) on the nominal robot and robust
 (x 8 robots), numba on ONE thread (``numba.set_num_threads(1)``: the fused loop's chunks run on
@@ -211,7 +209,7 @@ def speed_target(robots: int, duration: float | None, iterations: int, repeats: 
 
     budget = t.n_bats * (iterations + 1)
     warm = lower + (upper - lower) * np.random.default_rng(99).random((t.n_bats, lower.size))
-    _with_threads(1, lambda: problem(warm))  # compiles or loads the fused loop; the C library, below
+    _with_threads(1, lambda: problem(warm))  # warm-up: fused loop, then C
     CPeerLoop(*c_inputs(warm)).run()
     load0 = os.getloadavg()
     best: dict = {"bat_wall_all_s": [], "c_run_loop_all_s": []}
@@ -291,7 +289,6 @@ def plot(result: dict, folder: Path) -> Path:
     floor = 1e-12
     for method, runs in result["runs"].items():
         grid = np.unique(np.concatenate([r["evaluations"] for r in runs]))
-        # best so far at each grid point (a step function of each run's history)
         curves = np.array([[min([b for n, b in zip(r["evaluations"], r["best_history"]) if n <= g] or [np.inf])
                             for g in grid] for r in runs])
         curves = np.maximum(curves, floor)
