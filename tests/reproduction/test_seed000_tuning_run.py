@@ -1,8 +1,9 @@
 """Seed 000 sec. 4: the bat tuning as shipped (30 bats x 60 iterations, nominal robot, 10 s at 1 kHz).
 
-Asserts the config's expect: block (tuned cost <= hand-chosen cost on the same robot and noise) and that
+Asserts the config's expect: block (tuned against hand-chosen cost on held-out robots and noise) and that
 the run is the one whose gains are committed in configs/tuned/seed000_gains.yaml. Wall time is not
-asserted (it is reported). The gains are written to a temporary file, not over the committed one.
+asserted (it is reported). The gains are written to a temporary file, not over the committed one: a run
+writes outside its run folder only when allowed (``--write-tuned``), so the fixture allows it.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import pytest
 from conftest import CONFIGS, failed_expectations, run_shipped
 
 from wheelsim.experiments.seed000_target_tracking import load_gains_file
+from wheelsim.scenario.runner import allow_external_writes
 
 pytestmark = pytest.mark.slow
 
@@ -19,7 +21,8 @@ pytestmark = pytest.mark.slow
 @pytest.fixture(scope="module")
 def tuning(tmp_path_factory):
     out = tmp_path_factory.mktemp("bat") / "gains.yaml"
-    return out, run_shipped("seed000_bat_tuning", [f"tuning.gains_output={out}"])
+    with allow_external_writes():
+        return out, run_shipped("seed000_bat_tuning", [f"tuning.gains_output={out}"])
 
 
 def test_expectations_hold(tuning):
