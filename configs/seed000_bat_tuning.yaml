@@ -23,7 +23,7 @@ notes: >
 seed: 0                         # the bat algorithm's generator (initial positions, loudness, pulse rates, every draw)
 base:
   config: seed000_comparison.yaml
-  case: proposed_hand           # the hand-chosen gains (the comparison's proposed case reads this tuning's output)
+  case: proposed_hand           # the hand-chosen gains (bat 0's start; the comparison's cases no longer read this tuning's output)
   overrides: ["sim.duration=10", "monte_carlo.seed=1000", "seed=1000"]
 tuning:
   n_bats: 30
