@@ -204,3 +204,20 @@ def test_tune_then_load_and_the_tracked_store_is_written_only_when_allowed(tmp_p
     tables = other.scenario.loop.tables(other)
     assert "left unchanged" in tables[1] and "RMSE at equal power" in tables[1]
     assert "LITERATURE" in tables[2] and "87.00" in tables[2]
+
+
+def test_a_tuned_lkf_refuses_another_sigma_z_than_it_was_tuned_with():
+    """The store's sigma_a was tuned with the tuning scenario's pose sensor stds as sigma_z: an LKF controller told
+    another sigma_z would silently run a filter the tuner never scored (and the run would put it on the front)."""
+    from wheelsim.experiments.seed000_target_tracking import controller_settings
+
+    for std, ok in (([5e-4, 5e-4, 1e-3], True), ([1e-3, 1e-3, 2e-3], False)):
+        sc = load_scenario(COMPARISON, [f"controllers.lkf.kalman.measurement_std={std}"])
+        cfg = sc.config
+        if ok:
+            s = controller_settings(cfg.controllers["lkf"], cfg, sc.file, "lkf")
+            np.testing.assert_array_equal(s.measurement_std, std)
+        else:
+            with pytest.raises(ConfigError, match="sigma_z") as err:
+                controller_settings(cfg.controllers["lkf"], cfg, sc.file, "lkf")
+            assert err.value.key_path == ("controllers", "lkf", "kalman", "measurement_std")

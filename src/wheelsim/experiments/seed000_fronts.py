@@ -225,6 +225,7 @@ def tuned_point(spec, cfg, config_file: str | None = None, store: dict | None = 
     else:
         store = load_store(_resolve_gains_path(t.store, config_file))
     point = store_point(store, t.method, float(w), where=str(config_file))
+    point["tuning_pose_sensor"] = (store.get("procedure", {}).get("scenario") or {}).get("pose_sensor")
     if point["kind"] != spec.kind:
         raise ConfigError(f"tuned method {t.method!r} is an {point['kind']} method, the controller is {spec.kind}",
                           file=config_file)
@@ -239,13 +240,22 @@ def tuned_point(spec, cfg, config_file: str | None = None, store: dict | None = 
 
 def tuned_settings(spec, cfg, config_file: str | None = None, label: str = "", store: dict | None = None) -> ControllerSettings:
     """:class:`ControllerSettings` of a ``tuned:`` controller: the store point's LQR weights (python-control) and omega_0 / sigma_a."""
-    gains = tuned_point(spec, cfg, config_file, store)["gains"]
+    point = tuned_point(spec, cfg, config_file, store)
+    gains = point["gains"]
     kp, kd = lqr_from_weights(gains["q_p"], gains["q_d"], gains["r"])
     if spec.kind == "observer":
         return ControllerSettings("observer", kp, kd, order=spec.observer.order, bandwidth=np.asarray(gains["omega0"], float),
                                   observer_input=spec.observer.input, label=label)
     k, ps = spec.kalman, cfg.pose_sensor
     std = k.measurement_std if k.measurement_std is not None else (ps.position_std, ps.position_std, ps.heading_std)
+    tuned_ps = point.get("tuning_pose_sensor") or {}
+    if {"position_std", "heading_std"} <= set(tuned_ps):  # sigma_a was tuned for the tuning scenario's sigma_z
+        tuned_std = (tuned_ps["position_std"], tuned_ps["position_std"], tuned_ps["heading_std"])
+        if not np.allclose(np.asarray(std, float), np.asarray(tuned_std, float), rtol=1e-12, atol=0.0):
+            raise ConfigError(f"tuned method {spec.tuned.method!r}'s sigma_a was tuned with sigma_z = {list(tuned_std)} (the "
+                              f"tuning scenario's pose sensor), this controller's Kalman filter has {list(std)}; set "
+                              "kalman.measurement_std to null or to those values", file=config_file,
+                              key_path=("controllers", label, "kalman", "measurement_std") if label else ())
     return ControllerSettings("lkf", kp, kd, acceleration_noise=np.asarray(gains["acceleration_noise"], float),
                               measurement_std=np.asarray(std, float), noise_model=k.noise_model, label=label)
 
