@@ -21,7 +21,8 @@ notes: >
   every tuned gain set is evaluated on the 50 robots and the noise below (seeds 2024 / 7), none seen by the tuner.
   The cases proposed, leso, lkf, proposed_error, leso_error are the points at the reference lambda = 0.05 mm/W.
   RESULT: the proposed GPI on the pose wins, but narrowly: at its power (7.9 W) the LESO's front gives 2.53 mm
-  against its 2.46 mm (2.6 %), and at equal RMSE the LESO needs 9.3 W (18 % more). The error wiring of eq. 28
+  against its 2.46 mm (2.6 %), and at equal RMSE the LESO needs 9.3 W (18 % more; read on straight chords between
+  the lambda points, which favour the proposed method a little: a monotone cubic gives 2.4 % and 16 % more). The error wiring of eq. 28
   gives an 8 % higher RMSE than the pose wiring at equal power for both orders; the LKF, without a disturbance
   estimate, 63 % higher, and it needs six times the power for the proposed RMSE. Differential evolution at the
   same budget (fronts.optimiser) gives the same ratios for proposed / LESO (0.974, 0.844). The earlier headline (proposed 0.67 x
