@@ -18,6 +18,7 @@ from ..errors import SimulationDiverged
 from .seed000_closed_loop import (
     ControllerSettings,
     lqr_from_weights,
+    settings_from_table,
     simulate_tracking,
     tracking_rmse,
 )
@@ -165,16 +166,14 @@ class TuningProblem:
 
     def settings(self, table, python_control: bool = False) -> ControllerSettings:
         """Per-run settings of a (B, 12) table [q_p, q_d, r, omega_0 or sigma_a] x (x, y, theta)."""
+        if self.kind == "observer":
+            return settings_from_table(table, order=self.order, observer_input=self.observer_input, label="tuner",
+                                       closed_form=not python_control)
         table = np.atleast_2d(np.asarray(table, dtype=float))
-        if python_control:
-            kp, kd = lqr_from_weights(table[:, 0:3], table[:, 3:6], table[:, 6:9])
-        else:
-            kp, kd = double_integrator_gains(table[:, 0:3], table[:, 3:6], table[:, 6:9])
-        if self.kind == "lkf":
-            return ControllerSettings("lkf", kp, kd, acceleration_noise=table[:, 9:12].copy(),
-                                      measurement_std=self.measurement_std, noise_model=self.noise_model, label="tuner")
-        return ControllerSettings("observer", kp, kd, order=self.order, bandwidth=table[:, 9:12].copy(),
-                                  observer_input=self.observer_input, label="tuner")
+        lqr = lqr_from_weights if python_control else double_integrator_gains
+        kp, kd = lqr(table[:, 0:3], table[:, 3:6], table[:, 6:9])
+        return ControllerSettings("lkf", kp, kd, acceleration_noise=table[:, 9:12].copy(),
+                                  measurement_std=self.measurement_std, noise_model=self.noise_model, label="tuner")
 
     def _single(self, z, python_control: bool = False) -> dict[str, np.ndarray]:
 
