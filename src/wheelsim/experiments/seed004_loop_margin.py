@@ -126,9 +126,10 @@ def factor_key(factor: float) -> str:
 
 
 def simulated_margins(model: SSL4Params, s: LoopSettings, factors=(1.0, 1.5), points: int = 8,
-                      amplitude: float = 1.0, seed: int = 0) -> dict[str, float]:
+                      amplitude: float = 1.0, seed: int = 0, design: FeedbackDesign | None = None) -> dict[str, float]:
     """Crossover [rad/s] and phase margin [deg] per axis, measured on the simulated loop and on the linear model,
-    for the feedback tuned to ``s.phase_margin`` with its bandwidths scaled by each of ``factors``.
+    for the feedback tuned to ``s.phase_margin`` (``design``, :func:`design_feedback` of ``model`` and ``s``
+    if None) with its bandwidths scaled by each of ``factors``.
 
     Keys ``<factor_key>.<simulated|model>.<crossover|phase_margin>_<axis>``; frequencies ``points``
     log-spaced from 1 to 3 times each axis's bandwidth (the crossover of the PI's double pole lies
@@ -137,14 +138,15 @@ def simulated_margins(model: SSL4Params, s: LoopSettings, factors=(1.0, 1.5), po
     loops, _ = axis_loops(model, s)
     out: dict[str, float] = {}
     spread = np.geomspace(1.0, 3.0, points)
+    tuned = design_feedback(model, s) if design is None else design
     for factor in factors:
-        design = design_feedback(model, s, factor)
-        w = np.concatenate([b * spread for b in design.bandwidth])
+        scaled = tuned.scaled(factor)
+        w = np.concatenate([b * spread for b in scaled.bandwidth])
         axes = np.repeat(np.arange(3), points)
-        gains = measure_loop_gain(model, s, design, axes, w, amplitude=amplitude, seed=seed)
+        gains = measure_loop_gain(model, s, scaled, axes, w, amplitude=amplitude, seed=seed)
         for j, name in enumerate(("x", "y", "omega")):
             sel = axes == j
-            for kind, g in (("simulated", gains[sel]), ("model", model_loop_gain(loops[j], design.bandwidth[j], w[sel]))):
+            for kind, g in (("simulated", gains[sel]), ("model", model_loop_gain(loops[j], scaled.bandwidth[j], w[sel]))):
                 wc, pm = crossover_margin(w[sel], g)
                 out[f"{factor_key(factor)}.{kind}.crossover_{name}"] = wc
                 out[f"{factor_key(factor)}.{kind}.phase_margin_{name}"] = pm

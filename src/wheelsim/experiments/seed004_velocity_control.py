@@ -65,6 +65,7 @@ from ..sim import Result, Simulator
 from .seed004_velocity_sweep import CORNERS, claims_of, robot_velocity, sweep
 from .seed004_velocity_loop import (
     STRUCTURES,
+    FeedbackDesign,
     LoopSettings,
     build_velocity_loop,
     design_feedback,
@@ -240,7 +241,7 @@ class Loop:
             s = cfg.settings(fusion)
             design = design_feedback(nominal, s)
             if cfg.margin.bandwidth_factors:
-                self.margins(cfg, s, seed, fusion, put)
+                self.margins(cfg, s, design, seed, fusion, put)
             for j, axis in enumerate(AXES):
                 put(f"{fusion}.design.bandwidth_{axis}", design.bandwidth[j])
             pooled: dict[str, list] = {}
@@ -326,13 +327,13 @@ class Loop:
         return results, metrics
 
     @staticmethod
-    def margins(cfg: Config, s: LoopSettings, seed: int, fusion: str, put) -> None:
+    def margins(cfg: Config, s: LoopSettings, design: FeedbackDesign, seed: int, fusion: str, put) -> None:
         """The feedback-only loop's crossover and phase margin identified on the simulated loop, against the
         linear model, at each bandwidth factor (:mod:`~wheelsim.experiments.seed004_loop_margin`)."""
         from .seed004_loop_margin import factor_key, simulated_margins
 
         found = simulated_margins(ERFORCE_ROBOT, s, cfg.margin.bandwidth_factors, cfg.margin.points,
-                                  cfg.margin.amplitude, seed)
+                                  cfg.margin.amplitude, seed, design)
         for key, value in found.items():
             put(f"margin.{fusion}.{key}", value)
         first = factor_key(cfg.margin.bandwidth_factors[0])

@@ -91,6 +91,14 @@ class FeedbackDesign:
     kalman_gains: tuple[float, float, float, float]
     torque_gain: float
 
+    def scaled(self, factor: float) -> FeedbackDesign:
+        """The same design with every bandwidth times ``factor`` and its PI gains placed anew (> 1: beyond the
+        margin limit, for the margin's verification on the simulated loop)."""
+        bw = tuple(factor * b for b in self.bandwidth)
+        gains = [place_pi_gains(b) for b in bw]
+        return FeedbackDesign(bw, tuple(g[0] for g in gains), tuple(g[1] for g in gains), self.kalman_gains,
+                              self.torque_gain)
+
 
 FUSIONS = ("encoders", "encoders_gyro_accel")
 
@@ -126,14 +134,11 @@ def axis_loops(model: SSL4Params, s: LoopSettings) -> tuple[list[AxisLoop], tupl
     return loops, (kx, ky, k_enc, k_gyro)
 
 
-def design_feedback(model: SSL4Params, s: LoopSettings, bandwidth_factor: float = 1.0) -> FeedbackDesign:
-    """Tune every axis's bandwidth to ``s.phase_margin`` on the linear loop model (module docstring).
-
-    ``bandwidth_factor`` scales the tuned bandwidths (1: at the margin limit; > 1: beyond it, for the
-    margin's verification on the simulated loop).
-    """
+def design_feedback(model: SSL4Params, s: LoopSettings) -> FeedbackDesign:
+    """Tune every axis's bandwidth to ``s.phase_margin`` on the linear loop model (module docstring);
+    :meth:`FeedbackDesign.scaled` moves it beyond that limit."""
     loops, kalman_gains = axis_loops(model, s)
-    bw = tuple(bandwidth_factor * tune_bandwidth(loop, s.phase_margin) for loop in loops)
+    bw = tuple(tune_bandwidth(loop, s.phase_margin) for loop in loops)
     gains = [place_pi_gains(b) for b in bw]
     return FeedbackDesign(bw, tuple(g[0] for g in gains), tuple(g[1] for g in gains), kalman_gains,
                           deadbeat_torque_gain(model, s.period))
