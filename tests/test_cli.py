@@ -184,7 +184,7 @@ def test_list_shows_the_optimisers(capsys):
 
 
 def test_sweep_takes_a_set_file_with_a_list_index(tmp_path, capsys):
-    """--set cannot index a list: the set-file's blocks.1.gain.0.0 reaches every point as the whole list."""
+    """The set-file's blocks.1.gain.0.0 (an index into a list) reaches every point, and only that element changes."""
     from test_tune_scenario import TOY
 
     config = tmp_path / "toy.yaml"
@@ -194,3 +194,18 @@ def test_sweep_takes_a_set_file_with_a_list_index(tmp_path, capsys):
                  "--out", str(tmp_path / "sw"), "--no-plots", "-q"]) == 0
     resolved = [yaml.safe_load(p.read_text()) for p in sorted((tmp_path / "sw").rglob("config.yaml"))]
     assert len(resolved) == 2 and all(r["blocks"][1]["gain"] == [[-2.5, 0.0, 0.0], [0.0, 0.0, 0.0]] for r in resolved)
+
+
+def test_set_indexes_a_list_and_a_bad_index_names_the_key(tmp_path):
+    """--set blocks.1.gain.0.1=... changes that element only (as a tuned.yaml's keys do); index 5 of a 2-list is an error."""
+    from test_tune_scenario import TOY
+
+    from wheelsim.errors import ConfigError
+    from wheelsim.scenario import load_scenario
+
+    config = tmp_path / "toy.yaml"
+    config.write_text(TOY)
+    s = load_scenario(config, ["blocks.1.gain.0.1=0.75"])
+    assert s.raw["blocks"][1]["gain"] == [[-1.0, 0.75, 0.0], [0.0, 0.0, 0.0]]
+    with pytest.raises(ConfigError, match=r"blocks\.1\.gain is a list of 2: '5' is not an index of it"):
+        load_scenario(config, ["blocks.1.gain.5.0=1"])

@@ -110,38 +110,10 @@ def _checked_pairs(config: str | Path, set_file: str | Path) -> dict[str, Any]:
 
 
 def set_file_overrides(config: str | Path, set_file: str | Path | None) -> list[str]:
-    """The set-file's pairs as ``key=value`` --set strings (for ``sweep``), each key checked against CONFIG.
-
-    --set cannot index a list, so a key inside a list (``blocks.2.kp``) becomes an override of the
-    whole list as the file has it with that element changed.
-    """
+    """The set-file's pairs as ``key=value`` --set strings (for ``sweep``), each key checked against CONFIG."""
     if not set_file:
         return []
-    import copy
-
-    from .scenario.yamlio import load_yaml
-    from .tuning.scenario_problem import set_key
-
-    pairs = _checked_pairs(config, set_file)
-    data, _ = load_yaml(config)
-    edited = copy.deepcopy(data)
-    out: dict[str, Any] = {}
-    for key, value in pairs.items():
-        parts = tuple(key.split("."))
-        set_key(edited, parts, value, source=f"--set-file {set_file}")
-        node, at = data, len(parts)
-        for i, part in enumerate(parts[:-1]):  # the first list on the way down, if any
-            node = node.get(part) if isinstance(node, dict) else None
-            if isinstance(node, list):
-                at = i + 1
-                break
-        out[".".join(parts[:at])] = None
-    for key in out:
-        node = edited
-        for part in key.split("."):
-            node = node[part]
-        out[key] = node
-    return [f"{key}={_yaml_value(value)}" for key, value in out.items()]
+    return [f"{key}={_yaml_value(value)}" for key, value in _checked_pairs(config, set_file).items()]
 
 
 def load_with_set_file(config: str | Path, set_file: str | Path | None, overrides: list[str]):
@@ -151,14 +123,13 @@ def load_with_set_file(config: str | Path, set_file: str | Path | None, override
     """
     from .scenario import load_scenario, scenario_from_dict
     from .scenario.yamlio import apply_override, load_yaml, parse_override
-    from .tuning.scenario_problem import set_key
 
     if not set_file:
         return load_scenario(config, overrides)
     pairs = _checked_pairs(config, set_file)
     data, lines = load_yaml(config)
     for key, value in pairs.items():
-        set_key(data, tuple(key.split(".")), value, source=f"--set-file {set_file}")
+        apply_override(data, tuple(key.split(".")), value, source=f"--set-file {set_file}")
     applied = []
     for text in overrides:
         parts, value = parse_override(text)

@@ -132,18 +132,31 @@ def parse_override(text: str) -> tuple[tuple[str, ...], Any]:
     return parts, parsed
 
 
-def apply_override(data: dict[str, Any], parts: tuple[str, ...], value: Any) -> None:
-    """Set ``data[p0][p1]...`` to value, creating intermediate mappings."""
-    node = data
-    for i, part in enumerate(parts[:-1]):
-        nxt = node.get(part)
-        if nxt is None:
-            nxt = node[part] = {}
-        if not isinstance(nxt, dict):
-            raise ConfigError(
-                f"cannot set a key inside {'.'.join(parts[: i + 1])!r}: it is not a mapping",
-                file="--set",
-                key_path=parts[: i + 1],
-            )
-        node = nxt
-    node[parts[-1]] = value
+def apply_override(data: dict[str, Any], parts: tuple[str, ...], value: Any, source: str = "--set") -> None:
+    """Set ``data[p0][p1]...`` to value, creating intermediate mappings; a numeric part indexes a list.
+
+    ``blocks.2.kp`` sets the ``kp`` of the third entry of ``blocks`` (a ``closed_loop`` file, a
+    tuned.yaml of one). ``source`` names where the override came from in errors.
+    """
+    node: Any = data
+    for i, part in enumerate(parts):
+        last = i == len(parts) - 1
+        if isinstance(node, list):
+            if not (part.lstrip("-").isdigit() and -len(node) <= int(part) < len(node)):
+                where = ".".join(parts[:i])
+                raise ConfigError(f"{where} is a list of {len(node)}: {part!r} is not an index of it", file=source,
+                                  key_path=parts[: i + 1])
+            if last:
+                node[int(part)] = value
+            else:
+                node = node[int(part)]
+        elif isinstance(node, dict):
+            if last:
+                node[part] = value
+            else:
+                if node.get(part) is None:
+                    node[part] = {}
+                node = node[part]
+        else:
+            raise ConfigError(f"cannot set a key inside {'.'.join(parts[:i])!r}: it is not a mapping or a list",
+                              file=source, key_path=parts[:i])

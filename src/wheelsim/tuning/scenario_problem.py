@@ -37,10 +37,11 @@ import numpy as np
 from ..errors import ConfigError, ModelError, SimulationDiverged
 from ..scenario.registry import did_you_mean
 from ..scenario.runner import Scenario, run_scenario, scenario_from_dict
+from ..scenario.yamlio import apply_override
 from ..sim.stacking import StackingError
 from .optimisers import cma_available, options_problem
 
-__all__ = ["TunedKey", "Evaluation", "ScenarioTuning", "resolved_value", "has_key", "set_key"]
+__all__ = ["TunedKey", "Evaluation", "ScenarioTuning", "resolved_value", "has_key"]
 
 _MISSING = object()
 
@@ -56,32 +57,6 @@ def resolved_value(scenario: Scenario, parts: tuple[str, ...]) -> Any:
         else:
             return _MISSING
     return node
-
-
-def set_key(data: dict[str, Any], parts: tuple[str, ...], value: Any, source: str = "--set-file") -> None:
-    """Set ``data[p0][p1]...`` to ``value``; a numeric part indexes a list (``blocks.2.kp``), missing mappings are created."""
-    node: Any = data
-    for i, part in enumerate(parts):
-        last = i == len(parts) - 1
-        where = ".".join(parts[:i]) or "the config"
-        if isinstance(node, list):
-            if not (part.lstrip("-").isdigit() and -len(node) <= int(part) < len(node)):
-                raise ConfigError(f"{where} is a list of {len(node)}: {part!r} is not an index of it", file=source,
-                                  key_path=parts[: i + 1])
-            if last:
-                node[int(part)] = value
-            else:
-                node = node[int(part)]
-        elif isinstance(node, dict):
-            if last:
-                node[part] = value
-            else:
-                if node.get(part) is None:
-                    node[part] = {}
-                node = node[part]
-        else:
-            raise ConfigError(f"cannot set a key inside {where!r}: it is not a mapping or a list", file=source,
-                              key_path=parts[:i])
 
 
 def has_key(scenario: Scenario, parts: tuple[str, ...]) -> bool:
@@ -292,7 +267,7 @@ class ScenarioTuning:
         """The scenario with these overrides applied (ConfigError when they are not a valid config)."""
         data = copy.deepcopy(self.scenario.raw)
         for key, value in values.items():
-            set_key(data, tuple(key.split(".")), value, source=f"{self.scenario.file} (tuning.parameters.{key})")
+            apply_override(data, tuple(key.split(".")), value, source=f"{self.scenario.file} (tuning.parameters.{key})")
         return scenario_from_dict(data, file=self.scenario.file, lines=self.scenario.lines)
 
     # ------------------------------------------------------------------ scoring
