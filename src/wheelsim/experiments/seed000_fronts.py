@@ -51,7 +51,7 @@ from ..errors import ConfigError
 from ..scenario.runner import scenario_from_dict
 from ..scenario.yamlio import apply_override, parse_override
 from .seed000_closed_loop import ControllerSettings, lqr_from_weights
-from .seed000_target_tracking import _resolve_gains_path, case_robot_setup
+from .seed000_target_tracking import _resolve_gains_path
 from .seed000_tuning_problem import TuningProblem, table_from_z
 
 __all__ = ["PROCEDURE_VERSION", "procedure", "fingerprint", "tuning_scenario", "method_problem", "tune_fronts",
@@ -134,12 +134,12 @@ def _box(f, kind: str) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def method_problem(base, f, method: str, power_weight: float, robots: int | None = None) -> TuningProblem:
-    """The batched objective (1) of one method on scenario ``base`` (``robots``: S, default the procedure's)."""
+def method_problem(base, f, method: str, power_weight: float, runs=None, seed: int | None = None) -> TuningProblem:
+    """The batched objective (1) of one method on scenario ``base``: the procedure's robots, or ``base``'s own
+    ``runs`` (their robots and noise, with noise seed ``seed``)."""
     m = f.methods[method]
-    return TuningProblem(base, f.case, f.robots_per_candidate if robots is None else robots, f.kappa,
-                         {"mean_power": float(power_weight)}, kind=m.kind, order=m.order, observer_input=m.input,
-                         noise_model=m.noise_model)
+    return TuningProblem(base, f.case, f.robots_per_candidate, f.kappa, {"mean_power": float(power_weight)},
+                         kind=m.kind, order=m.order, observer_input=m.input, noise_model=m.noise_model, runs=runs, seed=seed)
 
 
 def _gains(kind: str, z) -> dict[str, list[float]]:
@@ -321,11 +321,8 @@ def evaluate_fronts(scenario, store: dict[str, Any], run_indices, seed: int,
         todo = [w for w in f.power_weights if (name, w) not in known]
         rmse, power = np.empty((len(f.power_weights), len(runs))), np.empty((len(f.power_weights), len(runs)))
         if todo:
-            problem = method_problem(scenario, f, name, 0.0, robots=len(runs))
-            problem.run_indices = lambda n, runs=runs: np.tile(runs, n).tolist()  # the scenario's own runs
-            problem.seed = int(seed)
-            # the scenario's own robots of these runs (also for one run, where the problem would fly the nominal one)
-            problem._robots[len(todo)] = case_robot_setup(scenario, f.case, np.tile(runs, len(todo)).tolist())[0]
+            # the scenario's own robots and noise of these runs (also for one run: not the nominal robot)
+            problem = method_problem(scenario, f, name, 0.0, runs=runs, seed=seed)
             parts = problem.components(np.array([store_point(store, name, w)["z"] for w in todo]), python_control=True)
             for k, w in enumerate(todo):
                 i = f.power_weights.index(w)

@@ -77,17 +77,22 @@ class TuningProblem:
     keywords: ``kind="observer"`` with ``order`` p and ``observer_input`` ("pose" or "error"), or
     ``kind="lkf"``, whose third and sixth columns of Z are log10 of the Kalman filter's sigma_a
     (x/y, theta) instead of omega_0 (``noise_model``; sigma_z = ``measurement_std``, default the
-    pose sensor's stds). ``calls`` counts the calls, ``batch_shapes`` records the population shape
+    pose sensor's stds). ``runs`` (optional) names the base-scenario runs each candidate flies, with
+    their noise and their own robots (S = len(runs), also for one run), instead of runs 0..S-1 with
+    S = ``robots_per_bat`` (S = 1: the nominal robot); ``seed`` replaces the base config's noise seed.
+    ``calls`` counts the calls, ``batch_shapes`` records the population shape
     of each and ``run_counts`` the size of each simulated batch (n_bats * S).
     """
 
     def __init__(self, base_scenario, case: str, robots_per_bat: int, kappa: float, effort_weights: dict[str, float],
                  *, kind: str | None = None, order: int | None = None, observer_input: str | None = None,
-                 noise_model: str = "discrete", measurement_std=None):
+                 noise_model: str = "discrete", measurement_std=None, runs=None, seed: int | None = None):
 
         cfg = base_scenario.config
         self.base, self.case = base_scenario, case
-        self.S, self.kappa = int(robots_per_bat), float(kappa)
+        self._runs = None if runs is None else [int(r) for r in runs]
+        self.S = int(robots_per_bat) if runs is None else len(self._runs)
+        self.kappa = float(kappa)
         self.w_power = float(effort_weights.get("mean_power", 0.0))
         self.w_sat = float(effort_weights.get("saturation", 0.0))
         c = cfg.cases[case]
@@ -105,10 +110,9 @@ class TuningProblem:
         ps = cfg.pose_sensor
         std = (ps.position_std, ps.position_std, ps.heading_std) if measurement_std is None else measurement_std
         self.measurement_std = np.asarray(std, dtype=float)
-        self.seed = cfg.seed
+        self.seed = cfg.seed if seed is None else int(seed)
         _, self.setup = case_robot_setup(base_scenario, case, [0])
         self.nominal = self.setup.nominal
-        self.parametric = self.S > 1 and c.parametric_uncertainty
         self._robots: dict[int, object] = {}
         self.calls = 0
         self.batch_shapes: list[tuple[int, ...]] = []
@@ -117,12 +121,12 @@ class TuningProblem:
 
     def run_indices(self, n_bats: int) -> list[int]:
         """Base-scenario run (noise stream, Monte Carlo robot) of each simulated run: bat-major."""
-        return np.tile(np.arange(self.S), n_bats).tolist()
+        return np.tile(np.arange(self.S) if self._runs is None else self._runs, n_bats).tolist()
 
     def robot(self, n_bats: int):
 
         if n_bats not in self._robots:
-            if self.S == 1:
+            if self.S == 1 and self._runs is None:
                 robot = self.nominal
                 c = self.base.config.cases[self.case]
                 if c.contact_switching is not None:
