@@ -28,7 +28,20 @@ import numpy as np
 from numba import njit
 
 from ..control.feedforward import FeedForwardReference
-from ..control.ssl4_actuation import AccelerationToTorque, TorqueControl, actuator_row, deadbeat_torque_gain
+from ..control.ssl4_actuation import (
+    _FFF,
+    _KE,
+    _KM,
+    _MASS,
+    _NMAT,
+    _RES,
+    _RW,
+    _UMAX,
+    AccelerationToTorque,
+    TorqueControl,
+    actuator_row,
+    deadbeat_torque_gain,
+)
 from ..control.ssl4_state_controller import (
     AxisLoop,
     VelocityStateController,
@@ -278,8 +291,8 @@ def steady_voltages(model: SSL4Params, velocity) -> np.ndarray:
     """
     row = actuator_row(model)
     v = np.atleast_2d(np.asarray(velocity, float))
-    nmat, fff = row[23:35].reshape(4, 3), row[11:23].reshape(4, 3)
-    rw, mass, ke, res, km = row[0], row[1], row[35], row[36], row[37]
+    nmat, fff = row[_NMAT:_NMAT + 12].reshape(4, 3), row[_FFF:_FFF + 12].reshape(4, 3)
+    rw, mass, ke, res, km = row[_RW], row[_MASS], row[_KE], row[_RES], row[_KM]
     q = np.column_stack([-mass * v[:, 2] * v[:, 1], mass * v[:, 2] * v[:, 0], np.zeros(len(v))])
     return ke * v @ nmat.T + res / km * rw * q @ fff.T
 
@@ -290,7 +303,7 @@ def inside_envelope(values, model: SSL4Params, fraction: float, iterations: int 
     voltage envelope both structures get (a command outside it cannot be followed by either). Bisection on s.
     """
     v = np.asarray(values, float)
-    limit = fraction * _scalar_limit(model)
+    limit = fraction * actuator_row(model)[_UMAX]  # the row refuses a per-run batch (one planning robot)
     ok = np.abs(steady_voltages(model, v)).max(axis=1) <= limit
     low, high = np.where(ok, 1.0, 0.0), np.ones(len(v))
     for _ in range(iterations):
@@ -298,13 +311,6 @@ def inside_envelope(values, model: SSL4Params, fraction: float, iterations: int 
         fits = np.abs(steady_voltages(model, v * mid[:, None])).max(axis=1) <= limit
         low, high = np.where(fits, mid, low), np.where(fits, high, mid)
     return v * low[:, None]
-
-
-def _scalar_limit(model: SSL4Params) -> float:
-    value = np.asarray(model.motor.voltage_limit, float)
-    if value.ndim:
-        raise ValueError("the planning model is one robot (scalar U_max), not a per-run batch")
-    return float(value)
 
 
 def sample_hold(times, values, t) -> np.ndarray:
