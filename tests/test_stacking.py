@@ -48,9 +48,9 @@ def test_stacked_candidates_equal_each_run_alone(latency):
 
 
 def test_unequal_batches_and_chunked_noise(monkeypatch):
-    import wheelsim.sim.stacking as stacking
+    import wheelsim.sim.engine as engine
 
-    monkeypatch.setattr(stacking, "NOISE_BUDGET", 8 * 170 * 3)  # about 3 runs of noise per call: chunks across simulators
+    monkeypatch.setattr(engine, "NOISE_BUDGET", 8 * 170 * 3)  # about 3 runs of noise per call: chunks across simulators
     sims = [_sim(1.0), _sim(3.0), _sim(5.0)]
     runs = [[0], [1, 2, 3, 4], [7, 2]]
     stacked = run_stacked(sims, runs, seed=2)

@@ -333,8 +333,8 @@ class Simulator:
         return state_rec, bus_rec
 
     def fused_setup(self, batch: int, seed: int, run_indices: list[int]) -> dict:
-        """A fused call's inputs but the noise (:mod:`wheelsim.sim.stacking` joins several): structure,
-        plant x0, params, per block (state, params, table), flat initial bus (B, size), setup_rngs, ticks."""
+        """A fused call's inputs but the noise (structure, plant x0/params, per block state/params/table,
+        flat initial bus, setup_rngs, ticks); :mod:`wheelsim.sim.stacking` joins several."""
         dt, n_steps = self.dt, self.n_steps
         plant = self.plant
         x0, params = self._plant_arrays(batch)
@@ -382,6 +382,12 @@ class Simulator:
             out.append(noise)
         return out
 
+    def fused_chunk(self, batch: int, ticks: list[int], shown: bool = False) -> int:
+        """Runs per fused call: noise within NOISE_BUDGET bytes (shown progress: ~20 calls); never changes a bit."""
+        noise_bytes = sum(8 * n_ticks * b.noise_size for b, n_ticks in zip(self.blocks, ticks))
+        chunk = max(1, min(batch, NOISE_BUDGET // max(noise_bytes, 1)))
+        return min(chunk, max(PROGRESS_CHUNK, -(-batch // 20))) if shown else chunk
+
     def _run_fused(self, batch: int, seed: int, run_indices: list[int], task: progress.Task):
         """The loop compiler's path: one generated numba call per chunk of runs."""
         n_steps, every = self.n_steps, self.record_every
@@ -391,10 +397,7 @@ class Simulator:
         n_rec = n_steps // every + 1
         state_rec = np.full((batch, n_rec, x0.shape[1]), np.nan)
         bus_rec = {n: np.full((batch, n_rec, self.specs[n].size), np.nan) for n in self.record}
-        noise_bytes = sum(8 * n_ticks * b.noise_size for b, n_ticks in zip(self.blocks, setup["ticks"]))
-        chunk = max(1, min(batch, NOISE_BUDGET // max(noise_bytes, 1)))
-        if task.reporter is not None:  # shown progress: about 20 chunks (runs are independent: same bits)
-            chunk = min(chunk, max(PROGRESS_CHUNK, -(-batch // 20)))
+        chunk = self.fused_chunk(batch, setup["ticks"], shown=task.reporter is not None)
         for lo in range(0, batch, chunk):
             sl = slice(lo, min(batch, lo + chunk))
             arrays = [(st[sl], pa[sl], noise, table)

@@ -33,7 +33,7 @@ import numpy as np
 from .. import progress
 from ..resources import require_memory
 from .compiler import FusedLoop
-from .engine import NOISE_BUDGET, Simulator
+from .engine import Simulator
 from .result import Result
 
 __all__ = ["StackingError", "StackedRun", "stack_problem", "run_stacked"]
@@ -161,8 +161,7 @@ def run_stacked(simulators: Sequence[Simulator], run_indices: Sequence[Sequence[
     state_rec = np.full((total, n_rec, n_x), np.nan)
     bus_rec = {n: np.full((total, n_rec, ref.specs[n].size), np.nan) for n in ref.record}
     fail = np.full(total, -1, dtype=np.int64)
-    noise_bytes = sum(8 * t * b.noise_size for b, t in zip(ref.blocks, setups[0]["ticks"]))
-    chunk = max(1, min(total, NOISE_BUDGET // max(noise_bytes, 1)))
+    chunk = ref.fused_chunk(total, setups[0]["ticks"])
     with progress.simulation(total, n_steps) as task:
         for lo in range(0, total, chunk):
             hi = min(total, lo + chunk)
