@@ -260,6 +260,11 @@ def case_inputs(scenario, case: str, run_indices: Sequence[int] | None = None):
 _DROPPED_SIGNALS = ("eso_state", "voltage_command", "lkf_position_std", "target_velocity")
 
 
+def _fronts_store(outcome) -> dict | None:
+    """The fronts store a run used (kept in its first case's meta by :meth:`Loop.run`), or None without ``fronts:``."""
+    return next(iter(outcome.results.values())).meta.get("fronts_store")
+
+
 # ---------------------------------------------------------------------------------------- loop
 @registry("loop").register("seed000_target_tracking", Config)
 class Loop:
@@ -369,7 +374,7 @@ class Loop:
         nominal_cfg = scenario.components[("robot",)]
         nominal = nominal_cfg.params()
         files = []
-        store = next(iter(outcome.results.values())).meta.get("fronts_store")
+        store = _fronts_store(outcome)
         for name, case in cfg.cases.items():
             settings = controller_settings(cfg.controllers[case.controller], cfg, scenario.file, case.controller, store)
             robot = nominal if case.contact_switching is None else dataclasses.replace(nominal, contact_switching=case.contact_switching)
@@ -379,7 +384,6 @@ class Loop:
                     "metrics, tables and figures are the experiment's (experiments/seed000_metrics.py).")
             composition = tracking_composition(setup, settings, robot, name=f"{cfg.name}.{name}")
             files.append(composition.write(folder / f"loop_{name}.yaml", note, seed=outcome.seed))
-        store = next(iter(outcome.results.values())).meta.get("fronts_store")
         if store is not None:  # the gains this run used, tuned or loaded (the tracked store is written only on request)
             from .seed000_fronts import write_run_store
 
@@ -389,7 +393,7 @@ class Loop:
     # ------------------------------------------------------------------ report
     def tables(self, outcome) -> list[str]:
 
-        store = next(iter(outcome.results.values())).meta.get("fronts_store")
+        store = _fronts_store(outcome)
         if store is None:
             return [comparison_table(outcome), literature_table(outcome)]
         from .seed000_fronts_report import fronts_report
