@@ -76,21 +76,17 @@ def test_matched_pairs_of_a_front_shifted_in_power():
 def test_fingerprint_follows_the_procedure_not_the_report():
     base = load_scenario(COMPARISON)
     fp = fingerprint(procedure(base))
-    same = ["monte_carlo.runs=3", "expect=[]", "figures.cases=[proposed]", "sim.duration=5"]  # tuning overrides set 10 s
+    same = [["monte_carlo.runs=3"], ["expect=[]"], ["figures.cases=[proposed]"],
+            ["sim.duration=5"],  # the tuning overrides set 10 s
+            ["fronts.reference_power_weight=0.1"]]  # the reference point is a report choice (shipped: 0.05)
     for o in same:
-        assert fingerprint(procedure(load_scenario(COMPARISON, [o]))) == fp, o
-    changed = ["fronts.budget=900", "fronts.optimiser=differential_evolution", "fronts.seed=1", "fronts.population=20",
-               "fronts.power_weights=[0.0, 0.1]", "fronts.reference_power_weight=0.05", "fronts.bounds.omega0=[5.0, 300.0]",
-               "pose_sensor.position_std=0.001", "fronts.tuning_overrides=[sim.duration=8, monte_carlo.seed=1000, seed=1000]",
-               "fronts.robots_per_candidate=2", "target.leg_time=2.5"]
+        assert fingerprint(procedure(load_scenario(COMPARISON, o))) == fp, o
+    changed = [["fronts.budget=900"], ["fronts.optimiser=differential_evolution"], ["fronts.seed=1"], ["fronts.population=20"],
+               ["fronts.power_weights=[0.0, 0.1]", "fronts.reference_power_weight=0.1"], ["fronts.bounds.omega0=[5.0, 300.0]"],
+               ["pose_sensor.position_std=0.001"], ["fronts.tuning_overrides=[sim.duration=8, monte_carlo.seed=1000, seed=1000]"],
+               ["fronts.robots_per_candidate=2"], ["target.leg_time=2.5"]]
     for o in changed:
-        if o == "fronts.power_weights=[0.0, 0.1]":
-            sc = load_scenario(COMPARISON, [o, "fronts.reference_power_weight=0.1"])
-        elif o == "fronts.reference_power_weight=0.05":
-            continue  # the reference point is a report choice: same procedure
-        else:
-            sc = load_scenario(COMPARISON, [o])
-        assert fingerprint(procedure(sc)) != fp, o
+        assert fingerprint(procedure(load_scenario(COMPARISON, o))) != fp, o
 
 
 def test_the_tracked_store_matches_the_shipped_procedure():
