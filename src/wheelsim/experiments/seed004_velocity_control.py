@@ -62,7 +62,7 @@ from ..models.ssl4_params import ERFORCE_ROBOT, SSL4Params
 from ..scenario.registry import registry
 from ..scenario.schema import CommonConfig, Strict, step_problems
 from ..sim import Result, Simulator
-from .seed004_velocity_sweep import CORNERS, claims_of, robot_velocity, sweep
+from .seed004_velocity_sweep import CORNERS, claims_of, pooled_rmse, robot_velocity, sweep
 from .seed004_velocity_loop import (
     STRUCTURES,
     FeedbackDesign,
@@ -286,9 +286,7 @@ class Loop:
                             put(f"{key}.nominal.overshoot_pct_{axis}", sm[0][1])
                             put(f"{key}.worst.overshoot_pct_{axis}", max(x[1] for x in sm[1:]))
                 # pooled over the two non-step profiles (steps are budget-limited for any controller): (corners, axes)
-                errs_cmd, errs_rl = errs_cmd[1:], errs_rl[1:]
-                pooled[structure] = (np.sqrt(np.mean(np.concatenate(errs_cmd, axis=1) ** 2, axis=1)),
-                                     np.sqrt(np.mean(np.concatenate(errs_rl, axis=1) ** 2, axis=1)))
+                pooled[structure] = (pooled_rmse(*errs_cmd[1:]), pooled_rmse(*errs_rl[1:]))
                 for j, axis in enumerate(AXES):
                     put(f"{fusion}.{structure}.pooled.nominal.rmse_command_{axis}", pooled[structure][0][0, j])
                     put(f"{fusion}.{structure}.pooled.nominal.rmse_rate_limited_{axis}", pooled[structure][1][0, j])

@@ -17,7 +17,7 @@ from ..models.ssl4_params import ERFORCE_ROBOT, SSL4Params, global_to_robot
 from ..sim import Result, Simulator
 from .seed004_velocity_loop import STRUCTURES, FeedbackDesign, LoopSettings, SequenceCommands, build_velocity_loop, rate_limited
 
-__all__ = ["claims_of", "tile_robots", "sweep", "robot_velocity", "CORNERS"]
+__all__ = ["claims_of", "pooled_rmse", "tile_robots", "sweep", "robot_velocity", "CORNERS"]
 
 CORNERS = ("nominal", "m-k-", "m-k+", "m+k-", "m+k+")
 
@@ -26,6 +26,11 @@ def robot_velocity(res: Result) -> np.ndarray:
     """(B, T, 3) true robot-frame velocity [v_x, v_y, omega] from the recorded plant state (eqs. 15-16)."""
     x = res["state"]
     return np.einsum("btij,btj->bti", global_to_robot(x[..., 2]), x[..., 3:6])
+
+
+def pooled_rmse(*errors: np.ndarray) -> np.ndarray:
+    """(corners, axes) RMSE over time of the profiles' errors (each (corners, T_i, axes)) pooled: the claims' basis."""
+    return np.sqrt(np.mean(np.concatenate(errors, axis=1) ** 2, axis=1))
 
 
 def claims_of(two, fb) -> dict[str, float]:
@@ -82,9 +87,7 @@ def sweep(cfg, random_sequence, s: LoopSettings, design: FeedbackDesign, robots:
         rc, rr = ramp[structure]
         for i, q in enumerate(sequences):
             sl = slice(i * nc, (i + 1) * nc)
-            e_cmd = np.concatenate([rc, v[sl] - cmd[sl]], axis=1)
-            e_rl = np.concatenate([rr, v[sl] - rl[sl]], axis=1)
-            pooled[(structure, q)] = (np.sqrt(np.mean(e_cmd ** 2, axis=1)), np.sqrt(np.mean(e_rl ** 2, axis=1)))
+            pooled[(structure, q)] = (pooled_rmse(rc, v[sl] - cmd[sl]), pooled_rmse(rr, v[sl] - rl[sl]))
             peaks[q][structure] = float(peak[i * nc])
     return {q: (claims_of(pooled[("two_dof", q)], pooled[("feedback_only", q)]), peaks[q]) for q in sequences}
 
