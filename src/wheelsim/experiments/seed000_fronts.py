@@ -52,7 +52,7 @@ from ..scenario.runner import scenario_from_dict
 from ..scenario.yamlio import apply_override, parse_override
 from .seed000_closed_loop import ControllerSettings, lqr_from_weights
 from .seed000_target_tracking import _resolve_gains_path
-from .seed000_tuning_problem import TuningProblem, table_from_z
+from .seed000_tuning_problem import TuningProblem, gains_from_z
 
 __all__ = ["PROCEDURE_VERSION", "procedure", "fingerprint", "tuning_scenario", "method_problem", "tune_fronts",
            "load_store", "write_store", "store_point", "tune_or_load", "evaluate_fronts", "front_points",
@@ -143,9 +143,11 @@ def method_problem(base, f, method: str, power_weight: float, runs=None, seed: i
 
 
 def _gains(kind: str, z) -> dict[str, list[float]]:
-    t = table_from_z(np.asarray(z, dtype=float))[0]
-    third = "omega0" if kind == "observer" else "acceleration_noise"
-    return {"q_p": t[0:3].tolist(), "q_d": t[3:6].tolist(), "r": t[6:9].tolist(), third: t[9:12].tolist()}
+    """:func:`gains_from_z` as plain lists, the third entry named sigma_a (``acceleration_noise``) for the LKF."""
+    g = {k: v.tolist() for k, v in gains_from_z(z).items()}
+    if kind != "observer":
+        g["acceleration_noise"] = g.pop("omega0")
+    return g
 
 
 def tune_fronts(scenario) -> dict[str, Any]:
