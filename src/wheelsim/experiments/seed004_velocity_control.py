@@ -231,7 +231,6 @@ class Loop:
         results: dict[str, Result] = {}
         metrics: dict[str, np.ndarray] = {}
         n = len(run_indices)
-        ramp: dict[str, dict] = {}
 
         def put(name, value):
             metrics[name] = np.full(n, float(value))
@@ -245,6 +244,7 @@ class Loop:
             for j, axis in enumerate(AXES):
                 put(f"{fusion}.design.bandwidth_{axis}", design.bandwidth[j])
             pooled: dict[str, list] = {}
+            ramp: dict[str, tuple] = {}  # per structure: the ramp-and-turn errors every swept sequence is pooled with
             for structure in STRUCTURES:
                 errs_cmd, errs_rl = [], []
                 for profile in PROFILES:
@@ -262,7 +262,7 @@ class Loop:
                     errs_cmd.append(e_cmd)
                     errs_rl.append(e_rl)
                     if profile == "ramp_turn":
-                        ramp.setdefault(fusion, {})[structure] = (e_cmd, e_rl)
+                        ramp[structure] = (e_cmd, e_rl)
                     key = f"{fusion}.{structure}.{profile}"
                     peak = np.abs(res["voltage"]).max(axis=(1, 2))
                     put(f"{key}.nominal.peak_voltage", peak[0])
@@ -301,7 +301,7 @@ class Loop:
             # the same claims on every sequence of profiles.random_sequences, pooled with the ramp-and-turn
             sequences = [seed_ for seed_ in cfg.profiles.random_sequences if seed_ != seed]
             if sequences:
-                swept = sweep(cfg, self.random_sequence, s, design, robots, sequences, ramp[fusion], seed)
+                swept = sweep(cfg, self.random_sequence, s, design, robots, sequences, ramp, seed)
                 for seed_, (claims, peaks) in swept.items():
                     found[seed_] = claims
                     for name, value in claims.items():
